@@ -1,8 +1,9 @@
 // The subcommand table of the `graspvision` executable.
 //
 // Each cli/*.cc defines `int RunX(int argc, char** argv)` and registers it with
-// GV_REGISTER_COMMAND(name, summary, RunX); main.cc dispatches `graspvision <name> ...` to it with
-// argv[0] set to "graspvision <name>". A Run function returns the exit code of a *result*
+// GV_REGISTER_COMMAND(name, order, summary, RunX); main.cc dispatches `graspvision <name> ...` to
+// it with argv[0] set to "graspvision <name>". A name of two words ("calibrate camera") makes a
+// group: `graspvision calibrate --help` lists its members. `order` sorts the --help table. A Run function returns the exit code of a *result*
 // (kExitOk or kExitNegative); errors travel as exceptions and main.cc alone maps them to codes:
 //   InvalidArgument, CLI11 parse errors -> 2, DataError -> 3, anything else -> 4.
 #pragma once

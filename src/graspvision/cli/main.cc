@@ -35,21 +35,34 @@ void Note(const std::string& line) { std::cerr << line << std::endl; }
 
 namespace {
 
-void PrintUsage(std::ostream& os) {
-  os << "graspvision " << GV_VERSION << " - camera images to robot grasps\n\n"
-     << "Usage: graspvision <command> [options]    (graspvision <command> --help for its options)\n\n"
-     << "Commands:\n";
+// Rows of the table whose name starts with `prefix` ("" for all; "calibrate " for a group).
+void PrintCommands(std::ostream& os, const std::string& prefix) {
   std::vector<std::pair<std::string, const Command*>> rows;
-  for (const auto& [name, cmd] : CommandTable()) rows.emplace_back(name, &cmd);
+  for (const auto& [name, cmd] : CommandTable())
+    if (name.rfind(prefix, 0) == 0) rows.emplace_back(name, &cmd);
   std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) {
     return a.second->order != b.second->order ? a.second->order < b.second->order : a.first < b.first;
   });
   for (const auto& [name, cmd] : rows) {
-    os << "  " << name << std::string(name.size() < 12 ? 12 - name.size() : 1, ' ') << cmd->summary << "\n";
+    os << "  " << name << std::string(name.size() < 20 ? 20 - name.size() : 1, ' ') << cmd->summary << "\n";
   }
+}
+
+void PrintUsage(std::ostream& os) {
+  os << "graspvision " << GV_VERSION << " - camera images to robot grasps\n\n"
+     << "Usage: graspvision <command> [options]    (graspvision <command> --help for its options)\n\n"
+     << "Commands:\n";
+  PrintCommands(os, "");
   os << "\nOptions:\n  -h, --help     this help\n  --version      print the version\n\n"
      << "Exit codes: 0 success, 1 negative result (not found, unreachable), 2 usage error,\n"
      << "            3 bad input file or data, 4 internal error.\n";
+}
+
+bool IsGroup(const std::string& name) {
+  const std::string prefix = name + " ";
+  for (const auto& [n, cmd] : CommandTable())
+    if (n.rfind(prefix, 0) == 0) return true;
+  return false;
 }
 
 }  // namespace
@@ -64,14 +77,28 @@ int main(int argc, char** argv) {
     PrintUsage(std::cerr);
     return kExitUsage;
   }
-  const std::string name = argv[1];
-  if (name == "-h" || name == "--help" || name == "help") {
+  const std::string first = argv[1];
+  if (first == "-h" || first == "--help" || first == "help") {
     PrintUsage(std::cout);
     return kExitOk;
   }
-  if (name == "--version" || name == "-V") {
+  if (first == "--version" || first == "-V") {
     std::cout << "graspvision " << GV_VERSION << std::endl;
     return kExitOk;
+  }
+  // Grouped commands ("calibrate camera", "library add") take two words.
+  std::string name = argv[1];
+  int consumed = 1;
+  if (IsGroup(name)) {
+    const std::string sub = argc > 2 ? argv[2] : "";
+    if (sub.empty() || sub == "-h" || sub == "--help") {
+      std::ostream& os = sub.empty() ? std::cerr : std::cout;
+      os << "Usage: graspvision " << name << " <subcommand> [options]\n\nSubcommands:\n";
+      PrintCommands(os, name + " ");
+      return sub.empty() ? kExitUsage : kExitOk;
+    }
+    name += " " + sub;
+    consumed = 2;
   }
   const auto it = CommandTable().find(name);
   if (it == CommandTable().end()) {
@@ -79,7 +106,7 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   std::string prog = "graspvision " + name;
-  std::vector<char*> args(argv + 1, argv + argc);
+  std::vector<char*> args(argv + consumed, argv + argc);
   args[0] = prog.data();
   try {
     return it->second.run(static_cast<int>(args.size()), args.data());

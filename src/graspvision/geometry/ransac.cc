@@ -1,0 +1,136 @@
+#include "graspvision/geometry/ransac.h"
+
+#include <cmath>
+#include <random>
+
+#include <Eigen/Geometry>
+
+#include "graspvision/core/error.h"
+
+namespace graspvision::geometry {
+
+void RansacOptions::Check() const {
+  GV_CHECK_ARG(threshold_px > 0, "ransac.threshold_px must be > 0, got ", threshold_px);
+  GV_CHECK_ARG(iterations >= 1, "ransac.iterations must be >= 1, got ", iterations);
+  GV_CHECK_ARG(refit_rounds >= 0, "ransac.refit_rounds must be >= 0, got ", refit_rounds);
+}
+
+namespace {
+
+// Counts inliers (error^2 < th^2) and their summed squared error (tie-break between equal counts).
+int Score(const Eigen::Matrix3d& t, const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst,
+          double th2, double* sum_sq, std::vector<char>* mask) {
+  int count = 0;
+  double s = 0;
+  const bool affine = t(2, 0) == 0 && t(2, 1) == 0 && t(2, 2) == 1;
+  for (size_t i = 0; i < src.size(); ++i) {
+    Eigen::Vector2d q;
+    if (affine) {
+      q = t.topLeftCorner<2, 2>() * src[i] + t.topRightCorner<2, 1>();
+    } else {
+      const Eigen::Vector3d h = t * src[i].homogeneous();
+      q = h.z() > 1e-12 ? Eigen::Vector2d(h.hnormalized()) : Eigen::Vector2d(1e30, 1e30);
+    }
+    const double e2 = (q - dst[i]).squaredNorm();
+    const bool in = e2 < th2;
+    if (mask) (*mask)[i] = in;
+    if (in) {
+      ++count;
+      s += e2;
+    }
+  }
+  *sum_sq = s;
+  return count;
+}
+
+// A homography sample must keep the orientation of the four points (no folding), a cheap test
+// that rejects most degenerate samples before scoring.
+bool OrientationConsistent(const Eigen::Matrix3d& h, const std::vector<Eigen::Vector2d>& src) {
+  for (const auto& p : src)
+    if ((h * p.homogeneous()).z() <= 0) return false;
+  return true;
+}
+
+}  // namespace
+
+RansacResult EstimateTransform2dRansac(Model2d model, const std::vector<Eigen::Vector2d>& src,
+                                       const std::vector<Eigen::Vector2d>& dst, const RansacOptions& options) {
+  options.Check();
+  GV_CHECK_ARG(src.size() == dst.size(), "EstimateTransform2dRansac: ", src.size(), " source vs ", dst.size(),
+               " target points");
+  RansacResult result;
+  result.inlier_mask.assign(src.size(), 0);
+  const int m = MinimalSampleSize(model);
+  const int n = int(src.size());
+  if (n < m) return result;
+
+  const double th2 = options.threshold_px * options.threshold_px;
+  std::mt19937_64 rng(options.seed);
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  std::vector<Eigen::Vector2d> s(m), d(m);
+  Eigen::Matrix3d best = Eigen::Matrix3d::Identity();
+  int best_count = -1;
+  double best_sum = 0;
+  for (int it = 0; it < options.iterations; ++it) {
+    int idx[4];
+    for (int k = 0; k < m; ++k) {
+      bool dup;
+      do {
+        idx[k] = pick(rng);
+        dup = false;
+        for (int j = 0; j < k; ++j) dup |= idx[j] == idx[k];
+      } while (dup);
+      s[k] = src[idx[k]];
+      d[k] = dst[idx[k]];
+    }
+    ++result.iterations;
+    Eigen::Matrix3d t;
+    // min_condition 1e-3 rejects nearly collinear triples whose fit is dominated by noise.
+    const bool ok = model == Model2d::kAffine ? FitAffine(s, d, &t, 1e-3) : FitHomography(s, d, &t);
+    if (!ok) continue;
+    if (model == Model2d::kHomography && !OrientationConsistent(t, s)) continue;
+    double sum;
+    const int count = Score(t, src, dst, th2, &sum, nullptr);
+    if (count > best_count || (count == best_count && sum < best_sum)) {
+      best_count = count;
+      best_sum = sum;
+      best = t;
+    }
+  }
+  if (best_count < m) return result;
+
+  // Least-squares re-fit on the consensus set (paper A.3), optionally repeated while it grows.
+  std::vector<char> mask(n);
+  double sum;
+  int count = Score(best, src, dst, th2, &sum, &mask);
+  for (int round = 0; round < options.refit_rounds; ++round) {
+    std::vector<Eigen::Vector2d> is, id;
+    for (int i = 0; i < n; ++i)
+      if (mask[i]) {
+        is.push_back(src[i]);
+        id.push_back(dst[i]);
+      }
+    Eigen::Matrix3d refit;
+    if (!FitModel2d(model, is, id, &refit)) break;
+    std::vector<char> mask2(n);
+    double sum2;
+    const int count2 = Score(refit, src, dst, th2, &sum2, &mask2);
+    // The paper keeps the least-squares re-fit; later rounds only while the consensus grows.
+    if (round > 0 && count2 < count) break;
+    if (count2 < m) break;
+    const bool grew = count2 > count;
+    best = refit;
+    mask.swap(mask2);
+    count = count2;
+    sum = sum2;
+    if (!grew) break;
+  }
+  result.success = true;
+  result.dst_from_src = best;
+  result.inlier_mask = mask;
+  result.num_inliers = count;
+  result.rmse_px = count > 0 ? std::sqrt(sum / count) : 0.0;
+  return result;
+}
+
+}  // namespace graspvision::geometry

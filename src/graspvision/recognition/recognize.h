@@ -1,0 +1,136 @@
+// Tool recognition: match a scene against a library entry and estimate the planar transform
+// reference px -> scene px (paper A steps 2-4).
+//
+// Methods (RecognitionOptions::method):
+//   asift-ransac          ASIFT matches (FLANN kd-tree + Lowe ratio, duplicates merged), then the
+//                         paper's fixed-K RANSAC and a least-squares re-fit on the consensus set.
+//   asift                 the paper's baseline: the same matches, no RANSAC screening, the
+//                         transform fitted by least squares over all of them.
+//   sift-ransac           plain SIFT on both sides (the reference's t = 1 view), then RANSAC.
+//   opencv-affinefeature  what a user assembles from OpenCV's samples: cv::AffineFeature(SIFT) on
+//                         the reference and the scene at every call, brute-force knn + ratio,
+//                         cv::estimateAffine2D (or cv::findHomography for the homography model).
+// Query side (asift / asift-ransac): one-sided = the library's 43 reference views against a
+// plain SIFT pass (or a reduced tilt set, `scene_asift`) of the scene; two-sided = full ASIFT on
+// the scene too, as in the paper. The reference is frontal, so its simulated tilts already cover
+// the scene's viewpoint; see docs/recognition.md for the measured trade-off.
+//
+// Decision (DecisionOptions): found when the estimate succeeded, has >= min_inliers inliers,
+// inlier_ratio >= min_inlier_ratio, rmse_px < max_rmse_px (paper A.4: RMSE < th), and the
+// transform is plausible (orientation-preserving, scale within [min_scale, max_scale]).
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "graspvision/core/json.h"
+#include "graspvision/features/asift.h"
+#include "graspvision/geometry/affine.h"
+#include "graspvision/geometry/ransac.h"
+#include "graspvision/recognition/tool_library.h"
+
+namespace graspvision::recognition {
+
+enum class Method { kAsiftRansac, kAsift, kSiftRansac, kOpenCvAffineFeature };
+const char* ToString(Method method);            // "asift-ransac" ...
+Method MethodFromString(const std::string& s);  // InvalidArgument for an unknown name
+
+enum class QuerySide { kOneSided, kTwoSided };
+const char* ToString(QuerySide side);  // "one-sided" | "two-sided"
+QuerySide QuerySideFromString(const std::string& s);
+
+struct DecisionOptions {
+  int min_inliers = 12;
+  double min_inlier_ratio = 0.05;  // inliers / merged matches
+  double max_rmse_px = 4.0;        // paper A.4: a recognition counts when RMSE < th
+  double min_scale = 0.05;         // sqrt|det| of the linear part, scene px per reference px
+  double max_scale = 20.0;
+  void Check() const;
+};
+
+struct RecognitionOptions {
+  Method method = Method::kAsiftRansac;
+  geometry::Model2d model = geometry::Model2d::kAffine;
+  geometry::RansacOptions ransac;  // th = 4 px, K = 1000, seed
+  double ratio = 0.8;              // Lowe's ratio: nearest / second-nearest distinct point
+  QuerySide query_side = QuerySide::kOneSided;
+  // Scene-side sampling for the one-sided query: max_tilt_level = 0 is a plain SIFT pass.
+  features::AsiftOptions scene_asift = [] {
+    features::AsiftOptions o;
+    o.max_tilt_level = 0;
+    return o;
+  }();
+  int flann_trees = 4;    // randomized kd-trees
+  int flann_checks = 64;  // leaves visited per query (Best-Bin-First budget)
+  // Two matches are the same when both their reference and their scene points lie within this
+  // radius (several ASIFT views of one physical point); only the closest descriptor pair is kept.
+  double merge_radius_px = 1.5;
+  DecisionOptions decision;
+  void Check() const;  // InvalidArgument naming the field
+};
+
+// The scene's features, computed once and matched against several tools (and reused for left
+// and right images by the caller). Which features are computed depends on the method and side.
+struct SceneFeatures {
+  Method method = Method::kAsiftRansac;
+  QuerySide query_side = QuerySide::kOneSided;
+  features::Features features;  // in scene px
+  cv::Mat scene_gray;           // kept for opencv-affinefeature and drawing
+  double detect_ms = 0;
+};
+SceneFeatures ComputeSceneFeatures(const cv::Mat& scene, const RecognitionOptions& options);
+
+struct StageTimesMs {
+  double detect = 0;    // scene features (and, for opencv-affinefeature, reference features)
+  double match = 0;     // descriptor search, ratio test, merging
+  double estimate = 0;  // RANSAC / least squares
+  double total = 0;
+};
+
+struct Recognition {
+  std::string tool;
+  bool found = false;
+  std::string reason;  // why not found ("12 inliers < 15"), empty when found
+  Method method = Method::kAsiftRansac;
+  geometry::Model2d model = geometry::Model2d::kAffine;
+  // reference px -> scene px; for the affine model the last row is (0 0 1).
+  Eigen::Matrix3d scene_from_reference = Eigen::Matrix3d::Identity();
+  int matches = 0;  // after the ratio test and merging
+  int inliers = 0;  // consensus set (all matches for the `asift` baseline)
+  double inlier_ratio = 0;
+  double rmse_px = 0;  // RMS transfer error over the inliers
+  std::array<Eigen::Vector2d, 2> keypoints_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};  // k1, k2 in scene px
+  std::array<Eigen::Vector2d, 4> corners_px;  // reference corners (0,0) (w-1,0) (w-1,h-1) (0,h-1) in scene px
+  // Every merged match (reference px, scene px) and whether it is an inlier; the inlier pairs
+  // are what stereo localization triangulates.
+  std::vector<Eigen::Vector2d> reference_px, scene_px;
+  std::vector<char> inlier_mask;
+  StageTimesMs time_ms;
+
+  // The inlier pairs only.
+  void InlierPairs(std::vector<Eigen::Vector2d>* reference_px_out, std::vector<Eigen::Vector2d>* scene_px_out) const;
+};
+
+// Recognizes `tool` in `scene` (8-bit gray or BGR). Never throws for a negative result.
+Recognition Recognize(const ToolEntry& tool, const cv::Mat& scene, const RecognitionOptions& options);
+// The same with precomputed scene features (must come from ComputeSceneFeatures with the same
+// method and query side, else InvalidArgument). time_ms.detect is then the scene's detect_ms.
+Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const RecognitionOptions& options);
+// Every tool of the library against one scene (features computed once).
+std::vector<Recognition> RecognizeAll(const ToolLibrary& library, const cv::Mat& scene,
+                                      const RecognitionOptions& options);
+
+// JSON per tool: tool, found, reason, method, model, transform (2x3 affine or 3x3 homography,
+// reference px -> scene px), matches, inliers, inlier_ratio, rmse_px, keypoints_px, corners_px,
+// time_ms {detect, match, estimate, total}.
+Json ToJson(const Recognition& r);
+
+// The paper's Figure 12: reference (left) and scene (right) side by side, inlier matches green,
+// rejected matches red, the mapped reference outline and key points in the scene.
+cv::Mat DrawRecognition(const ToolEntry& tool, const cv::Mat& scene, const Recognition& r);
+
+}  // namespace graspvision::recognition

@@ -1,0 +1,487 @@
+#include "graspvision/localization/stereo_locate.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <unordered_map>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <opencv2/imgproc.hpp>
+
+#include "graspvision/core/error.h"
+#include "graspvision/geometry/plane.h"
+
+namespace graspvision::localization {
+namespace {
+
+using Vec2 = Eigen::Vector2d;
+using Vec3 = Eigen::Vector3d;
+
+// Hartley normalisation: centroid to the origin, mean distance sqrt(2).
+Eigen::Matrix3d NormalizingTransform(const std::vector<Vec2>& pts) {
+  Vec2 c = Vec2::Zero();
+  for (const auto& p : pts) c += p;
+  c /= static_cast<double>(pts.size());
+  double d = 0;
+  for (const auto& p : pts) d += (p - c).norm();
+  d /= static_cast<double>(pts.size());
+  const double s = d > 0 ? std::sqrt(2.0) / d : 1.0;
+  Eigen::Matrix3d t;
+  t << s, 0, -s * c.x(), 0, s, -s * c.y(), 0, 0, 1;
+  return t;
+}
+
+// The transfer x -> (g1 x + g2 y + g3, g4 x + g5 y + g6) / (g7 x + g8 y + 1) in normalised
+// coordinates, and its Jacobian with respect to the parameters (6 affine, 8 homography).
+Vec2 TransferWithJacobian(const Eigen::VectorXd& g, const Vec2& x, Eigen::Matrix<double, 2, Eigen::Dynamic>* j) {
+  const bool homography = g.size() == 8;
+  const double w = homography ? g(6) * x.x() + g(7) * x.y() + 1.0 : 1.0;
+  const double u = (g(0) * x.x() + g(1) * x.y() + g(2)) / w;
+  const double v = (g(3) * x.x() + g(4) * x.y() + g(5)) / w;
+  if (j) {
+    j->setZero(2, g.size());
+    (*j)(0, 0) = x.x() / w, (*j)(0, 1) = x.y() / w, (*j)(0, 2) = 1.0 / w;
+    (*j)(1, 3) = x.x() / w, (*j)(1, 4) = x.y() / w, (*j)(1, 5) = 1.0 / w;
+    if (homography) {
+      (*j)(0, 6) = -u * x.x() / w, (*j)(0, 7) = -u * x.y() / w;
+      (*j)(1, 6) = -v * x.x() / w, (*j)(1, 7) = -v * x.y() / w;
+    }
+  }
+  return {u, v};
+}
+
+// Least-squares transfer model from reference px to undistorted scene px with its covariance,
+// and the two key points mapped by it with their joint covariance. Why not OpenCV: estimateAffine2D
+// / findHomography give no parameter covariance, which the sigma of the 3D result needs.
+bool FitTransfer(geometry::Model2d model, const std::vector<Vec2>& ref, const std::vector<Vec2>& scene,
+                 const std::array<Vec2, 2>& keypoints_ref, ViewTransfer* out) {
+  const int dof = model == geometry::Model2d::kHomography ? 8 : 6;
+  if (static_cast<int>(ref.size()) * 2 <= dof) return false;
+  Eigen::Matrix3d h0;
+  if (!geometry::FitModel2d(model, ref, scene, &h0)) return false;
+  const Eigen::Matrix3d tr = NormalizingTransform(ref), ts = NormalizingTransform(scene);
+  Eigen::Matrix3d g0 = ts * h0 * tr.inverse();
+  if (std::abs(g0(2, 2)) < 1e-12) return false;
+  g0 /= g0(2, 2);
+  Eigen::VectorXd g(dof);
+  g << g0(0, 0), g0(0, 1), g0(0, 2), g0(1, 0), g0(1, 1), g0(1, 2);
+  if (dof == 8) g(6) = g0(2, 0), g(7) = g0(2, 1);
+  std::vector<Vec2> rn(ref.size()), sn(scene.size());
+  for (size_t i = 0; i < ref.size(); ++i) {
+    rn[i] = (tr * ref[i].homogeneous()).hnormalized();
+    sn[i] = (ts * scene[i].homogeneous()).hnormalized();
+  }
+  // Gauss-Newton on the transfer error (the DLT start minimises an algebraic error only).
+  Eigen::MatrixXd jtj(dof, dof);
+  Eigen::Matrix<double, 2, Eigen::Dynamic> ji(2, dof);
+  double ssr = 0;
+  for (int it = 0; it < 10; ++it) {
+    jtj.setZero();
+    Eigen::VectorXd jtr = Eigen::VectorXd::Zero(dof);
+    ssr = 0;
+    for (size_t i = 0; i < rn.size(); ++i) {
+      const Vec2 r = TransferWithJacobian(g, rn[i], &ji) - sn[i];
+      jtj += ji.transpose() * ji;
+      jtr += ji.transpose() * r;
+      ssr += r.squaredNorm();
+    }
+    const Eigen::VectorXd step = jtj.ldlt().solve(-jtr);
+    if (!step.allFinite()) return false;
+    g += step;
+    if (step.norm() < 1e-12) break;
+  }
+  // Final residuals and normal matrix at the solution.
+  jtj.setZero();
+  ssr = 0;
+  for (size_t i = 0; i < rn.size(); ++i) {
+    const Vec2 r = TransferWithJacobian(g, rn[i], &ji) - sn[i];
+    jtj += ji.transpose() * ji;
+    ssr += r.squaredNorm();
+  }
+  const Eigen::FullPivLU<Eigen::MatrixXd> lu(jtj);
+  if (!lu.isInvertible()) return false;
+  const double scale = ts(0, 0);  // normalised scene units per px
+  const double sigma2_n = ssr / (2.0 * static_cast<double>(rn.size()) - dof);
+  out->residual_sigma_px = std::sqrt(sigma2_n) / scale;
+  const Eigen::MatrixXd cov_g = sigma2_n * lu.inverse();
+
+  Eigen::Matrix3d gm = Eigen::Matrix3d::Identity();
+  gm.row(0) << g(0), g(1), g(2);
+  gm.row(1) << g(3), g(4), g(5);
+  if (dof == 8) gm.row(2) << g(6), g(7), 1.0;
+  out->undistorted_from_reference = ts.inverse() * gm * tr;
+  Eigen::Matrix<double, 4, Eigen::Dynamic> jk(4, dof);
+  for (int k = 0; k < 2; ++k) {
+    const Vec2 kn = (tr * keypoints_ref[k].homogeneous()).hnormalized();
+    const Vec2 t = TransferWithJacobian(g, kn, &ji);
+    out->keypoints_undistorted_px[k] = (ts.inverse() * t.homogeneous()).hnormalized();
+    jk.middleRows<2>(2 * k) = ji;
+  }
+  out->keypoints_covariance_px2 = jk * cov_g * jk.transpose() / (scale * scale);
+  return true;
+}
+
+// Inlier pairs of a recognition, scene points undistorted.
+void UndistortedInliers(const recognition::Recognition& r, const CameraModel& cam, std::vector<Vec2>* ref,
+                        std::vector<Vec2>* scene_undistorted) {
+  std::vector<Vec2> scene;
+  r.InlierPairs(ref, &scene);
+  *scene_undistorted = cam.UndistortPixels(scene);
+}
+
+int64_t CellKey(int64_t x, int64_t y) { return (x << 32) ^ (y & 0xffffffff); }
+int64_t CellOf(double v, double cell) { return static_cast<int64_t>(std::floor(v / cell)); }
+
+}  // namespace
+
+void GraspScopeOptions::Check() const {
+  GV_CHECK_ARG(std::isfinite(radius_mm) && radius_mm > 0, "GraspScopeOptions: radius_mm must be positive, got ",
+               radius_mm);
+  GV_CHECK_ARG(std::isfinite(height_factor) && height_factor > 0,
+               "GraspScopeOptions: height_factor must be positive, got ", height_factor);
+}
+
+void LocalizationOptions::Check() const {
+  recognition.Check();
+  triangulation.Check();
+  scope.Check();
+  GV_CHECK_ARG(std::isfinite(max_epipolar_error_px) && max_epipolar_error_px > 0,
+               "LocalizationOptions: max_epipolar_error_px must be positive, got ", max_epipolar_error_px);
+  GV_CHECK_ARG(std::isfinite(common_match_radius_px) && common_match_radius_px > 0,
+               "LocalizationOptions: common_match_radius_px must be positive, got ", common_match_radius_px);
+  GV_CHECK_ARG(min_plane_points >= 3, "LocalizationOptions: min_plane_points must be >= 3, got ", min_plane_points);
+}
+
+bool GraspScope::Contains(const Vec3& p_mm) const {
+  const Vec3 d = p_mm - center_mm;
+  const double along = d.dot(axis);
+  const double radial = (d - along * axis).norm();
+  return std::abs(along) <= 0.5 * height_mm && radial <= radius_mm;
+}
+
+GraspScope MakeGraspScope(const Vec3& k1_mm, const Vec3& k2_mm, const GraspScopeOptions& o) {
+  o.Check();
+  GraspScope s;
+  s.center_mm = 0.5 * (k1_mm + k2_mm);
+  const Vec3 v = k1_mm - k2_mm;
+  GV_CHECK_ARG(v.norm() > 0, "MakeGraspScope: K1 and K2 coincide");
+  s.axis = v.normalized();
+  s.height_mm = o.height_factor * v.norm();
+  s.radius_mm = o.radius_mm;
+  return s;
+}
+
+bool InScope(const StereoLocalization& loc, const Vec3& expected_k1_mm, const Vec3& expected_k2_mm,
+             const GraspScopeOptions& options) {
+  if (!loc.found) return false;
+  const GraspScope s = MakeGraspScope(expected_k1_mm, expected_k2_mm, options);
+  return s.Contains(loc.grasp_point_mm) && s.Contains(loc.k1_mm) && s.Contains(loc.k2_mm);
+}
+
+Vec3 ReferenceVectorMm(const recognition::ToolEntry& tool) {
+  const double mm_per_px =
+      tool.size_mm.x() > 0 && tool.reference_bgr.cols > 0 ? tool.size_mm.x() / tool.reference_bgr.cols : 1.0;
+  const Vec2 d = (tool.keypoints_px[0] - tool.keypoints_px[1]) * mm_per_px;
+  return {d.x(), d.y(), 0.0};
+}
+
+StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                          const recognition::Recognition& left, const recognition::Recognition& right,
+                                          const LocalizationOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  options.Check();
+  rig.Check();
+  GV_CHECK_ARG(left.tool == tool.name && right.tool == tool.name, "LocateFromRecognitions: recognitions are of '",
+               left.tool, "' and '", right.tool, "', not of '", tool.name, "'");
+  GV_CHECK_ARG((tool.keypoints_px[0] - tool.keypoints_px[1]).norm() > 0, "LocateFromRecognitions: tool '", tool.name,
+               "' has coinciding key points");
+  StereoLocalization out;
+  out.tool = tool.name;
+  out.left = left;
+  out.right = right;
+  out.reference_vector_mm = ReferenceVectorMm(tool);
+  auto finish = [&](const std::string& reason) {
+    out.reason = reason;
+    out.found = reason.empty();
+    out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() +
+                  left.time_ms.total + right.time_ms.total;
+    return out;
+  };
+  if (!left.found && !right.found) return finish("tool not found in either image (left: " + left.reason + ")");
+  if (!left.found) return finish("tool found in the right image only (left: " + left.reason + ")");
+  if (!right.found) return finish("tool found in the left image only (right: " + right.reason + ")");
+
+  std::vector<Vec2> ref_l, und_l, ref_r, und_r;
+  UndistortedInliers(left, rig.left, &ref_l, &und_l);
+  UndistortedInliers(right, rig.right, &ref_r, &und_r);
+  if (!FitTransfer(options.transfer_model, ref_l, und_l, tool.keypoints_px, &out.left_transfer))
+    return finish("left image: the transfer model cannot be re-fitted on " + std::to_string(ref_l.size()) + " inliers");
+  if (!FitTransfer(options.transfer_model, ref_r, und_r, tool.keypoints_px, &out.right_transfer))
+    return finish("right image: the transfer model cannot be re-fitted on " + std::to_string(ref_r.size()) +
+                  " inliers");
+  const Eigen::Matrix3d k1_inv = rig.left.camera_matrix.inverse(), k2_inv = rig.right.camera_matrix.inverse();
+  for (int k = 0; k < 2; ++k) {
+    // Distorted key points too, for drawing on the raw images.
+    const Vec2 nl = (k1_inv * out.left_transfer.keypoints_undistorted_px[k].homogeneous()).hnormalized();
+    const Vec2 nr = (k2_inv * out.right_transfer.keypoints_undistorted_px[k].homogeneous()).hnormalized();
+    out.left_transfer.keypoints_px[k] = rig.left.DistortNormalized(nl);
+    out.right_transfer.keypoints_px[k] = rig.right.DistortNormalized(nr);
+  }
+
+  // Epipolar constraint on the transferred key points (undistorted pixels).
+  const Eigen::Matrix3d f = rig.fundamental();
+  for (int k = 0; k < 2; ++k)
+    out.epipolar_error_px =
+        std::max(out.epipolar_error_px, geometry::EpipolarDistancePx(f, out.left_transfer.keypoints_undistorted_px[k],
+                                                                     out.right_transfer.keypoints_undistorted_px[k]));
+  if (!(out.epipolar_error_px <= options.max_epipolar_error_px)) {
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "key points violate the epipolar constraint: %.2f px > %.2f px",
+                  out.epipolar_error_px, options.max_epipolar_error_px);
+    return finish(buf);
+  }
+
+  const geometry::Matrix34d p1 = rig.left_projection(), p2 = rig.right_projection();
+  std::array<geometry::TriangulatedPoint, 2> tp;
+  for (int k = 0; k < 2; ++k) {
+    tp[k] = geometry::Triangulate(p1, p2, out.left_transfer.keypoints_undistorted_px[k],
+                                  out.right_transfer.keypoints_undistorted_px[k], options.triangulation);
+    if (!tp[k].valid)
+      return finish(std::string("key point k") + (k == 0 ? "1" : "2") +
+                    " does not triangulate (behind a camera or parallel rays)");
+  }
+  out.k1_mm = tp[0].point;
+  out.k2_mm = tp[1].point;
+  out.reprojection_rms_px = std::sqrt(0.5 * (tp[0].reprojection_rms_px() * tp[0].reprojection_rms_px() +
+                                             tp[1].reprojection_rms_px() * tp[1].reprojection_rms_px()));
+  out.grasp_point_mm = 0.5 * (out.k1_mm + out.k2_mm);
+  const Vec3 v_obs = out.k1_mm - out.k2_mm;
+  if (!(v_obs.norm() > 1e-6)) return finish("K1' and K2' coincide");
+  out.rotation_from_reference = Eigen::Quaterniond::FromTwoVectors(out.reference_vector_mm, v_obs);
+  out.euler_zyx_rad = EulerZYXFromRotation(out.rotation_from_reference.toRotationMatrix());
+  out.scope = MakeGraspScope(out.k1_mm, out.k2_mm, options.scope);
+
+  // First-order covariance of (K1', K2'): pixel vector (k1L, k2L, k1R, k2R), block-diagonal
+  // between the images (independent matches), full within an image (one model maps both).
+  Eigen::Matrix<double, 8, 8> cov_px = Eigen::Matrix<double, 8, 8>::Zero();
+  cov_px.topLeftCorner<4, 4>() = out.left_transfer.keypoints_covariance_px2;
+  cov_px.bottomRightCorner<4, 4>() = out.right_transfer.keypoints_covariance_px2;
+  Eigen::Matrix<double, 6, 8> jac = Eigen::Matrix<double, 6, 8>::Zero();
+  for (int k = 0; k < 2; ++k) {
+    jac.block<3, 2>(3 * k, 2 * k) = tp[k].point_from_pixels.leftCols<2>();
+    jac.block<3, 2>(3 * k, 4 + 2 * k) = tp[k].point_from_pixels.rightCols<2>();
+  }
+  const Eigen::Matrix<double, 6, 6> cov_k = jac * cov_px * jac.transpose();
+  Eigen::Matrix<double, 3, 6> mid;
+  mid << 0.5 * Eigen::Matrix3d::Identity(), 0.5 * Eigen::Matrix3d::Identity();
+  out.grasp_point_covariance_mm2 = mid * cov_k * mid.transpose();
+  out.sigma_position_mm = std::sqrt(std::max(0.0, out.grasp_point_covariance_mm2.trace()));
+  // d(unit direction) = (I - d d^T) / L * (dK1 - dK2); its covariance's trace is the squared
+  // 1-sigma angle (radians) for small errors.
+  const Vec3 d = v_obs.normalized();
+  Eigen::Matrix<double, 3, 6> jd;
+  const Eigen::Matrix3d proj = (Eigen::Matrix3d::Identity() - d * d.transpose()) / v_obs.norm();
+  jd << proj, -proj;
+  out.sigma_rotation_deg = RadToDeg(std::sqrt(std::max(0.0, (jd * cov_k * jd.transpose()).trace())));
+
+  // Tool plane from the inlier matches common to both images (same reference point).
+  std::vector<Vec3> plane_pts;
+  {
+    const double cell = options.common_match_radius_px;
+    std::unordered_multimap<int64_t, int> grid;
+    for (size_t j = 0; j < ref_r.size(); ++j)
+      grid.emplace(CellKey(CellOf(ref_r[j].x(), cell), CellOf(ref_r[j].y(), cell)), static_cast<int>(j));
+    for (size_t i = 0; i < ref_l.size(); ++i) {
+      int best = -1;
+      double best_d = cell;
+      const int64_t cx = CellOf(ref_l[i].x(), cell), cy = CellOf(ref_l[i].y(), cell);
+      for (int64_t dx = -1; dx <= 1; ++dx)
+        for (int64_t dy = -1; dy <= 1; ++dy) {
+          const auto range = grid.equal_range(CellKey(cx + dx, cy + dy));
+          for (auto it = range.first; it != range.second; ++it) {
+            const double dist = (ref_r[it->second] - ref_l[i]).norm();
+            if (dist <= best_d) best_d = dist, best = it->second;
+          }
+        }
+      if (best < 0) continue;
+      if (geometry::EpipolarDistancePx(f, und_l[i], und_r[best]) > options.max_epipolar_error_px) continue;
+      const geometry::TriangulatedPoint p = geometry::Triangulate(p1, p2, und_l[i], und_r[best], options.triangulation);
+      if (p.valid) plane_pts.push_back(p.point);
+    }
+  }
+  out.plane_from_common_matches = static_cast<int>(plane_pts.size()) >= options.min_plane_points;
+  if (!out.plane_from_common_matches) {
+    // Too few common features: the tool's inlier reference points mapped into both images by the
+    // two transfer models lie on the plane those models see.
+    plane_pts.clear();
+    for (const auto& r : ref_l) {
+      const Vec2 a = geometry::Apply(out.left_transfer.undistorted_from_reference, r);
+      const Vec2 b = geometry::Apply(out.right_transfer.undistorted_from_reference, r);
+      const geometry::TriangulatedPoint p = geometry::Triangulate(p1, p2, a, b, options.triangulation);
+      if (p.valid) plane_pts.push_back(p.point);
+    }
+  }
+  geometry::PlaneFit plane = geometry::FitPlane(plane_pts);
+  if (plane.valid && plane_pts.size() > 10) {
+    // One trimming pass: drop points farther than 3 RMS (wrong common pairs), re-fit.
+    std::vector<Vec3> kept;
+    for (const auto& p : plane_pts)
+      if (std::abs(geometry::SignedDistance(plane, p)) <= 3.0 * plane.rms_distance + 1e-9) kept.push_back(p);
+    if (kept.size() >= 3) plane = geometry::FitPlane(kept);
+  }
+  out.plane_points = plane.count;
+  out.plane_rms_mm = plane.rms_distance;
+  if (plane.valid) {
+    Vec3 z = plane.normal - plane.normal.dot(d) * d;
+    if (z.norm() > 1e-6) {
+      z.normalize();
+      Eigen::Matrix3d r;
+      r.col(0) = d;
+      r.col(2) = z;
+      r.col(1) = z.cross(d);
+      out.cam_from_tool = Rigid3d(r, out.k2_mm);
+      out.has_full_pose = true;
+    }
+  }
+  return finish("");
+}
+
+StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
+                          const cv::Mat& right_image, const LocalizationOptions& options) {
+  options.Check();
+  rig.Check();
+  GV_CHECK_ARG(left_image.cols == rig.left.image_width && left_image.rows == rig.left.image_height,
+               "Locate: the left image is ", left_image.cols, "x", left_image.rows, " but the rig's left camera is ",
+               rig.left.image_width, "x", rig.left.image_height);
+  GV_CHECK_ARG(right_image.cols == rig.right.image_width && right_image.rows == rig.right.image_height,
+               "Locate: the right image is ", right_image.cols, "x", right_image.rows,
+               " but the rig's right camera is ", rig.right.image_width, "x", rig.right.image_height);
+  const recognition::Recognition l = recognition::Recognize(tool, left_image, options.recognition);
+  const recognition::Recognition r = recognition::Recognize(tool, right_image, options.recognition);
+  return LocateFromRecognitions(tool, rig, l, r, options);
+}
+
+Json ToJson(const StereoLocalization& loc) {
+  Json j;
+  j["tool"] = loc.tool;
+  j["found"] = loc.found;
+  j["reason"] = loc.reason;
+  j["left"] = recognition::ToJson(loc.left);
+  j["right"] = recognition::ToJson(loc.right);
+  const bool f = loc.found;
+  auto vec = [&](const Vec3& v) { return f ? JsonVector(v) : Json(nullptr); };
+  j["k1_mm"] = vec(loc.k1_mm);
+  j["k2_mm"] = vec(loc.k2_mm);
+  j["grasp_point_mm"] = vec(loc.grasp_point_mm);
+  j["reference_vector_mm"] = JsonVector(loc.reference_vector_mm);
+  j["euler_zyx_deg"] = vec(loc.euler_zyx_rad * RadToDeg(1.0));
+  Eigen::Quaterniond q = loc.rotation_from_reference;
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  j["quaternion_xyzw"] = f ? JsonVector(Eigen::Vector4d(q.x(), q.y(), q.z(), q.w())) : Json(nullptr);
+  j["cam_from_tool"] = f && loc.has_full_pose ? JsonTransform(loc.cam_from_tool) : Json(nullptr);
+  Json sigma;
+  sigma["position_mm"] = f ? JsonNumber(loc.sigma_position_mm) : Json(nullptr);
+  sigma["rotation_deg"] = f ? JsonNumber(loc.sigma_rotation_deg) : Json(nullptr);
+  sigma["grasp_point_covariance_mm2"] = f ? JsonMatrix(loc.grasp_point_covariance_mm2) : Json(nullptr);
+  j["sigma"] = sigma;
+  const bool transferred = loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0;
+  j["epipolar_error_px"] = transferred ? JsonNumber(loc.epipolar_error_px) : Json(nullptr);
+  j["reprojection_rms_px"] = f ? JsonNumber(loc.reprojection_rms_px) : Json(nullptr);
+  Json plane;
+  plane["points"] = loc.plane_points;
+  plane["from_common_matches"] = loc.plane_from_common_matches;
+  plane["rms_mm"] = f ? JsonNumber(loc.plane_rms_mm) : Json(nullptr);
+  j["plane"] = plane;
+  if (f) {
+    Json s;
+    s["center_mm"] = JsonVector(loc.scope.center_mm);
+    s["axis"] = JsonVector(loc.scope.axis);
+    s["height_mm"] = loc.scope.height_mm;
+    s["radius_mm"] = loc.scope.radius_mm;
+    j["scope"] = s;
+  } else {
+    j["scope"] = nullptr;
+  }
+  j["time_ms"] = loc.time_ms;
+  return j;
+}
+
+namespace {
+
+cv::Point2f ToCv(const Vec2& p) { return {static_cast<float>(p.x()), static_cast<float>(p.y())}; }
+
+void DrawPolyline(cv::Mat* img, const std::vector<Vec2>& pts, const cv::Point2f& offset, const cv::Scalar& color) {
+  for (size_t i = 1; i < pts.size(); ++i)
+    cv::line(*img, ToCv(pts[i - 1]) + offset, ToCv(pts[i]) + offset, color, 1, cv::LINE_AA);
+}
+
+}  // namespace
+
+cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const cv::Mat& right_image,
+                         const StereoLocalization& loc) {
+  GV_CHECK_ARG(!left_image.empty() && !right_image.empty(), "DrawLocalization: empty image");
+  cv::Mat l = left_image, r = right_image;
+  if (l.channels() == 1) cv::cvtColor(l, l, cv::COLOR_GRAY2BGR);
+  if (r.channels() == 1) cv::cvtColor(r, r, cv::COLOR_GRAY2BGR);
+  cv::Mat canvas(std::max(l.rows, r.rows), l.cols + r.cols, CV_8UC3, cv::Scalar(0, 0, 0));
+  l.copyTo(canvas(cv::Rect(0, 0, l.cols, l.rows)));
+  r.copyTo(canvas(cv::Rect(l.cols, 0, r.cols, r.rows)));
+  const cv::Point2f off_l(0, 0), off_r(static_cast<float>(l.cols), 0);
+  const bool transferred = loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0;
+  const cv::Scalar kColors[2] = {cv::Scalar(0, 0, 255), cv::Scalar(255, 0, 0)};  // k1 red, k2 blue
+  if (transferred) {
+    const Eigen::Matrix3d f = rig.fundamental();
+    const Eigen::Matrix3d k2inv = rig.right.camera_matrix.inverse();
+    for (int k = 0; k < 2; ++k) {
+      // Epipolar line of the left key point, drawn through the right lens' distortion.
+      const Vec3 line = f * loc.left_transfer.keypoints_undistorted_px[k].homogeneous();
+      std::vector<Vec2> pts;
+      if (std::abs(line.y()) > 1e-12) {
+        for (int u = 0; u <= r.cols; u += 8) {
+          const Vec2 und(u, -(line.x() * u + line.z()) / line.y());
+          pts.push_back(rig.right.DistortNormalized((k2inv * und.homogeneous()).hnormalized()));
+        }
+      }
+      DrawPolyline(&canvas, pts, off_r, cv::Scalar(0, 255, 255));
+      cv::circle(canvas, ToCv(loc.left_transfer.keypoints_px[k]) + off_l, 6, kColors[k], 2, cv::LINE_AA);
+      cv::circle(canvas, ToCv(loc.right_transfer.keypoints_px[k]) + off_r, 6, kColors[k], 2, cv::LINE_AA);
+    }
+  }
+  if (loc.found) {
+    // The grasp cylinder: two end circles and four generators, projected into both cameras.
+    const GraspScope& s = loc.scope;
+    Vec3 e1 = s.axis.unitOrthogonal(), e2 = s.axis.cross(e1);
+    const int n = 36;
+    std::array<std::vector<Vec3>, 2> rings;
+    for (int end = 0; end < 2; ++end)
+      for (int i = 0; i <= n; ++i) {
+        const double a = 2 * kPi * i / n;
+        rings[end].push_back(s.center_mm + (end == 0 ? -0.5 : 0.5) * s.height_mm * s.axis +
+                             s.radius_mm * (std::cos(a) * e1 + std::sin(a) * e2));
+      }
+    const cv::Scalar green(0, 220, 0);
+    for (int cam = 0; cam < 2; ++cam) {
+      auto project = [&](const Vec3& p) {
+        return cam == 0 ? rig.left.Project(p) : rig.right.Project(rig.right_from_left * p);
+      };
+      const cv::Point2f off = cam == 0 ? off_l : off_r;
+      for (int end = 0; end < 2; ++end) {
+        std::vector<Vec2> pts;
+        for (const auto& p : rings[end]) pts.push_back(project(p));
+        DrawPolyline(&canvas, pts, off, green);
+      }
+      for (int i = 0; i < n; i += n / 4)
+        DrawPolyline(&canvas, {project(rings[0][i]), project(rings[1][i])}, off, green);
+      cv::drawMarker(canvas, ToCv(project(loc.grasp_point_mm)) + off, green, cv::MARKER_CROSS, 14, 2);
+    }
+  }
+  const std::string label = loc.tool + (loc.found ? ": found" : ": not found - " + loc.reason);
+  cv::putText(canvas, label, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+  cv::putText(canvas, label, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6,
+              loc.found ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
+  return canvas;
+}
+
+}  // namespace graspvision::localization

@@ -1,0 +1,165 @@
+// Stereo tool localization: grasp point, orientation and grasp scope (METHOD.md A.5-A.6, issue 5).
+//
+// Pipeline (paper A.5, with the refinements named in brackets):
+//   1. Recognize the tool in the left and in the right image (recognition/recognize.h). Found in
+//      one image only -> a negative result.
+//   2. [Re-fit the transfer model on undistorted pixels] The recognizer fits reference px ->
+//      raw (distorted) scene px. Lens distortion bends the plane's image, so the inlier scene
+//      points are undistorted (CameraModel::UndistortPixels) and the model (affine, the paper's,
+//      or homography) is re-fitted by least squares on them. The model's covariance from that fit
+//      (residual variance x (J^T J)^-1) gives the uncertainty of the transferred key points.
+//   3. Map k1, k2 into both images with the re-fitted models.
+//   4. Epipolar check: |x_r^T F x_l| as a distance to the epipolar line (px, the larger of the two
+//      images). Above max_epipolar_error_px the two recognitions do not see the same physical
+//      points (a wrong match in one image): a negative result, never a 3D point.
+//   5. Triangulate K1', K2' (linear DLT + Gauss-Newton on the reprojection error in both images,
+//      geometry/triangulation.h), left camera frame, mm (x right, y down, z forward).
+//   6. Grasp point O' = (K1' + K2') / 2. Orientation (paper A.5): the rotation q taking the
+//      reference vector K2K1 to K2'K1' (the smallest such rotation, Eigen FromTwoVectors), as
+//      Euler Z-Y-X (psi, theta, phi).
+//
+// Reference vector K2K1 (the paper computes it from a reference stereo capture it does not
+// describe): here it comes from the tool's *frontal plane*, the reference image seen by a camera
+// looking straight at it: K2K1 = ((k1 - k2) * mm_per_px, 0) with the reference image's axes
+// x right, y down, z = 0 (z into the tool, away from the viewer), mm_per_px = size_mm.x / width_px
+// of the library entry (1 when the size is unknown: only the direction is used for q). So q is
+// identity when the tool lies frontal and upright in front of the left camera.
+//
+// Beyond the paper: two key points leave the roll about K2'K1' unknown. The full 6-DoF pose
+// `cam_from_tool` has origin K2', X along K2' -> K1', Z the normal of the plane fitted to the
+// triangulated inlier matches (those seen in both images: left and right inliers whose reference
+// points coincide within common_match_radius_px), pointing away from the camera (the tool's face
+// looks at the camera), Y = Z x X. With fewer than min_plane_points common matches the plane is
+// fitted to the reference inlier points transferred into both images by the two models.
+//
+// Uncertainty (first order): the transferred key points' covariances (step 2) are propagated
+// through the triangulation Jacobians (geometry::TriangulatedPoint::point_from_pixels) to a joint
+// covariance of K1', K2', then to O' and to the direction of K2'K1'. sigma.position_mm is
+// sqrt(trace(Cov(O'))), sigma.rotation_deg the 1-sigma angle of the direction K2'K1'.
+//
+// Grasp scope (paper A.6): a cylinder centred at the grasp point, axis along K2K1, height
+// height_factor * |K2K1| (1.2), radius radius_mm (7.5 mm, the marker radius). The result carries
+// the cylinder of the *estimated* pose (what a robot would aim at); InScope() evaluates the paper's
+// accuracy criterion against an expected (ground-truth) pose: O', K1' and K2' (so the whole
+// segment K2'K1') inside the expected cylinder.
+#pragma once
+
+#include <array>
+#include <string>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "graspvision/core/camera.h"
+#include "graspvision/core/json.h"
+#include "graspvision/core/transform.h"
+#include "graspvision/geometry/affine.h"
+#include "graspvision/geometry/triangulation.h"
+#include "graspvision/recognition/recognize.h"
+#include "graspvision/recognition/tool_library.h"
+
+namespace graspvision::localization {
+
+struct GraspScopeOptions {
+  double radius_mm = 7.5;      // paper A.6: the radius of the coloured circles
+  double height_factor = 1.2;  // paper A.6: height = 1.2 |K2K1|
+  void Check() const;
+};
+
+struct LocalizationOptions {
+  recognition::RecognitionOptions recognition;
+  // Model of the key-point transfer, re-fitted on undistorted inliers. The paper uses the affine
+  // model; the homography is exact for a planar tool under perspective and measured better on
+  // rendered scenes (docs/localization.md), so it is the default.
+  geometry::Model2d transfer_model = geometry::Model2d::kHomography;
+  double max_epipolar_error_px = 2.0;
+  geometry::TriangulationOptions triangulation;
+  double common_match_radius_px = 0.5;  // reference px: a left and a right inlier are one feature
+  int min_plane_points = 8;
+  GraspScopeOptions scope;
+  void Check() const;  // InvalidArgument naming the field
+};
+
+struct GraspScope {
+  Eigen::Vector3d center_mm = Eigen::Vector3d::Zero();  // left camera frame
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();      // unit, along K2 -> K1
+  double height_mm = 0;
+  double radius_mm = 0;
+
+  bool Contains(const Eigen::Vector3d& p_mm) const;
+};
+// The paper's cylinder for the key points K1, K2 (left camera frame, mm).
+GraspScope MakeGraspScope(const Eigen::Vector3d& k1_mm, const Eigen::Vector3d& k2_mm, const GraspScopeOptions& o);
+
+// One camera's view of the tool after re-fitting the transfer on undistorted pixels.
+struct ViewTransfer {
+  Eigen::Matrix3d undistorted_from_reference = Eigen::Matrix3d::Identity();
+  double residual_sigma_px = 0;  // sqrt(SSR / (2N - dof)) of the re-fit
+  std::array<Eigen::Vector2d, 2> keypoints_undistorted_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+  std::array<Eigen::Vector2d, 2> keypoints_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};  // distorted
+  Eigen::Matrix4d keypoints_covariance_px2 = Eigen::Matrix4d::Zero();  // of (k1.x, k1.y, k2.x, k2.y), undistorted
+};
+
+struct StereoLocalization {
+  std::string tool;
+  bool found = false;
+  std::string reason;  // why not, when !found
+  recognition::Recognition left, right;
+  ViewTransfer left_transfer, right_transfer;
+  double epipolar_error_px = 0;  // larger of k1's and k2's
+
+  Eigen::Vector3d k1_mm = Eigen::Vector3d::Zero();                              // K1', left camera frame
+  Eigen::Vector3d k2_mm = Eigen::Vector3d::Zero();                              // K2'
+  Eigen::Vector3d grasp_point_mm = Eigen::Vector3d::Zero();                     // O'
+  Eigen::Vector3d reference_vector_mm = Eigen::Vector3d::UnitX();               // K2K1 in the frontal reference frame
+  Eigen::Quaterniond rotation_from_reference = Eigen::Quaterniond::Identity();  // q: K2K1 -> K2'K1'
+  Eigen::Vector3d euler_zyx_rad = Eigen::Vector3d::Zero();                      // of q
+  double reprojection_rms_px = 0;                                               // of the two triangulations
+
+  bool has_full_pose = false;  // the plane fit succeeded
+  Rigid3d cam_from_tool;       // origin K2', X along K2'K1', Z the tool plane normal (away from camera)
+  int plane_points = 0;
+  bool plane_from_common_matches = false;  // else from transferred reference points
+  double plane_rms_mm = 0;
+
+  Eigen::Matrix3d grasp_point_covariance_mm2 = Eigen::Matrix3d::Zero();
+  double sigma_position_mm = 0;   // sqrt(trace(Cov(O')))
+  double sigma_rotation_deg = 0;  // 1 sigma of the direction K2'K1'
+
+  GraspScope scope;  // around the estimate
+  double time_ms = 0;
+};
+
+// Localization from two recognitions already made (left image, right image). Bad calls
+// (mismatched tool, invalid rig) throw InvalidArgument; everything data-dependent is a result.
+StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                          const recognition::Recognition& left, const recognition::Recognition& right,
+                                          const LocalizationOptions& options);
+
+// Recognizes the tool in both images, then LocateFromRecognitions. The images must have the rig's
+// size (InvalidArgument naming the side otherwise).
+StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
+                          const cv::Mat& right_image, const LocalizationOptions& options);
+
+// The paper's accuracy criterion (A.6) against an expected pose: O', K1', K2' inside the cylinder
+// built from the expected key points. False when the localization was not found.
+bool InScope(const StereoLocalization& loc, const Eigen::Vector3d& expected_k1_mm,
+             const Eigen::Vector3d& expected_k2_mm, const GraspScopeOptions& options = {});
+
+// The reference vector K2K1 of a library entry (see the header comment), mm.
+Eigen::Vector3d ReferenceVectorMm(const recognition::ToolEntry& tool);
+
+// JSON: tool, found, reason, left, right (recognition records), k1_mm, k2_mm, grasp_point_mm,
+// euler_zyx_deg, quaternion_xyzw, cam_from_tool {R, t_mm, ...} (null without a plane), sigma
+// {position_mm, rotation_deg, grasp_point_covariance_mm2}, epipolar_error_px, reprojection_rms_px,
+// plane {points, from_common_matches, rms_mm}, scope {center_mm, axis, height_mm, radius_mm},
+// time_ms. Numbers that do not exist for a negative result are null.
+Json ToJson(const StereoLocalization& loc);
+
+// Both images side by side (left | right): key points, the epipolar lines of k1, k2 in the right
+// image, the projected grasp cylinder (green when found).
+cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const cv::Mat& right_image,
+                         const StereoLocalization& loc);
+
+}  // namespace graspvision::localization

@@ -1,0 +1,239 @@
+// Stereo localization on synthetic recognitions: exact projections of a planar tool through a
+// distorted 800x600 rig with a 120 mm baseline, Gaussian pixel noise on the matches, fixed seeds.
+// This isolates the geometry (transfer re-fit, epipolar check, triangulation, plane, sigma) from
+// the recognizer; rendered scenes with the real recognizer are in stereo_locate_sim_test.cc.
+#include <algorithm>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "graspvision/core/error.h"
+#include "graspvision/localization/stereo_locate.h"
+
+namespace graspvision::localization {
+namespace {
+
+using Vec2 = Eigen::Vector2d;
+using Vec3 = Eigen::Vector3d;
+
+StereoRig TestRig() {
+  StereoRig rig;
+  for (CameraModel* c : {&rig.left, &rig.right}) {
+    c->image_width = 800;
+    c->image_height = 600;
+    c->camera_matrix << 820, 0, 401.5, 0, 818, 297.0, 0, 0, 1;
+    c->distortion = {-0.08, 0.05, 0.0005, -0.0003, 0.0};
+  }
+  rig.right.camera_matrix(0, 2) = 396.0;
+  // Right camera 120 mm to the right of the left one, toed in by 4 degrees.
+  const Rigid3d left_from_right(Eigen::Matrix3d(Eigen::AngleAxisd(DegToRad(-4.0), Vec3::UnitY())),
+                                Vec3(120.0, 0.5, -1.0));
+  rig.right_from_left = left_from_right.inverse();
+  return rig;
+}
+
+// The wrench's reference: 270 x 52 mm at 4 px/mm, k1 / k2 near the two ends.
+recognition::ToolEntry TestTool() {
+  recognition::ToolEntry t;
+  t.name = "wrench";
+  t.reference_bgr = cv::Mat(208, 1080, CV_8UC3, cv::Scalar(0, 0, 0));
+  t.size_mm = Vec2(270, 52);
+  t.keypoints_px = {Vec2(930.0, 104.0), Vec2(150.0, 96.0)};
+  return t;
+}
+
+Vec3 PointInObject(const recognition::ToolEntry& t, const Vec2& px) {
+  const double s = t.size_mm.x() / t.reference_bgr.cols;
+  return {(px.x() + 0.5) * s - t.size_mm.x() / 2, (px.y() + 0.5) * s - t.size_mm.y() / 2, 0.0};
+}
+
+struct Case {
+  Rigid3d cam_from_object;
+  recognition::Recognition left, right;
+  Vec3 k1_mm, k2_mm;
+};
+
+// A tool pose 400-700 mm away with a viewpoint tilt up to `max_tilt_deg`, and its recognitions:
+// `n` reference points, their exact images plus N(0, sigma_px) noise.
+Case MakeCase(const StereoRig& rig, const recognition::ToolEntry& tool, std::mt19937_64* rng, double max_tilt_deg,
+              double sigma_px, int n = 300) {
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::normal_distribution<double> noise(0, sigma_px);
+  Case c;
+  const double depth = 400 + 300 * u01(*rng);
+  const double tilt = DegToRad(max_tilt_deg * u01(*rng));
+  const double tilt_axis = 2 * kPi * u01(*rng);
+  const double roll = DegToRad(-60 + 120 * u01(*rng));
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(tilt, Vec3(std::cos(tilt_axis), std::sin(tilt_axis), 0)).matrix() *
+                            Eigen::AngleAxisd(roll, Vec3::UnitZ()).matrix();
+  const Vec3 t(60 + 30 * (u01(*rng) - 0.5), 20 * (u01(*rng) - 0.5), depth);
+  c.cam_from_object = Rigid3d(r, t);
+  c.k1_mm = c.cam_from_object * PointInObject(tool, tool.keypoints_px[0]);
+  c.k2_mm = c.cam_from_object * PointInObject(tool, tool.keypoints_px[1]);
+  for (recognition::Recognition* rec : {&c.left, &c.right}) {
+    rec->tool = tool.name;
+    rec->found = true;
+  }
+  for (int i = 0; i < n; ++i) {
+    const Vec2 ref(u01(*rng) * 1079, 20 + u01(*rng) * 168);
+    const Vec3 p_left = c.cam_from_object * PointInObject(tool, ref);
+    const Vec2 l = rig.left.Project(p_left) + Vec2(noise(*rng), noise(*rng));
+    const Vec2 rr = rig.right.Project(rig.right_from_left * p_left) + Vec2(noise(*rng), noise(*rng));
+    // Left and right see mostly, not only, the same features: drop some on each side.
+    if (u01(*rng) > 0.15) {
+      c.left.reference_px.push_back(ref);
+      c.left.scene_px.push_back(l);
+      c.left.inlier_mask.push_back(1);
+    }
+    if (u01(*rng) > 0.15) {
+      c.right.reference_px.push_back(ref);
+      c.right.scene_px.push_back(rr);
+      c.right.inlier_mask.push_back(1);
+    }
+  }
+  c.left.inliers = static_cast<int>(c.left.reference_px.size());
+  c.right.inliers = static_cast<int>(c.right.reference_px.size());
+  return c;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+struct Stats {
+  std::vector<double> pos_err, dir_err_deg, rot_err_deg;
+  int covered = 0, in_scope = 0, n = 0;
+};
+
+Stats RunCases(geometry::Model2d model, double max_tilt_deg, double sigma_px, int trials, uint64_t seed) {
+  const StereoRig rig = TestRig();
+  const recognition::ToolEntry tool = TestTool();
+  LocalizationOptions o;
+  o.transfer_model = model;
+  std::mt19937_64 rng(seed);
+  Stats s;
+  for (int i = 0; i < trials; ++i) {
+    const Case c = MakeCase(rig, tool, &rng, max_tilt_deg, sigma_px);
+    const StereoLocalization loc = LocateFromRecognitions(tool, rig, c.left, c.right, o);
+    EXPECT_TRUE(loc.found) << loc.reason;
+    if (!loc.found) continue;
+    ++s.n;
+    const Vec3 truth_o = 0.5 * (c.k1_mm + c.k2_mm);
+    const double e = (loc.grasp_point_mm - truth_o).norm();
+    s.pos_err.push_back(e);
+    s.covered += e <= loc.sigma_position_mm;
+    const Vec3 d_true = (c.k1_mm - c.k2_mm).normalized(), d_est = (loc.k1_mm - loc.k2_mm).normalized();
+    s.dir_err_deg.push_back(RadToDeg(std::acos(std::min(1.0, d_true.dot(d_est)))));
+    // The tool frame of the truth: origin K2, X along K2K1 in the object plane, Z = object z.
+    EXPECT_TRUE(loc.has_full_pose);
+    const Vec3 x_obj =
+        (PointInObject(tool, tool.keypoints_px[0]) - PointInObject(tool, tool.keypoints_px[1])).normalized();
+    Eigen::Matrix3d obj_r_tool;
+    obj_r_tool.col(0) = x_obj;
+    obj_r_tool.col(2) = Vec3::UnitZ();
+    obj_r_tool.col(1) = Vec3::UnitZ().cross(x_obj);
+    const Rigid3d truth_cam_from_tool =
+        c.cam_from_object * Rigid3d(obj_r_tool, PointInObject(tool, tool.keypoints_px[1]));
+    s.rot_err_deg.push_back(RadToDeg(Rigid3d::AngularDistance(truth_cam_from_tool, loc.cam_from_tool)));
+    s.in_scope += InScope(loc, c.k1_mm, c.k2_mm);
+  }
+  return s;
+}
+
+TEST(LocateFromRecognitions, AccurateAndSigmaCalibratedOnSyntheticMatches) {
+  const Stats s = RunCases(geometry::Model2d::kHomography, 60.0, 0.5, 150, 7);
+  ASSERT_EQ(s.n, 150);
+  const double med = Median(s.pos_err), worst = *std::max_element(s.pos_err.begin(), s.pos_err.end());
+  const double coverage = static_cast<double>(s.covered) / s.n;
+  std::printf(
+      "homography: grasp point median %.3f mm worst %.3f mm, direction median %.3f deg, 6-DoF median %.3f "
+      "deg, sigma coverage %.2f\n",
+      med, worst, Median(s.dir_err_deg), Median(s.rot_err_deg), coverage);
+  EXPECT_LT(med, 0.25);
+  EXPECT_LT(worst, 1.0);
+  EXPECT_LT(Median(s.dir_err_deg), 0.15);
+  // The roll about K2'K1' rests on the plane across the tool's 52 mm width: ~0.5 deg at 0.5 px.
+  EXPECT_LT(Median(s.rot_err_deg), 1.0);
+  EXPECT_EQ(s.in_scope, s.n);
+  // sqrt(trace) of an anisotropic 3D Gaussian covers 61 % (isotropic) to 68 % (one dominant axis).
+  EXPECT_GT(coverage, 0.52);
+  EXPECT_LT(coverage, 0.80);
+}
+
+TEST(LocateFromRecognitions, HomographyTransferBeatsAffineAtObliqueViews) {
+  // Same seeds, same cases: the affine model cannot follow the perspective of a tilted plane.
+  const Stats h = RunCases(geometry::Model2d::kHomography, 60.0, 0.5, 40, 11);
+  const Stats a = RunCases(geometry::Model2d::kAffine, 60.0, 0.5, 40, 11);
+  std::printf("grasp point median: homography %.3f mm, affine %.3f mm\n", Median(h.pos_err), Median(a.pos_err));
+  EXPECT_LT(Median(h.pos_err), 0.6 * Median(a.pos_err));
+}
+
+TEST(LocateFromRecognitions, NegativeResultsNeverGiveAPoint) {
+  const StereoRig rig = TestRig();
+  const recognition::ToolEntry tool = TestTool();
+  std::mt19937_64 rng(3);
+  const Case c = MakeCase(rig, tool, &rng, 30.0, 0.3);
+  LocalizationOptions o;
+  // Found in one image only.
+  recognition::Recognition missing = c.right;
+  missing.found = false;
+  missing.reason = "5 inliers < 12";
+  StereoLocalization loc = LocateFromRecognitions(tool, rig, c.left, missing, o);
+  EXPECT_FALSE(loc.found);
+  EXPECT_NE(loc.reason.find("left image only"), std::string::npos) << loc.reason;
+  EXPECT_TRUE(ToJson(loc)["grasp_point_mm"].is_null());
+  // The right recognition locked onto something 12 px lower: violates the epipolar constraint.
+  recognition::Recognition shifted = c.right;
+  for (auto& p : shifted.scene_px) p.y() += 12.0;
+  loc = LocateFromRecognitions(tool, rig, c.left, shifted, o);
+  EXPECT_FALSE(loc.found);
+  EXPECT_NE(loc.reason.find("epipolar"), std::string::npos) << loc.reason;
+  EXPECT_GT(loc.epipolar_error_px, 10.0);
+  EXPECT_TRUE(ToJson(loc)["k1_mm"].is_null());
+  // A recognition of another tool is a bad call.
+  recognition::Recognition other = c.left;
+  other.tool = "pliers";
+  EXPECT_THROW(LocateFromRecognitions(tool, rig, other, c.right, o), InvalidArgument);
+  // Wrong image size for the rig.
+  EXPECT_THROW(Locate(tool, rig, cv::Mat(480, 640, CV_8UC3), cv::Mat(600, 800, CV_8UC3), o), InvalidArgument);
+  o.max_epipolar_error_px = -1;
+  EXPECT_THROW(LocateFromRecognitions(tool, rig, c.left, c.right, o), InvalidArgument);
+}
+
+TEST(LocateFromRecognitions, FrontalUprightToolHasIdentityOrientation) {
+  const StereoRig rig = TestRig();
+  recognition::ToolEntry tool = TestTool();
+  tool.keypoints_px = {Vec2(930.0, 104.0), Vec2(150.0, 104.0)};  // K2K1 along the reference x axis
+  std::mt19937_64 rng(5);
+  const Case c = MakeCase(rig, tool, &rng, 0.0, 0.2);  // no tilt: a rotation about the optical axis only
+  const StereoLocalization loc = LocateFromRecognitions(tool, rig, c.left, c.right, LocalizationOptions());
+  ASSERT_TRUE(loc.found) << loc.reason;
+  // Only the in-plane roll (about Z) of the synthetic pose remains: psi = that roll, theta = phi = 0.
+  const Eigen::Vector3d truth = EulerZYXFromRotation(c.cam_from_object.rotation_matrix());
+  EXPECT_NEAR(RadToDeg(loc.euler_zyx_rad(0)), RadToDeg(truth(0)), 0.1);
+  EXPECT_NEAR(RadToDeg(loc.euler_zyx_rad(1)), 0.0, 0.25);
+  EXPECT_NEAR(RadToDeg(loc.euler_zyx_rad(2)), 0.0, 0.25);
+  EXPECT_NEAR(loc.reference_vector_mm.norm(), 780.0 / 4.0, 1e-9);
+  EXPECT_NEAR((loc.k1_mm - loc.k2_mm).norm(), 195.0, 0.5);
+  // The reported cylinder is the paper's: 1.2 |K2K1| high, 7.5 mm radius.
+  EXPECT_NEAR(loc.scope.height_mm, 1.2 * 195.0, 1.0);
+  EXPECT_EQ(loc.scope.radius_mm, 7.5);
+  const Json j = ToJson(loc);
+  for (const char* key : {"tool", "found", "left", "right", "k1_mm", "k2_mm", "grasp_point_mm", "euler_zyx_deg",
+                          "cam_from_tool", "sigma", "epipolar_error_px", "scope", "time_ms"})
+    EXPECT_TRUE(j.contains(key)) << key;
+}
+
+TEST(GraspScope, Contains) {
+  const GraspScope s = MakeGraspScope(Vec3(100, 0, 500), Vec3(0, 0, 500), GraspScopeOptions());
+  EXPECT_NEAR(s.height_mm, 120.0, 1e-12);
+  EXPECT_TRUE(s.Contains(Vec3(50, 0, 500)));
+  EXPECT_TRUE(s.Contains(Vec3(109.9, 7.4, 500)));
+  EXPECT_FALSE(s.Contains(Vec3(110.1, 0, 500)));
+  EXPECT_FALSE(s.Contains(Vec3(50, 0, 507.6)));
+  EXPECT_THROW(MakeGraspScope(Vec3(1, 1, 1), Vec3(1, 1, 1), GraspScopeOptions()), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace graspvision::localization

@@ -1,0 +1,296 @@
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+
+#include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+extern "C" {
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+}
+
+#include "graspvision/core/camera.h"
+#include "graspvision/core/error.h"
+#include "graspvision/core/io.h"
+#include "graspvision/geometry/homography.h"
+#include "graspvision/sim/illumination.h"
+#include "graspvision/sim/scene.h"
+#include "graspvision/sim/tools.h"
+
+namespace graspvision::sim {
+namespace {
+
+CameraModel MonoCamera() { return LoadCameraModel(DataDir() + "/cameras/mono_640x480.yaml"); }
+StereoRig Rig() { return LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml"); }
+
+Rigid3d Pose(double psi_deg, double theta_deg, double phi_deg, double x, double y, double z) {
+  return Rigid3d::FromEulerZYX(Eigen::Vector3d(DegToRad(psi_deg), DegToRad(theta_deg), DegToRad(phi_deg)),
+                               Eigen::Vector3d(x, y, z));
+}
+
+// A black card with a grid of small Gaussian dots (sigma 2.5 texels = 0.25 mm at 0.1 mm/texel).
+std::shared_ptr<PlanarObject> DotCard(int nx, int ny, double pitch_mm) {
+  auto obj = std::make_shared<PlanarObject>();
+  obj->name = "dots";
+  const double mm_per_px = 0.1;
+  const int w = static_cast<int>(std::lround(nx * pitch_mm / mm_per_px));
+  const int h = static_cast<int>(std::lround(ny * pitch_mm / mm_per_px));
+  obj->width_mm = w * mm_per_px;
+  obj->height_mm = h * mm_per_px;
+  cv::Mat f = cv::Mat::zeros(h, w, CV_32F);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const Eigen::Vector2d c((i + 0.5) * pitch_mm / mm_per_px - 0.5, (j + 0.5) * pitch_mm / mm_per_px - 0.5);
+      obj->keypoints_px.push_back(c);
+      const int r = 15;
+      for (int y = static_cast<int>(c.y()) - r; y <= static_cast<int>(c.y()) + r; ++y)
+        for (int x = static_cast<int>(c.x()) - r; x <= static_cast<int>(c.x()) + r; ++x) {
+          const double d2 = (x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y());
+          f.at<float>(y, x) += static_cast<float>(std::exp(-d2 / (2 * 2.5 * 2.5)));
+        }
+    }
+  cv::Mat g;
+  f.convertTo(g, CV_8U, 255.0);
+  cv::cvtColor(g, obj->texture_bgr, cv::COLOR_GRAY2BGR);
+  return obj;
+}
+
+// Intensity centroid of the image in a window around `guess` (gray, background subtracted).
+Eigen::Vector2d Centroid(const cv::Mat& gray, const Eigen::Vector2d& guess, int half) {
+  double sw = 0, sx = 0, sy = 0;
+  const int cx = static_cast<int>(std::lround(guess.x())), cy = static_cast<int>(std::lround(guess.y()));
+  for (int y = cy - half; y <= cy + half; ++y)
+    for (int x = cx - half; x <= cx + half; ++x) {
+      const double v = gray.at<float>(y, x);
+      sw += v;
+      sx += v * x;
+      sy += v * y;
+    }
+  return {sx / sw, sy / sw};
+}
+
+Scene OneObjectScene(std::shared_ptr<PlanarObject> obj, const Rigid3d& cam_from_object) {
+  Scene scene;
+  scene.objects.push_back({obj, cam_from_object});
+  scene.background_bgr = cv::Mat(16, 16, CV_8UC3, cv::Scalar(0, 0, 0));
+  return scene;
+}
+
+TEST(Render, DotsLandWhereTheCameraModelProjectsThem) {
+  const CameraModel cam = MonoCamera();
+  ASSERT_TRUE(cam.has_distortion());
+  auto card = DotCard(9, 7, 30.0);
+  // Tilted 25 / 15 degrees, filling the image so the outer dots sit in the distorted corners.
+  const Scene scene = OneObjectScene(card, Pose(10, 25, -15, 5, -4, 330));
+  const Frame frame = RenderMono(scene, cam);
+  cv::Mat gray;
+  cv::cvtColor(frame.image_bgr, gray, cv::COLOR_BGR2GRAY);
+  gray.convertTo(gray, CV_32F);
+  // sRGB encoding is not linear: undo it so the centroid weights are the rendered linear light.
+  cv::pow(gray / 255.0, 2.2, gray);
+  int checked = 0;
+  double worst = 0;
+  for (size_t i = 0; i < card->keypoints_px.size(); ++i) {
+    const Eigen::Vector3d p_in_cam = scene.objects[0].cam_from_object * card->PointInObject(card->keypoints_px[i]);
+    const Eigen::Vector2d expected = cam.Project(p_in_cam);
+    EXPECT_LT((frame.truth[0].keypoints_px[i] - expected).norm(), 1e-9);
+    if (expected.x() < 12 || expected.y() < 12 || expected.x() > cam.image_width - 13 ||
+        expected.y() > cam.image_height - 13)
+      continue;
+    const Eigen::Vector2d found = Centroid(gray, expected, 6);
+    worst = std::max(worst, (found - expected).norm());
+    ++checked;
+  }
+  EXPECT_GE(checked, 40);
+  EXPECT_LT(worst, 0.05) << "worst rendered-dot error over " << checked << " dots";
+}
+
+TEST(Render, HomographyAndProjectionAgreeWithDistortionRemoved) {
+  const CameraModel cam = MonoCamera();
+  auto wrench = MakeWrench();
+  const Rigid3d pose = Pose(30, -20, 35, 10, 20, 450);
+  const Frame frame = RenderMono(OneObjectScene(wrench, pose), cam);
+  const ObjectTruth& t = frame.truth[0];
+  for (const Eigen::Vector2d& uv : {Eigen::Vector2d(0, 0), Eigen::Vector2d(500, 100), Eigen::Vector2d(1079, 207)}) {
+    const Eigen::Vector2d distorted = ProjectTexturePoint(cam, pose, *wrench, uv);
+    const Eigen::Vector2d undistorted = cam.UndistortPixels({distorted})[0];
+    EXPECT_LT((ApplyHomography(t.image_from_reference, uv) - undistorted).norm(), 1e-6);
+  }
+  // The affine is the least-squares fit: its residual over the mask is small but not zero for a
+  // tilted tool, and smaller than that of the affine through three points.
+  const Eigen::Vector2d c(540, 104);
+  const Eigen::Vector2d a_c = t.affine * c.homogeneous();
+  EXPECT_LT((a_c - ApplyHomography(t.image_from_reference, c)).norm(), 2.0);
+}
+
+TEST(Render, StereoKeyPointsTriangulateToTheTruth) {
+  const StereoRig rig = Rig();
+  auto wrench = MakeWrench();
+  Scene scene;
+  const Rigid3d pose = Pose(20, 15, -10, -20, 10, 500);
+  scene.objects.push_back({wrench, pose});
+  const StereoFrame frame = RenderStereo(scene, rig);
+  ASSERT_EQ(frame.left.truth.size(), 1u);
+  const auto& kl = frame.left.truth[0].keypoints_px;
+  const auto& kr = frame.right.truth[0].keypoints_px;
+  ASSERT_EQ(kl.size(), 2u);
+  EXPECT_TRUE(frame.left.truth[0].keypoints_visible[0] && frame.right.truth[0].keypoints_visible[1]);
+  const std::vector<Eigen::Vector2d> ul = rig.left.UndistortPixels(kl), ur = rig.right.UndistortPixels(kr);
+  cv::Mat pl, pr;
+  const Eigen::Matrix<double, 3, 4> ml = rig.left_projection(), mr = rig.right_projection();
+  cv::Mat cl(3, 4, CV_64F), cr(3, 4, CV_64F);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) cl.at<double>(r, c) = ml(r, c), cr.at<double>(r, c) = mr(r, c);
+  cv::Mat xl(2, 2, CV_64F), xr(2, 2, CV_64F), x4;
+  for (int i = 0; i < 2; ++i) {
+    xl.at<double>(0, i) = ul[i].x(), xl.at<double>(1, i) = ul[i].y();
+    xr.at<double>(0, i) = ur[i].x(), xr.at<double>(1, i) = ur[i].y();
+  }
+  cv::triangulatePoints(cl, cr, xl, xr, x4);
+  for (int i = 0; i < 2; ++i) {
+    const Eigen::Vector3d p(x4.at<double>(0, i) / x4.at<double>(3, i), x4.at<double>(1, i) / x4.at<double>(3, i),
+                            x4.at<double>(2, i) / x4.at<double>(3, i));
+    const Eigen::Vector3d truth = pose * wrench->PointInObject(wrench->keypoints_px[i]);
+    EXPECT_LT((p - truth).norm(), 0.01) << "key point " << i;
+  }
+  // The right truth pose is the left one moved by the rig.
+  EXPECT_LT(
+      (frame.right.truth[0].cam_from_object.translation_mm() - (rig.right_from_left * pose).translation_mm()).norm(),
+      1e-9);
+}
+
+TEST(Render, SameSeedSameBytesOtherSeedOtherBytes) {
+  const CameraModel cam = MonoCamera();
+  Scene scene;
+  scene.objects.push_back({MakePliers(), Pose(5, 10, 5, 0, 0, 450)});
+  scene.conditions.illumination_level = 5;
+  scene.conditions.noise_sigma = 2;
+  scene.conditions.occluders.push_back({OccluderKind::kCoil, 0.25, 0, 15});
+  const Frame a = RenderMono(scene, cam);
+  const Frame b = RenderMono(scene, cam);
+  ASSERT_EQ(a.image_bgr.size(), b.image_bgr.size());
+  EXPECT_EQ(cv::norm(a.image_bgr, b.image_bgr, cv::NORM_INF), 0.0);
+  EXPECT_EQ(ToJson(a).dump(), ToJson(b).dump());
+  scene.conditions.seed = 2;
+  const Frame c = RenderMono(scene, cam);
+  EXPECT_GT(cv::norm(a.image_bgr, c.image_bgr, cv::NORM_L1) / a.image_bgr.total(), 1.0);
+}
+
+TEST(Render, OcclusionFractionMatchesRenderedPixels) {
+  const CameraModel cam = MonoCamera();
+  // A pure green target on black: the target's pixels are those that stay green.
+  auto target = std::make_shared<PlanarObject>();
+  target->name = "green";
+  target->texture_bgr = cv::Mat(300, 400, CV_8UC3, cv::Scalar(0, 255, 0));
+  target->width_mm = 120;
+  target->height_mm = 90;
+  for (OccluderKind kind :
+       {OccluderKind::kBar, OccluderKind::kDisk, OccluderKind::kPolygon, OccluderKind::kCoil, OccluderKind::kObject}) {
+    Scene scene = OneObjectScene(target, Pose(0, 20, 10, 0, 0, 400));
+    scene.conditions.occluders.push_back({kind, 0.3, 0, 20});
+    const Frame frame = RenderMono(scene, cam);
+    const ObjectTruth& t = frame.truth[0];
+    cv::Mat green;
+    cv::inRange(frame.image_bgr, cv::Scalar(0, 250, 0), cv::Scalar(40, 255, 40), green);
+    const double rendered_fraction = static_cast<double>(cv::countNonZero(green)) / t.area_px;
+    EXPECT_NEAR(t.visible_fraction, rendered_fraction, 0.02) << OccluderKindName(kind);
+    EXPECT_NEAR(1.0 - t.visible_fraction, 0.3, 0.02) << OccluderKindName(kind);
+  }
+}
+
+TEST(Tools, MarkersAreWhereTheKeyPointsSay) {
+  for (auto tool : {MakeWrench(), MakePliers()}) {
+    ASSERT_EQ(tool->keypoints_px.size(), 2u);
+    EXPECT_NEAR(tool->mm_per_px(), 0.25, 1e-12);
+    cv::Mat hsv;
+    cv::cvtColor(tool->texture_bgr, hsv, cv::COLOR_BGR2HSV);
+    cv::Mat red, blue;
+    cv::inRange(hsv, cv::Scalar(0, 150, 100), cv::Scalar(8, 255, 255), red);
+    cv::inRange(hsv, cv::Scalar(95, 150, 100), cv::Scalar(115, 255, 255), blue);
+    for (const auto& [mask, k] : {std::pair{red, tool->keypoints_px[0]}, std::pair{blue, tool->keypoints_px[1]}}) {
+      const cv::Moments m = cv::moments(mask, true);
+      ASSERT_GT(m.m00, 0) << tool->name;
+      const Eigen::Vector2d c(m.m10 / m.m00, m.m01 / m.m00);
+      EXPECT_LT((c - k).norm(), 0.3) << tool->name;
+      // Area of a 7.5 mm radius disc at 4 px/mm, within the edge quantisation.
+      EXPECT_NEAR(m.m00, kPi * 30 * 30, 0.05 * kPi * 30 * 30) << tool->name;
+    }
+  }
+}
+
+TEST(Tools, DeterministicBytes) {
+  EXPECT_EQ(cv::norm(MakeWrench()->texture_bgr, MakeWrench()->texture_bgr, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(MakePliers()->mask, MakePliers()->mask, cv::NORM_INF), 0.0);
+}
+
+TEST(Tools, TagCornersMatchTheDetector) {
+  auto tag = MakeTagTarget("tag36h11", 3, 25.0);
+  ASSERT_TRUE(tag->tag.has_value());
+  EXPECT_NEAR(tag->tag->corners_px[1].x() - tag->tag->corners_px[0].x(), 25.0 / tag->mm_per_px(), 1e-9);
+  const CameraModel cam = MonoCamera();
+  const Rigid3d pose = Pose(12, 20, -15, 5, 3, 200);
+  const Frame frame = RenderMono(OneObjectScene(tag, pose), cam);
+  cv::Mat gray;
+  cv::cvtColor(frame.image_bgr, gray, cv::COLOR_BGR2GRAY);
+  apriltag_family_t* fam = tag36h11_create();
+  apriltag_detector_t* det = apriltag_detector_create();
+  apriltag_detector_add_family(det, fam);
+  det->quad_decimate = 1.0;
+  image_u8_t im{gray.cols, gray.rows, static_cast<int32_t>(gray.step), gray.data};
+  zarray_t* dets = apriltag_detector_detect(det, &im);
+  ASSERT_EQ(zarray_size(dets), 1);
+  apriltag_detection_t* d = nullptr;
+  zarray_get(dets, 0, &d);
+  EXPECT_EQ(d->id, 3);
+  for (int i = 0; i < 4; ++i) {
+    // libapriltag puts pixel centres at +0.5; its edge fit sees the distorted (slightly curved)
+    // edges, so ~0.3 px agreement is what the detector gives.
+    const Eigen::Vector2d p(d->p[i][0] - 0.5, d->p[i][1] - 0.5);
+    EXPECT_LT((p - frame.truth[0].keypoints_px[i]).norm(), 0.5) << "corner " << i;
+  }
+  apriltag_detections_destroy(dets);
+  apriltag_detector_destroy(det);
+  tag36h11_destroy(fam);
+}
+
+TEST(Illumination, LevelsFollowThePaper) {
+  EXPECT_DOUBLE_EQ(GetIlluminationLevel(1).lux, 58.98);
+  EXPECT_DOUBLE_EQ(GetIlluminationLevel(6).lux, 410.87);
+  EXPECT_FALSE(GetIlluminationLevel(3).sunlight);
+  EXPECT_TRUE(GetIlluminationLevel(4).sunlight);
+  EXPECT_EQ(GetIlluminationLevel(5).lamp, 2);
+  EXPECT_THROW(GetIlluminationLevel(7), InvalidArgument);
+  // Brighter levels give brighter images.
+  const CameraModel cam = MonoCamera();
+  Scene scene;
+  scene.objects.push_back({MakeWrench(), Pose(0, 10, 0, 0, 0, 400)});
+  double last = 0;
+  for (int level = 1; level <= 6; ++level) {
+    scene.conditions.illumination_level = level;
+    const double mean = cv::mean(RenderMono(scene, cam).image_bgr)[1];
+    EXPECT_GT(mean, last) << "level " << level;
+    last = mean;
+  }
+}
+
+TEST(Render, WritesDemoImages) {
+  // Not an assertion of realism: writes the images a person looks at (GV_TEST_TMP/sim_*.png).
+  std::filesystem::create_directories(GV_TEST_TMP);
+  const StereoRig rig = Rig();
+  Scene scene;
+  scene.objects.push_back({MakeWrench(), Pose(15, 20, -10, -10, 5, 500)});
+  scene.objects.push_back({MakePliers(), Pose(-30, 10, 0, 40, 90, 520)});
+  scene.conditions.illumination_level = 5;
+  scene.conditions.noise_sigma = 1.5;
+  scene.conditions.occluders.push_back({OccluderKind::kBar, 0.15, 0, 15});
+  const StereoFrame f = RenderStereo(scene, rig);
+  WriteImage(std::string(GV_TEST_TMP) + "/sim_left.png", f.left.image_bgr);
+  WriteImage(std::string(GV_TEST_TMP) + "/sim_right.png", f.right.image_bgr);
+  EXPECT_NEAR(1 - f.left.truth[0].visible_fraction, 0.15, 0.02);
+}
+
+}  // namespace
+}  // namespace graspvision::sim

@@ -81,7 +81,15 @@ gv_add_layer(fiducial DEPS gv_geometry PkgConfig::APRILTAG)
 add_library(gv_orocos_kdl INTERFACE)
 target_link_libraries(gv_orocos_kdl INTERFACE ${orocos_kdl_LIBRARIES})
 target_include_directories(gv_orocos_kdl INTERFACE ${orocos_kdl_INCLUDE_DIRS})
-gv_add_layer(kinematics DEPS gv_core gv_orocos_kdl)
+# URDF arms: urdfdom parses, kdl_parser builds the KDL tree. Debian's kdl_parser CMake config needs
+# ament (ROS 2 build tooling), so the library and header are found directly.
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
+find_library(GV_KDL_PARSER_LIBRARY kdl_parser REQUIRED)
+find_path(GV_KDL_PARSER_INCLUDE_DIR kdl_parser/kdl_parser.hpp REQUIRED)
+add_library(gv_kdl_parser INTERFACE)
+target_link_libraries(gv_kdl_parser INTERFACE ${GV_KDL_PARSER_LIBRARY} PkgConfig::URDFDOM gv_orocos_kdl)
+target_include_directories(gv_kdl_parser INTERFACE ${GV_KDL_PARSER_INCLUDE_DIR})
+gv_add_layer(kinematics DEPS gv_core gv_orocos_kdl gv_kdl_parser)
 gv_add_layer(pipeline DEPS gv_localization gv_fiducial gv_kinematics gv_calib)
 gv_add_layer(experiments DEPS gv_pipeline gv_sim)
 

@@ -58,8 +58,8 @@ Lighting MakeLighting(int level, uint64_t seed, const Rigid3d& cam_from_target) 
   const Eigen::Vector3d warm(0.80, 0.95, 1.12);  // BGR of a halogen/incandescent lamp
   out.lamp_bgr = lv.lamp_lux * warm;
   out.ambient_bgr = 0.25 * lv.lamp_lux * Eigen::Vector3d(0.95, 1.0, 1.03);
-  out.lamp_shininess = 60;
-  out.lamp_specular = 2.5 * lv.lamp_lux;
+  out.lamp_shininess = 200;
+  out.lamp_specular = 1.2 * lv.lamp_lux;
 
   if (lv.sunlight) {
     // Sun: the mirror direction of another point, tilted by a few degrees, so its sharp, saturated

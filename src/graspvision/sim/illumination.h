@@ -16,7 +16,7 @@
 //          window() is a soft-edged pattern of window panes (bright patches with soft shadows of
 //          the frame);
 //   ambient: 25 % of the lamp's lux, uniform (room reflections);
-//   exposure: a fixed camera exposure, linear gain 1 / 250 lux (no auto-exposure: the paper's
+//   exposure: a fixed camera exposure, linear gain 1 / 300 lux (no auto-exposure: the paper's
 //          dim images are dark, the sunlit ones partly saturate);
 //   specular (Blinn-Phong) on metal (PlanarObject::specular): ks * (n.h)^shininess per source;
 //          the lamp is placed so that its mirror reflection falls on the target (the
@@ -51,7 +51,7 @@ IlluminationLevel GetIlluminationLevel(int level);
 
 struct Lighting {
   bool enabled = false;                                   // false: identity (level 0)
-  double exposure = 1.0 / 250.0;                          // linear gain per lux
+  double exposure = 1.0 / 300.0;                          // linear gain per lux
   Eigen::Vector3d ambient_bgr = Eigen::Vector3d::Zero();  // lux per channel
   Eigen::Vector3d lamp_position_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d lamp_bgr = Eigen::Vector3d::Zero();  // lux per channel at the reference point

@@ -58,16 +58,18 @@ PlanarObject MakeOccluderObject(OccluderKind kind, double length_mm, uint64_t se
       return o;
     }
     case OccluderKind::kDisk: {
-      // A roll of tape: coloured outer band, cardboard core, hole.
-      const int n = 400;
-      PlanarObject o = Blank("tape", n, n, 0.5 * length_mm);
+      // A roll of tape: coloured outer band, cardboard core, hole. The texture centre (the anchor
+      // placed over the target) lies on the band, not in the hole.
+      const int w = 708, h = 400;
+      const double cx = 200, cy = 199.5;
+      PlanarObject o = Blank("tape", w, h, 0.5 * length_mm * w / 396.0);
       const cv::Scalar col = rng.uniform(0, 2) ? cv::Scalar(40, 40, 40) : cv::Scalar(190, 150, 30);
-      cv::circle(o.mask, Sub(199.5, 199.5), 198 * 16, cv::Scalar(255), cv::FILLED, cv::LINE_AA, 4);
-      cv::circle(o.mask, Sub(199.5, 199.5), 110 * 16, cv::Scalar(0), cv::FILLED, cv::LINE_AA, 4);
-      cv::circle(o.texture_bgr, Sub(199.5, 199.5), 198 * 16, col, cv::FILLED, cv::LINE_AA, 4);
-      cv::circle(o.texture_bgr, Sub(199.5, 199.5), 135 * 16, cv::Scalar(110, 150, 185), cv::FILLED, cv::LINE_AA, 4);
+      cv::circle(o.mask, Sub(cx, cy), 198 * 16, cv::Scalar(255), cv::FILLED, cv::LINE_AA, 4);
+      cv::circle(o.mask, Sub(cx, cy), 110 * 16, cv::Scalar(0), cv::FILLED, cv::LINE_AA, 4);
+      cv::circle(o.texture_bgr, Sub(cx, cy), 198 * 16, col, cv::FILLED, cv::LINE_AA, 4);
+      cv::circle(o.texture_bgr, Sub(cx, cy), 135 * 16, cv::Scalar(110, 150, 185), cv::FILLED, cv::LINE_AA, 4);
       for (int r = 140; r < 198; r += 6)
-        cv::circle(o.texture_bgr, Sub(199.5, 199.5), r * 16, col + cv::Scalar::all(18), 1, cv::LINE_AA, 4);
+        cv::circle(o.texture_bgr, Sub(cx, cy), r * 16, col + cv::Scalar::all(18), 1, cv::LINE_AA, 4);
       o.specular.setTo(60, o.mask);
       return o;
     }
@@ -98,18 +100,20 @@ PlanarObject MakeOccluderObject(OccluderKind kind, double length_mm, uint64_t se
       return o;
     }
     case OccluderKind::kCoil: {
-      // A coil of copper wire: a thick ring of windings.
-      const int n = 480;
-      PlanarObject o = Blank("coil", n, n, 0.55 * length_mm);
-      cv::Mat ring = cv::Mat::zeros(n, n, CV_8UC1);
-      cv::circle(ring, Sub(239.5, 239.5), 236 * 16, cv::Scalar(255), cv::FILLED, cv::LINE_AA, 4);
-      cv::circle(ring, Sub(239.5, 239.5), 150 * 16, cv::Scalar(0), cv::FILLED, cv::LINE_AA, 4);
-      ShadeMetal(&o, ring, cv::Scalar(70, 125, 205), 40.0 * 0.55 * length_mm / n, 3.0, 0.0, 0.9, seed + 3);
+      // A coil of copper wire: a thick ring of windings; the texture centre lies on the windings.
+      const int w = 866, h = 480;
+      const double cx = 240, cy = 239.5;
+      const double mm_per_px = 0.55 * length_mm / 472.0;
+      PlanarObject o = Blank("coil", w, h, w * mm_per_px);
+      cv::Mat ring = cv::Mat::zeros(h, w, CV_8UC1);
+      cv::circle(ring, Sub(cx, cy), 236 * 16, cv::Scalar(255), cv::FILLED, cv::LINE_AA, 4);
+      cv::circle(ring, Sub(cx, cy), 150 * 16, cv::Scalar(0), cv::FILLED, cv::LINE_AA, 4);
+      ShadeMetal(&o, ring, cv::Scalar(70, 125, 205), 40.0 * mm_per_px, 3.0, 0.0, 0.9, seed + 3);
       // Windings: thin dark lines across the band, slightly irregular.
       for (int i = 0; i < 140; ++i) {
         const double a = 2 * kPi * i / 140 + rng.gaussian(0.004);
-        cv::line(o.texture_bgr, Sub(239.5 + 152 * std::cos(a), 239.5 + 152 * std::sin(a)),
-                 Sub(239.5 + 234 * std::cos(a + 0.05), 239.5 + 234 * std::sin(a + 0.05)), cv::Scalar(35, 60, 110), 1,
+        cv::line(o.texture_bgr, Sub(cx + 152 * std::cos(a), cy + 152 * std::sin(a)),
+                 Sub(cx + 234 * std::cos(a + 0.05), cy + 234 * std::sin(a + 0.05)), cv::Scalar(35, 60, 110), 1,
                  cv::LINE_AA, 4);
       }
       return o;

@@ -499,30 +499,44 @@ std::vector<PlacedOccluder> PlaceOccluders(const Scene& scene, const std::vector
     const Placed& target = objects[occ.target_index];
     const PlanarObject& tobj = *target.object;
     cv::RNG rng(Mix(scene.conditions.seed, 100 + k));
-    // Anchor: a random texel of the target's mask (uniform over its area).
+    // Anchor: a random texel of the target's mask (uniform over its area). The occluder, at a
+    // realistic size, slides in from outside the target towards the anchor along a random
+    // direction; the slide fraction is bisected to the wanted coverage. Only when even a centred
+    // occluder covers too little is it enlarged (x1.4 per step, at most ~5x).
     const std::vector<Eigen::Vector2d> samples = MaskSamples(tobj);
     const Eigen::Vector2d anchor = samples[rng.uniform(0, static_cast<int>(samples.size()))];
-    const double angle = rng.uniform(0.0, 2 * kPi);
+    double angle = rng.uniform(0.0, 2 * kPi);
+    if (occ.kind == OccluderKind::kBar) {
+      // An awl lies roughly along a long tool, as one dropped over it would.
+      angle = (tobj.width_mm >= tobj.height_mm ? 0.0 : kPi / 2) + DegToRad(rng.uniform(-35.0, 35.0)) +
+              (rng.uniform(0, 2) ? kPi : 0.0);
+    }
+    const double slide_angle = rng.uniform(0.0, 2 * kPi);
+    const Eigen::Vector3d slide_dir(std::cos(slide_angle), std::sin(slide_angle), 0);
     const double length = std::max(tobj.width_mm, tobj.height_mm);
     auto base = std::make_shared<PlanarObject>(
         MakeOccluderObject(occ.kind, length, Mix(scene.conditions.seed, 200 + k), tobj.name));
-    // target_from_occluder: rotation about the target's z, at the anchor, lifted towards the viewer.
     const Eigen::Vector3d pa = tobj.PointInObject(anchor) - Eigen::Vector3d(0, 0, occ.lift_mm);
-    const Rigid3d target_from_occ(Eigen::Matrix3d(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ())), pa);
+    const Eigen::Matrix3d rot(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()));
     PlacedOccluder po;
     po.kind = occ.kind;
-    po.placed.cam_from_object = target.cam_from_object * target_from_occ;
     po.placed.label = 255;
     // Pixels of the target visible now (earlier occluders included).
-    cv::Mat target_px = labels == target.label;
+    const cv::Mat target_px = labels == target.label;
     const int n_target = cv::countNonZero(target_px);
-    auto coverage = [&](double s, Layer* layer_out) {
+    auto place = [&](double slide, double s) {
       auto obj = std::make_shared<PlanarObject>(*base);
       obj->width_mm = base->width_mm * s;
       obj->height_mm = base->height_mm * s;
+      const double reach =
+          0.5 * std::hypot(tobj.width_mm, tobj.height_mm) + 0.5 * std::hypot(obj->width_mm, obj->height_mm);
       Placed pl = po.placed;
       pl.object = obj;
       pl.prepared = Prepare(*obj);
+      pl.cam_from_object = target.cam_from_object * Rigid3d(rot, pa + (1 - slide) * reach * slide_dir);
+      return pl;
+    };
+    auto coverage = [&](const Placed& pl, Layer* layer_out) {
       Layer layer = RenderLayer(pl, cam, rays, nullptr, true);
       double frac = 0;
       if (!layer.roi.empty() && n_target > 0) {
@@ -534,23 +548,19 @@ std::vector<PlacedOccluder> PlaceOccluders(const Scene& scene, const std::vector
       if (layer_out) *layer_out = layer;
       return frac;
     };
-    double lo = 0.0, hi = 1.0;
-    while (coverage(hi, nullptr) < occ.target_fraction && hi < 64) hi *= 2;
-    double s = hi;
-    for (int it = 0; it < 22 && occ.target_fraction > 0; ++it) {
-      s = 0.5 * (lo + hi);
-      const double f = coverage(s, nullptr);
+    double s = 1.0;
+    for (int grow = 0; grow < 5 && coverage(place(1.0, s), nullptr) < occ.target_fraction; ++grow) s *= 1.4;
+    double lo = 0.0, hi = 1.0, slide = 1.0;
+    for (int it = 0; it < 30 && occ.target_fraction > 0; ++it) {
+      slide = 0.5 * (lo + hi);
+      const double f = coverage(place(slide, s), nullptr);
       if (std::abs(f - occ.target_fraction) < 0.002) break;
-      (f < occ.target_fraction ? lo : hi) = s;
+      (f < occ.target_fraction ? lo : hi) = slide;
     }
-    if (occ.target_fraction <= 0) s = 1e-3;
-    auto obj = std::make_shared<PlanarObject>(*base);
-    obj->width_mm = base->width_mm * s;
-    obj->height_mm = base->height_mm * s;
-    po.placed.object = obj;
-    po.placed.prepared = Prepare(*obj);
+    if (occ.target_fraction <= 0) slide = 0;
+    po.placed = place(slide, s);
     Layer layer;
-    po.achieved_fraction = coverage(s, &layer);
+    po.achieved_fraction = coverage(po.placed, &layer);
     if (!layer.roi.empty()) {
       cv::Mat m;
       cv::compare(layer.alpha, 0.5, m, cv::CMP_GE);

@@ -31,7 +31,8 @@ Rigid3d Pose(double psi_deg, double theta_deg, double phi_deg, double x, double 
                                Eigen::Vector3d(x, y, z));
 }
 
-// A black card with a grid of small Gaussian dots (sigma 2.5 texels = 0.25 mm at 0.1 mm/texel).
+// A black card with a grid of Gaussian dots (sigma 8 texels = 0.8 mm at 0.1 mm/texel, ~1.4 px in
+// the image: a point-sampled blob narrower than ~1 px has an aliasing bias in its centroid).
 std::shared_ptr<PlanarObject> DotCard(int nx, int ny, double pitch_mm) {
   auto obj = std::make_shared<PlanarObject>();
   obj->name = "dots";
@@ -45,11 +46,11 @@ std::shared_ptr<PlanarObject> DotCard(int nx, int ny, double pitch_mm) {
     for (int i = 0; i < nx; ++i) {
       const Eigen::Vector2d c((i + 0.5) * pitch_mm / mm_per_px - 0.5, (j + 0.5) * pitch_mm / mm_per_px - 0.5);
       obj->keypoints_px.push_back(c);
-      const int r = 15;
+      const int r = 40;
       for (int y = static_cast<int>(c.y()) - r; y <= static_cast<int>(c.y()) + r; ++y)
         for (int x = static_cast<int>(c.x()) - r; x <= static_cast<int>(c.x()) + r; ++x) {
           const double d2 = (x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y());
-          f.at<float>(y, x) += static_cast<float>(std::exp(-d2 / (2 * 2.5 * 2.5)));
+          f.at<float>(y, x) += static_cast<float>(std::exp(-d2 / (2 * 8.0 * 8.0)));
         }
     }
   cv::Mat g;
@@ -100,11 +101,12 @@ TEST(Render, DotsLandWhereTheCameraModelProjectsThem) {
     if (expected.x() < 12 || expected.y() < 12 || expected.x() > cam.image_width - 13 ||
         expected.y() > cam.image_height - 13)
       continue;
-    const Eigen::Vector2d found = Centroid(gray, expected, 6);
+    const Eigen::Vector2d found = Centroid(gray, expected, 7);
     worst = std::max(worst, (found - expected).norm());
     ++checked;
   }
   EXPECT_GE(checked, 40);
+  RecordProperty("worst_dot_error_px", std::to_string(worst));
   EXPECT_LT(worst, 0.05) << "worst rendered-dot error over " << checked << " dots";
 }
 
@@ -119,11 +121,24 @@ TEST(Render, HomographyAndProjectionAgreeWithDistortionRemoved) {
     const Eigen::Vector2d undistorted = cam.UndistortPixels({distorted})[0];
     EXPECT_LT((ApplyHomography(t.image_from_reference, uv) - undistorted).norm(), 1e-6);
   }
-  // The affine is the least-squares fit: its residual over the mask is small but not zero for a
-  // tilted tool, and smaller than that of the affine through three points.
-  const Eigen::Vector2d c(540, 104);
-  const Eigen::Vector2d a_c = t.affine * c.homogeneous();
-  EXPECT_LT((a_c - ApplyHomography(t.image_from_reference, c)).norm(), 2.0);
+  // The affine is the least-squares fit over the mask: any perturbation of it increases the sum
+  // of squared residuals against the exact homography.
+  std::vector<Eigen::Vector2d> pts;
+  for (int y = 0; y < wrench->mask.rows; y += 4)
+    for (int x = 0; x < wrench->mask.cols; x += 4)
+      if (wrench->mask.at<uint8_t>(y, x) >= 128) pts.emplace_back(x, y);
+  auto sse = [&](const Eigen::Matrix<double, 2, 3>& a) {
+    double e = 0;
+    for (const auto& p : pts) e += (a * p.homogeneous() - ApplyHomography(t.image_from_reference, p)).squaredNorm();
+    return e;
+  };
+  const double best = sse(t.affine);
+  for (int i = 0; i < 6; ++i) {
+    Eigen::Matrix<double, 2, 3> a = t.affine;
+    a(i % 2, i / 2) += (i / 2 == 2 ? 0.5 : 2e-3);
+    EXPECT_GT(sse(a), best) << "entry " << i;
+  }
+  EXPECT_GT(best, 0.0);  // perspective: an affine is not exact
 }
 
 TEST(Render, StereoKeyPointsTriangulateToTheTruth) {
@@ -193,9 +208,16 @@ TEST(Render, OcclusionFractionMatchesRenderedPixels) {
     scene.conditions.occluders.push_back({kind, 0.3, 0, 20});
     const Frame frame = RenderMono(scene, cam);
     const ObjectTruth& t = frame.truth[0];
-    cv::Mat green;
-    cv::inRange(frame.image_bgr, cv::Scalar(0, 250, 0), cv::Scalar(40, 255, 40), green);
-    const double rendered_fraction = static_cast<double>(cv::countNonZero(green)) / t.area_px;
+    // Target coverage of a pixel in linear light: G - max(R, B) (exact over grey occluders and the
+    // black background; edge pixels count when the target covers at least half of them).
+    int green = 0;
+    for (int y = 0; y < frame.image_bgr.rows; ++y)
+      for (int x = 0; x < frame.image_bgr.cols; ++x) {
+        const cv::Vec3b v = frame.image_bgr.at<cv::Vec3b>(y, x);
+        auto lin = [](int c) { return std::pow(c / 255.0, 2.2); };
+        green += lin(v[1]) - std::max(lin(v[0]), lin(v[2])) >= 0.5;
+      }
+    const double rendered_fraction = static_cast<double>(green) / t.area_px;
     EXPECT_NEAR(t.visible_fraction, rendered_fraction, 0.02) << OccluderKindName(kind);
     EXPECT_NEAR(1.0 - t.visible_fraction, 0.3, 0.02) << OccluderKindName(kind);
   }

@@ -272,7 +272,7 @@ std::shared_ptr<PlanarObject> MakeWrench() {
     body.Poly(star, 0);
   }
   const cv::Mat region = body.Downsample(obj->texture_bgr.size());
-  ShadeMetal(obj.get(), region, cv::Scalar(186, 184, 180), 3.5, 1.6, 0.0, 1.0, 0x57a3);
+  ShadeMetal(obj.get(), region, cv::Scalar(168, 166, 163), 3.5, 1.6, 0.0, 1.0, 0x57a3);
 
   // Satin I-beam panel along the handle, slightly darker and rougher.
   Canvas panel(w, h, kToolPxPerMm * kSuper);

@@ -117,8 +117,28 @@ void DetectView(const cv::Mat& gray, const cv::Mat& mask, const AsiftView& view,
   const SiftOptions& so = options.sift;
   cv::Ptr<cv::SIFT> sift =
       cv::SIFT::create(so.max_features, so.n_octave_layers, so.contrast_threshold, so.edge_threshold, so.sigma);
-  sift->detectAndCompute(vimg, vmask, out->keypoints, out->descriptors);
   cv::Mat image_from_view;
+  if (so.upsample) {
+    sift->detectAndCompute(vimg, vmask, out->keypoints, out->descriptors);
+    // OpenCV 4.6 SIFT doubles the image with a pixel-centre-aligned resize (doubled pixel X is
+    // original X/2 - 0.25) but reports X/2: every keypoint is 0.25 px right and down. Undone
+    // here so keypoints follow graspvision's pixel-centre convention.
+    for (cv::KeyPoint& kp : out->keypoints) kp.pt -= cv::Point2f(0.25f, 0.25f);
+  } else {
+    // Half size, exactly 2:1 (odd sizes padded by one replicated row/column): SIFT's internal
+    // doubling of the half image returns to the original resolution, so its (biased, see above)
+    // coordinate X_half maps to the view's pixel-centre coordinate 2 (X_half - 0.25) + 0.5 = 2 X_half.
+    cv::Mat even, emask, himg, hmask;
+    cv::copyMakeBorder(vimg, even, 0, vimg.rows % 2, 0, vimg.cols % 2, cv::BORDER_REPLICATE);
+    cv::copyMakeBorder(vmask, emask, 0, vmask.rows % 2, 0, vmask.cols % 2, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::resize(even, himg, cv::Size(even.cols / 2, even.rows / 2), 0, 0, cv::INTER_AREA);
+    cv::resize(emask, hmask, himg.size(), 0, 0, cv::INTER_NEAREST);
+    sift->detectAndCompute(himg, hmask, out->keypoints, out->descriptors);
+    for (cv::KeyPoint& kp : out->keypoints) {
+      kp.pt *= 2.0f;
+      kp.size *= 2;
+    }
+  }
   cv::invertAffineTransform(view_from_image, image_from_view);
   const cv::Matx23d m(image_from_view);
   for (cv::KeyPoint& kp : out->keypoints) {

@@ -27,6 +27,11 @@ struct SiftOptions {
   double contrast_threshold = 0.04;
   double edge_threshold = 10.0;
   double sigma = 1.6;
+  // OpenCV's SIFT always doubles the image first (Lowe's octave -1), which is ~3/4 of its cost.
+  // false skips that octave: SIFT runs on a half-size copy (OpenCV has no switch for it; the
+  // half-size image doubled back is the original resolution) and keypoints are scaled back.
+  // Loses the finest-scale features (sigma < ~2 px); a speed/recall trade-off for scene queries.
+  bool upsample = true;
   void Check() const;
 };
 

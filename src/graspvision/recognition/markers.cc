@@ -78,8 +78,11 @@ MarkerResult FindMarkerKeypoints(const cv::Mat& image_bgr, const MarkerOptions& 
   const double dh = std::abs(a.hue_deg - b.hue_deg);
   const bool same_colour = std::min(dh, 360 - dh) < 20;
   bool swap;
+  // Hue order starting at 330 deg so that reds just below 360 (BGR (40, 35, 215) is ~358 deg)
+  // come first: red, orange, yellow, green, blue, violet.
+  auto order = [](double hue) { return std::fmod(hue + 30.0, 360.0); };
   if (!same_colour)
-    swap = b.hue_deg < a.hue_deg;
+    swap = order(b.hue_deg) < order(a.hue_deg);
   else
     swap = b.center_px.x() < a.center_px.x() - 0.5 ||
            (std::abs(b.center_px.x() - a.center_px.x()) <= 0.5 && b.center_px.y() < a.center_px.y());

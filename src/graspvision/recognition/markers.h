@@ -36,8 +36,10 @@ struct MarkerResult {
   std::array<Eigen::Vector2d, 2> keypoints_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
 };
 
-// k1 is the marker with the smaller hue (red before green before blue), k2 the other; equal hues
-// (two markers of one colour) are ordered left to right, then top to bottom.
+// k1 is the marker whose hue comes first in the order red, orange, yellow, green, blue, violet
+// (hue counted from 330 deg, so reds on both sides of 0 deg are first), k2 the other: with the
+// simulator's tools (sim/tools.h) red = k1, blue = k2. Equal hues (within 20 deg) are ordered
+// left to right, then top to bottom.
 MarkerResult FindMarkerKeypoints(const cv::Mat& image_bgr, const MarkerOptions& options = MarkerOptions());
 
 }  // namespace graspvision::recognition

@@ -69,6 +69,11 @@ struct RecognitionOptions {
   // Two matches are the same when both their reference and their scene points lie within this
   // radius (several ASIFT views of one physical point); only the closest descriptor pair is kept.
   double merge_radius_px = 1.5;
+  // The ratio test's second neighbour is the nearest descriptor of a *different* reference point
+  // (farther than this in reference px): several ASIFT views describe one point almost alike, and
+  // comparing them with each other would reject exactly the points seen in many views.
+  double distinct_radius_px = 4.0;
+  int knn = 8;  // neighbours searched per scene descriptor to find that second point
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field
 };

@@ -1,0 +1,434 @@
+#include "graspvision/recognition/recognize.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <unordered_map>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "graspvision/core/error.h"
+#include "graspvision/core/io.h"
+
+namespace graspvision::recognition {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+features::AsiftOptions SceneAsiftOptions(const RecognitionOptions& o) {
+  if (o.query_side == QuerySide::kOneSided) return o.scene_asift;
+  features::AsiftOptions full;  // the paper's 43 views on the scene too
+  full.sift = o.scene_asift.sift;
+  full.parallel = o.scene_asift.parallel;
+  return full;
+}
+
+cv::Ptr<cv::Feature2D> OpenCvAffineFeature() { return cv::AffineFeature::create(cv::SIFT::create()); }
+
+}  // namespace
+
+const char* ToString(Method m) {
+  switch (m) {
+    case Method::kAsiftRansac:
+      return "asift-ransac";
+    case Method::kAsift:
+      return "asift";
+    case Method::kSiftRansac:
+      return "sift-ransac";
+    case Method::kOpenCvAffineFeature:
+      return "opencv-affinefeature";
+  }
+  return "?";
+}
+
+Method MethodFromString(const std::string& s) {
+  for (Method m : {Method::kAsiftRansac, Method::kAsift, Method::kSiftRansac, Method::kOpenCvAffineFeature})
+    if (s == ToString(m)) return m;
+  throw InvalidArgument("method must be asift-ransac, asift, sift-ransac or opencv-affinefeature, got '" + s + "'");
+}
+
+const char* ToString(QuerySide side) { return side == QuerySide::kOneSided ? "one-sided" : "two-sided"; }
+
+QuerySide QuerySideFromString(const std::string& s) {
+  if (s == "one-sided") return QuerySide::kOneSided;
+  if (s == "two-sided") return QuerySide::kTwoSided;
+  throw InvalidArgument("query side must be one-sided or two-sided, got '" + s + "'");
+}
+
+void DecisionOptions::Check() const {
+  GV_CHECK_ARG(min_inliers >= 3, "decision.min_inliers must be >= 3, got ", min_inliers);
+  GV_CHECK_ARG(min_inlier_ratio >= 0 && min_inlier_ratio <= 1, "decision.min_inlier_ratio must be in [0, 1], got ",
+               min_inlier_ratio);
+  GV_CHECK_ARG(max_rmse_px > 0, "decision.max_rmse_px must be > 0, got ", max_rmse_px);
+  GV_CHECK_ARG(min_scale > 0 && min_scale < max_scale, "decision scale range must satisfy 0 < min_scale < max_scale");
+}
+
+void RecognitionOptions::Check() const {
+  ransac.Check();
+  decision.Check();
+  scene_asift.Check();
+  GV_CHECK_ARG(ratio > 0 && ratio <= 1, "ratio must be in (0, 1], got ", ratio);
+  GV_CHECK_ARG(flann_trees >= 1 && flann_trees <= 64, "flann_trees must be in [1, 64], got ", flann_trees);
+  GV_CHECK_ARG(flann_checks >= 1, "flann_checks must be >= 1, got ", flann_checks);
+  GV_CHECK_ARG(merge_radius_px >= 0, "merge_radius_px must be >= 0, got ", merge_radius_px);
+  GV_CHECK_ARG(distinct_radius_px >= 0, "distinct_radius_px must be >= 0, got ", distinct_radius_px);
+  GV_CHECK_ARG(knn >= 2 && knn <= 64, "knn must be in [2, 64], got ", knn);
+}
+
+void Recognition::InlierPairs(std::vector<Eigen::Vector2d>* ref_out, std::vector<Eigen::Vector2d>* scene_out) const {
+  ref_out->clear();
+  scene_out->clear();
+  for (size_t i = 0; i < inlier_mask.size(); ++i)
+    if (inlier_mask[i]) {
+      ref_out->push_back(reference_px[i]);
+      scene_out->push_back(scene_px[i]);
+    }
+}
+
+SceneFeatures ComputeSceneFeatures(const cv::Mat& scene, const RecognitionOptions& options) {
+  options.Check();
+  const auto t0 = Clock::now();
+  SceneFeatures sf;
+  sf.method = options.method;
+  sf.query_side = options.query_side;
+  sf.scene_gray = NormalizeImage(scene, ImageMode::kGray, "scene");
+  switch (options.method) {
+    case Method::kAsiftRansac:
+    case Method::kAsift:
+      sf.features = features::DetectAsift(sf.scene_gray, SceneAsiftOptions(options));
+      break;
+    case Method::kSiftRansac:
+      sf.features = features::DetectSift(sf.scene_gray, options.scene_asift.sift);
+      break;
+    case Method::kOpenCvAffineFeature: {
+      OpenCvAffineFeature()->detectAndCompute(sf.scene_gray, cv::noArray(), sf.features.keypoints,
+                                              sf.features.descriptors);
+      sf.features.image_size = sf.scene_gray.size();
+      break;
+    }
+  }
+  if (sf.features.descriptors.empty()) sf.features.descriptors = cv::Mat(0, 128, CV_32F);
+  sf.detect_ms = MsSince(t0);
+  return sf;
+}
+
+namespace {
+
+struct Match {
+  Eigen::Vector2d ref, scene;
+  float distance;
+};
+
+// Lowe's ratio test against the nearest descriptor of a *different* reference point, over the
+// kd-tree (Best-Bin-First with `checks` leaves).
+std::vector<Match> MatchFlann(const features::Features& ref, const DescriptorIndex& index,
+                              const features::Features& scene, const RecognitionOptions& o) {
+  std::vector<Match> out;
+  if (ref.size() < 2 || scene.size() == 0) return out;
+  const int k = std::min<int>(o.knn, int(ref.size()));
+  cv::Mat idx(scene.descriptors.rows, k, CV_32S), dist(scene.descriptors.rows, k, CV_32F);
+  // Queries are independent: search row blocks in parallel. cv::flann::Index::knnSearch is not
+  // const in OpenCV's wrapper, but a kd-tree search only reads the tree (its heaps and visited
+  // sets are per call), so concurrent searches are safe.
+  auto& flann = const_cast<cv::flann::Index&>(index.index);
+  const int rows = scene.descriptors.rows;
+  const int blocks = std::max(1, std::min(cv::getNumThreads(), rows / 256));
+  cv::parallel_for_(cv::Range(0, blocks), [&](const cv::Range& range) {
+    for (int b = range.start; b < range.end; ++b) {
+      const int r0 = rows * b / blocks, r1 = rows * (b + 1) / blocks;
+      if (r1 <= r0) continue;
+      cv::Mat bi = idx.rowRange(r0, r1), bd = dist.rowRange(r0, r1);
+      flann.knnSearch(scene.descriptors.rowRange(r0, r1), bi, bd, k, cv::flann::SearchParams(o.flann_checks));
+    }
+  });
+  const double r2 = o.distinct_radius_px * o.distinct_radius_px;
+  for (int q = 0; q < idx.rows; ++q) {
+    const int* ii = idx.ptr<int>(q);
+    const float* dd = dist.ptr<float>(q);  // squared L2
+    if (ii[0] < 0) continue;
+    const cv::Point2f p0 = ref.keypoints[ii[0]].pt;
+    double second = -1;
+    for (int j = 1; j < k; ++j) {
+      if (ii[j] < 0) break;
+      const cv::Point2f pj = ref.keypoints[ii[j]].pt;
+      const double dx = pj.x - p0.x, dy = pj.y - p0.y;
+      if (dx * dx + dy * dy > r2) {
+        second = dd[j];
+        break;
+      }
+    }
+    // All k neighbours are views of the same point: unambiguous, accept.
+    if (second >= 0 && std::sqrt(double(dd[0])) >= o.ratio * std::sqrt(second)) continue;
+    const cv::Point2f ps = scene.keypoints[q].pt;
+    out.push_back({Eigen::Vector2d(p0.x, p0.y), Eigen::Vector2d(ps.x, ps.y), std::sqrt(dd[0])});
+  }
+  return out;
+}
+
+// Keeps one match per (reference point, scene point) pair: the closest descriptor pair among
+// matches whose both ends lie within `radius` px (one physical point seen in several views).
+std::vector<Match> MergeDuplicates(std::vector<Match> m, double radius) {
+  if (radius <= 0 || m.empty()) return m;
+  std::sort(m.begin(), m.end(), [](const Match& a, const Match& b) { return a.distance < b.distance; });
+  std::unordered_map<int64_t, std::vector<int>> grid;  // scene cell -> kept matches
+  auto key = [](int cx, int cy) { return (int64_t(cx) << 32) ^ int64_t(uint32_t(cy)); };
+  std::vector<Match> kept;
+  const double r2 = radius * radius;
+  for (const Match& a : m) {
+    const int cx = int(std::floor(a.scene.x() / radius)), cy = int(std::floor(a.scene.y() / radius));
+    bool dup = false;
+    for (int dx = -1; dx <= 1 && !dup; ++dx)
+      for (int dy = -1; dy <= 1 && !dup; ++dy) {
+        auto it = grid.find(key(cx + dx, cy + dy));
+        if (it == grid.end()) continue;
+        for (int j : it->second)
+          if ((kept[j].scene - a.scene).squaredNorm() <= r2 && (kept[j].ref - a.ref).squaredNorm() <= r2) {
+            dup = true;
+            break;
+          }
+      }
+    if (dup) continue;
+    grid[key(cx, cy)].push_back(int(kept.size()));
+    kept.push_back(a);
+  }
+  return kept;
+}
+
+// The user-assembled OpenCV peer: AffineFeature both sides, brute force, ratio test.
+std::vector<Match> MatchOpenCv(const cv::Mat& ref_gray, const SceneFeatures& scene, const RecognitionOptions& o,
+                               double* detect_ms, double* match_ms) {
+  auto t0 = Clock::now();
+  std::vector<cv::KeyPoint> rk;
+  cv::Mat rd;
+  OpenCvAffineFeature()->detectAndCompute(ref_gray, cv::noArray(), rk, rd);
+  *detect_ms += MsSince(t0);
+  t0 = Clock::now();
+  std::vector<Match> out;
+  if (rk.size() >= 2 && !scene.features.keypoints.empty()) {
+    std::vector<std::vector<cv::DMatch>> knn;
+    cv::BFMatcher(cv::NORM_L2).knnMatch(rd, scene.features.descriptors, knn, 2);
+    for (const auto& m : knn)
+      if (m.size() == 2 && m[0].distance < o.ratio * m[1].distance) {
+        const cv::Point2f a = rk[m[0].queryIdx].pt, b = scene.features.keypoints[m[0].trainIdx].pt;
+        out.push_back({Eigen::Vector2d(a.x, a.y), Eigen::Vector2d(b.x, b.y), m[0].distance});
+      }
+  }
+  *match_ms = MsSince(t0);
+  return out;
+}
+
+double SignedArea(const std::array<Eigen::Vector2d, 4>& q) {
+  double a = 0;
+  for (int i = 0; i < 4; ++i) {
+    const auto& p = q[i];
+    const auto& n = q[(i + 1) % 4];
+    a += p.x() * n.y() - n.x() * p.y();
+  }
+  return 0.5 * a;
+}
+
+bool ConvexPositive(const std::array<Eigen::Vector2d, 4>& q) {
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d e1 = q[(i + 1) % 4] - q[i], e2 = q[(i + 2) % 4] - q[(i + 1) % 4];
+    if (e1.x() * e2.y() - e1.y() * e2.x() <= 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const RecognitionOptions& o) {
+  o.Check();
+  GV_CHECK_ARG(scene.method == o.method && scene.query_side == o.query_side,
+               "Recognize: scene features were computed for ", ToString(scene.method), "/", ToString(scene.query_side),
+               ", the options ask for ", ToString(o.method), "/", ToString(o.query_side));
+  GV_CHECK_ARG(!tool.reference_bgr.empty(), "Recognize: tool '", tool.name, "' has no reference image");
+  const auto t_total = Clock::now();
+  Recognition r;
+  r.tool = tool.name;
+  r.method = o.method;
+  r.model = o.model;
+  r.time_ms.detect = scene.detect_ms;
+
+  std::vector<Match> matches;
+  if (o.method == Method::kOpenCvAffineFeature) {
+    cv::Mat ref_gray;
+    cv::cvtColor(tool.reference_bgr, ref_gray, cv::COLOR_BGR2GRAY);
+    matches = MatchOpenCv(ref_gray, scene, o, &r.time_ms.detect, &r.time_ms.match);
+  } else {
+    const auto t0 = Clock::now();
+    const bool sift = o.method == Method::kSiftRansac;
+    const features::Features& ref = sift ? tool.SiftFeatures() : tool.features;
+    const DescriptorIndex& index = sift ? tool.SiftIndex(o.flann_trees) : tool.Index(o.flann_trees);
+    matches = MergeDuplicates(MatchFlann(ref, index, scene.features, o), o.merge_radius_px);
+    r.time_ms.match = MsSince(t0);
+  }
+  r.matches = int(matches.size());
+  for (const Match& m : matches) {
+    r.reference_px.push_back(m.ref);
+    r.scene_px.push_back(m.scene);
+  }
+  r.inlier_mask.assign(matches.size(), 0);
+
+  const auto t_est = Clock::now();
+  bool estimated = false;
+  const int minimal = geometry::MinimalSampleSize(o.model);
+  if (r.matches < minimal) {
+    r.reason =
+        detail::Concat(r.matches, " matches, fewer than the ", minimal, " a ", geometry::ToString(o.model), " needs");
+  } else if (o.method == Method::kAsift) {
+    // The paper's baseline: every match enters the least-squares fit.
+    estimated = geometry::FitModel2d(o.model, r.reference_px, r.scene_px, &r.scene_from_reference);
+    if (estimated) {
+      r.inlier_mask.assign(matches.size(), 1);
+      r.inliers = r.matches;
+      r.rmse_px = geometry::RmseTransfer(r.scene_from_reference, r.reference_px, r.scene_px);
+    }
+  } else if (o.method == Method::kOpenCvAffineFeature) {
+    std::vector<cv::Point2f> a, b;
+    for (const Match& m : matches) {
+      a.emplace_back(float(m.ref.x()), float(m.ref.y()));
+      b.emplace_back(float(m.scene.x()), float(m.scene.y()));
+    }
+    std::vector<uchar> mask;
+    cv::Mat t;
+    if (o.model == geometry::Model2d::kAffine) {
+      t = cv::estimateAffine2D(a, b, mask, cv::RANSAC, o.ransac.threshold_px, size_t(o.ransac.iterations));
+      if (!t.empty()) {
+        r.scene_from_reference.setIdentity();
+        for (int i = 0; i < 2; ++i)
+          for (int j = 0; j < 3; ++j) r.scene_from_reference(i, j) = t.at<double>(i, j);
+      }
+    } else {
+      t = cv::findHomography(a, b, cv::RANSAC, o.ransac.threshold_px, mask, o.ransac.iterations);
+      if (!t.empty())
+        for (int i = 0; i < 3; ++i)
+          for (int j = 0; j < 3; ++j) r.scene_from_reference(i, j) = t.at<double>(i, j);
+    }
+    estimated = !t.empty();
+    if (estimated) {
+      std::vector<Eigen::Vector2d> is, id;
+      for (size_t i = 0; i < mask.size(); ++i)
+        if (mask[i]) {
+          r.inlier_mask[i] = 1;
+          is.push_back(r.reference_px[i]);
+          id.push_back(r.scene_px[i]);
+        }
+      r.inliers = int(is.size());
+      r.rmse_px = geometry::RmseTransfer(r.scene_from_reference, is, id);
+    }
+  } else {
+    const geometry::RansacResult rr =
+        geometry::EstimateTransform2dRansac(o.model, r.reference_px, r.scene_px, o.ransac);
+    estimated = rr.success;
+    if (estimated) {
+      r.scene_from_reference = rr.dst_from_src;
+      r.inlier_mask = rr.inlier_mask;
+      r.inliers = rr.num_inliers;
+      r.rmse_px = rr.rmse_px;
+    }
+  }
+  r.time_ms.estimate = MsSince(t_est);
+  if (r.matches >= minimal && !estimated) r.reason = "the transform estimate failed (degenerate matches)";
+  r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
+
+  const double w = tool.reference_bgr.cols - 1, h = tool.reference_bgr.rows - 1;
+  const std::array<Eigen::Vector2d, 4> ref_corners{Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h),
+                                                   Eigen::Vector2d(0, h)};
+  for (int i = 0; i < 4; ++i) r.corners_px[i] = geometry::Apply(r.scene_from_reference, ref_corners[i]);
+  for (int i = 0; i < 2; ++i) r.keypoints_px[i] = geometry::Apply(r.scene_from_reference, tool.keypoints_px[i]);
+
+  if (estimated) {
+    const DecisionOptions& d = o.decision;
+    const double scale = std::sqrt(std::max(0.0, SignedArea(r.corners_px) / SignedArea(ref_corners)));
+    if (r.inliers < d.min_inliers)
+      r.reason = detail::Concat(r.inliers, " inliers < ", d.min_inliers);
+    else if (r.inlier_ratio < d.min_inlier_ratio)
+      r.reason = detail::Concat("inlier ratio ", r.inlier_ratio, " < ", d.min_inlier_ratio);
+    else if (!(r.rmse_px < d.max_rmse_px))
+      r.reason = detail::Concat("rmse ", r.rmse_px, " px >= ", d.max_rmse_px, " px");
+    else if (!ConvexPositive(r.corners_px))
+      r.reason = "the transform folds or mirrors the reference";
+    else if (scale < d.min_scale || scale > d.max_scale)
+      r.reason = detail::Concat("implausible scale ", scale);
+    else
+      r.found = true;
+  }
+  // Scene features may have been computed once for several tools; total counts them for this one.
+  r.time_ms.total = scene.detect_ms + MsSince(t_total);
+  return r;
+}
+
+Recognition Recognize(const ToolEntry& tool, const cv::Mat& scene, const RecognitionOptions& options) {
+  return Recognize(tool, ComputeSceneFeatures(scene, options), options);
+}
+
+std::vector<Recognition> RecognizeAll(const ToolLibrary& library, const cv::Mat& scene,
+                                      const RecognitionOptions& options) {
+  const SceneFeatures sf = ComputeSceneFeatures(scene, options);
+  std::vector<Recognition> out;
+  for (const ToolEntry& e : library.entries()) out.push_back(Recognize(e, sf, options));
+  return out;
+}
+
+Json ToJson(const Recognition& r) {
+  Json j;
+  j["tool"] = r.tool;
+  j["found"] = r.found;
+  j["reason"] = r.reason;
+  j["method"] = ToString(r.method);
+  j["model"] = geometry::ToString(r.model);
+  if (r.model == geometry::Model2d::kAffine)
+    j["transform"] = JsonMatrix(r.scene_from_reference.topRows<2>());
+  else
+    j["transform"] = JsonMatrix(r.scene_from_reference);
+  j["matches"] = r.matches;
+  j["inliers"] = r.inliers;
+  j["inlier_ratio"] = JsonNumber(r.inlier_ratio);
+  j["rmse_px"] = JsonNumber(r.rmse_px);
+  j["keypoints_px"] = Json::array({JsonVector(r.keypoints_px[0]), JsonVector(r.keypoints_px[1])});
+  Json c = Json::array();
+  for (const auto& p : r.corners_px) c.push_back(JsonVector(p));
+  j["corners_px"] = c;
+  j["time_ms"] = {{"detect", r.time_ms.detect},
+                  {"match", r.time_ms.match},
+                  {"estimate", r.time_ms.estimate},
+                  {"total", r.time_ms.total}};
+  return j;
+}
+
+cv::Mat DrawRecognition(const ToolEntry& tool, const cv::Mat& scene, const Recognition& r) {
+  const cv::Mat ref = tool.reference_bgr;
+  const cv::Mat sc = NormalizeImage(scene, ImageMode::kColor, "scene");
+  const int h = std::max(ref.rows, sc.rows);
+  cv::Mat canvas(h, ref.cols + sc.cols, CV_8UC3, cv::Scalar(0, 0, 0));
+  ref.copyTo(canvas(cv::Rect(0, 0, ref.cols, ref.rows)));
+  sc.copyTo(canvas(cv::Rect(ref.cols, 0, sc.cols, sc.rows)));
+  const cv::Point2d off(ref.cols, 0);
+  auto pt = [](const Eigen::Vector2d& p) { return cv::Point2d(p.x(), p.y()); };
+  // Rejected first so inliers draw on top.
+  for (int pass = 0; pass < 2; ++pass)
+    for (size_t i = 0; i < r.reference_px.size(); ++i) {
+      const bool in = r.inlier_mask[i];
+      if (in != (pass == 1)) continue;
+      const cv::Scalar col = in ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 230);
+      cv::line(canvas, pt(r.reference_px[i]), pt(r.scene_px[i]) + off, col, 1, cv::LINE_AA);
+    }
+  if (r.found) {
+    std::vector<cv::Point> poly;
+    for (const auto& p : r.corners_px) poly.push_back(pt(p) + off);
+    cv::polylines(canvas, poly, true, cv::Scalar(255, 160, 0), 2, cv::LINE_AA);
+    for (int k = 0; k < 2; ++k) {
+      cv::circle(canvas, pt(r.keypoints_px[k]) + off, 6, cv::Scalar(0, 255, 255), 2, cv::LINE_AA);
+      cv::circle(canvas, pt(tool.keypoints_px[k]), 6, cv::Scalar(0, 255, 255), 2, cv::LINE_AA);
+    }
+  }
+  return canvas;
+}
+
+}  // namespace graspvision::recognition

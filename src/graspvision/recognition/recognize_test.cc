@@ -1,0 +1,114 @@
+#include "graspvision/recognition/recognize.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "graspvision/core/error.h"
+#include "graspvision/core/io.h"
+
+namespace graspvision::recognition {
+namespace {
+
+const std::string kSamples = GV_OPENCV_SAMPLES;
+
+// Reference = box.png (a real photo of a textured box, 324 x 223), key points at two corners of
+// the print. Built once: ASIFT of the reference is the expensive part of every test.
+const ToolEntry& BoxEntry() {
+  static const ToolEntry e = MakeToolEntry("box", LoadImage(kSamples + "/box.png", ImageMode::kColor),
+                                           {Eigen::Vector2d(60, 50), Eigen::Vector2d(260, 170)}, {0, 0});
+  return e;
+}
+
+// A cluttered background that does not contain the box.
+cv::Mat Background(cv::Size size) {
+  cv::Mat bg = LoadImage(kSamples + "/fruits.jpg", ImageMode::kColor);
+  cv::resize(bg, bg, size, 0, 0, cv::INTER_AREA);
+  return bg;
+}
+
+// The ASIFT camera model (paper A.2): A = s R(psi) diag(t, 1) R(phi), t = 1/cos(latitude), put
+// so that the reference centre lands at the scene centre. Exact affine ground truth.
+Eigen::Matrix3d ViewAffine(cv::Size ref, cv::Size scene, double longitude_deg, double latitude_deg, double scale,
+                           double rotation_deg) {
+  auto rot = [](double deg) {
+    const double a = deg * M_PI / 180;
+    Eigen::Matrix2d r;
+    r << std::cos(a), -std::sin(a), std::sin(a), std::cos(a);
+    return r;
+  };
+  const double t = 1.0 / std::cos(latitude_deg * M_PI / 180);
+  const Eigen::Matrix2d a = scale * rot(rotation_deg) * Eigen::Vector2d(1.0 / t, 1.0).asDiagonal() * rot(longitude_deg);
+  const Eigen::Vector2d cr((ref.width - 1) / 2.0, (ref.height - 1) / 2.0);
+  const Eigen::Vector2d cs((scene.width - 1) / 2.0, (scene.height - 1) / 2.0);
+  Eigen::Matrix3d m = Eigen::Matrix3d::Identity();
+  m.topLeftCorner<2, 2>() = a;
+  m.topRightCorner<2, 1>() = cs - a * cr;
+  return m;
+}
+
+// Warps the reference into the background with `scene_from_reference` (pixel-centre convention
+// on both sides, as cv::warpPerspective uses), plus mild sensor noise.
+cv::Mat RenderScene(const cv::Mat& ref, const Eigen::Matrix3d& scene_from_reference, cv::Size size, double gain = 1.0,
+                    double offset = 0.0, uint64_t seed = 1) {
+  cv::Mat h(3, 3, CV_64F);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) h.at<double>(i, j) = scene_from_reference(i, j);
+  cv::Mat scene = Background(size), warped, mask;
+  cv::warpPerspective(ref, warped, h, size, cv::INTER_AREA);
+  cv::warpPerspective(cv::Mat(ref.size(), CV_8U, cv::Scalar(255)), mask, h, size, cv::INTER_NEAREST);
+  warped.copyTo(scene, mask);
+  scene.convertTo(scene, CV_8UC3, gain, offset);
+  cv::Mat noise(size, CV_16SC3);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 2.0);
+  cv::Mat s16;
+  scene.convertTo(s16, CV_16SC3);
+  s16 += noise;
+  s16.convertTo(scene, CV_8UC3);
+  return scene;
+}
+
+double ErrorOverReference(const Recognition& r, const Eigen::Matrix3d& truth, cv::Size ref) {
+  return geometry::RmsTransformDifference(r.scene_from_reference, truth, ref.width, ref.height);
+}
+
+struct ViewCase {
+  double longitude_deg, latitude_deg, scale, rotation_deg;
+};
+
+class ViewpointTest : public ::testing::TestWithParam<ViewCase> {};
+
+TEST_P(ViewpointTest, RecoversTransformWithinOnePixel) {
+  const ViewCase c = GetParam();
+  const ToolEntry& box = BoxEntry();
+  const cv::Size size(640, 480);
+  const Eigen::Matrix3d truth =
+      ViewAffine(box.reference_size_px(), size, c.longitude_deg, c.latitude_deg, c.scale, c.rotation_deg);
+  const cv::Mat scene = RenderScene(box.reference_bgr, truth, size);
+  const Recognition r = Recognize(box, scene, RecognitionOptions());
+  ASSERT_TRUE(r.found) << r.reason << " matches " << r.matches << " inliers " << r.inliers;
+  EXPECT_LT(ErrorOverReference(r, truth, box.reference_size_px()), 1.0);
+  EXPECT_LT(r.rmse_px, 4.0);
+  // The affine model's last row stays (0 0 1).
+  EXPECT_EQ(r.scene_from_reference(2, 0), 0.0);
+  EXPECT_EQ(r.scene_from_reference(2, 2), 1.0);
+  // Key points mapped by the estimate land where the truth puts them.
+  for (int k = 0; k < 2; ++k) EXPECT_LT((r.keypoints_px[k] - geometry::Apply(truth, box.keypoints_px[k])).norm(), 1.5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Sweep, ViewpointTest,
+                         ::testing::Values(ViewCase{0, 0, 1.0, 0},     // frontal
+                                           ViewCase{0, 60, 1.0, 0},    // latitude only
+                                           ViewCase{0, 75, 1.2, 0},    // the paper's limit
+                                           ViewCase{40, 0, 1.0, 0},    // longitude only (in-plane)
+                                           ViewCase{50, 75, 1.3, 20},  // both + rotation
+                                           ViewCase{30, 45, 0.3, 0},   // small scale
+                                           ViewCase{0, 0, 2.0, 135}    // large scale, rotation
+                                           ));
+
+}  // namespace
+}  // namespace graspvision::recognition

@@ -1,0 +1,89 @@
+// graspvision locate: recognize a library tool in a stereo pair and localize its grasp point,
+// orientation and grasp scope (localization/stereo_locate.h, METHOD.md A.5-A.6).
+#include <cstdio>
+#include <iostream>
+
+#include "graspvision/cli/command.h"
+#include "graspvision/core/camera.h"
+#include "graspvision/core/error.h"
+#include "graspvision/core/io.h"
+#include "graspvision/localization/stereo_locate.h"
+
+namespace graspvision::cli {
+namespace {
+
+cv::Mat LoadSide(const std::string& path, const CameraModel& cam, const std::string& side, const std::string& rig) {
+  cv::Mat im = LoadImage(path, ImageMode::kColor);
+  GV_CHECK_DATA(im.cols == cam.image_width && im.rows == cam.image_height, path, ": the ", side, " image is ", im.cols,
+                "x", im.rows, " but ", rig, " is calibrated for ", cam.image_width, "x", cam.image_height);
+  return im;
+}
+
+int RunLocate(int argc, char** argv) {
+  CLI::App app("Recognize a tool in a stereo pair and localize its grasp point and orientation (paper A.5-A.6)");
+  std::string library_dir, tool_name, rig_path, left_path, right_path, draw_path, model = "homography";
+  bool json = false;
+  localization::LocalizationOptions options;
+  app.add_option("--library", library_dir, "tool library folder")->required();
+  app.add_option("--tool", tool_name, "tool name (default: the library's only tool, else every tool, best first)");
+  app.add_option("--stereo", rig_path, "stereo rig YAML (graspvision calibrate stereo)")->required();
+  app.add_option("--left", left_path, "left image")->required();
+  app.add_option("--right", right_path, "right image")->required();
+  app.add_option("--transfer-model", model, "key-point transfer model: homography | affine (the paper's)")
+      ->capture_default_str();
+  app.add_option("--max-epipolar-px", options.max_epipolar_error_px, "epipolar check threshold, px")
+      ->capture_default_str();
+  app.add_option("--scope-radius-mm", options.scope.radius_mm, "grasp cylinder radius, mm")->capture_default_str();
+  app.add_option("--scope-height-factor", options.scope.height_factor, "grasp cylinder height / |K2K1|")
+      ->capture_default_str();
+  app.add_option("--draw", draw_path, "write both images with key points, epipolar lines and the grasp cylinder");
+  app.add_flag("--json", json, "print one JSON document on stdout");
+  if (!Parse(app, argc, argv)) return kExitOk;
+  options.transfer_model = geometry::Model2dFromString(model);
+  options.Check();
+
+  const StereoRig rig = LoadStereoRig(rig_path);
+  const cv::Mat left = LoadSide(left_path, rig.left, "left", rig_path);
+  const cv::Mat right = LoadSide(right_path, rig.right, "right", rig_path);
+  const recognition::ToolLibrary library = recognition::ToolLibrary::Load(library_dir);
+  std::vector<const recognition::ToolEntry*> tools;
+  if (!tool_name.empty()) {
+    tools.push_back(&library.Get(tool_name));  // InvalidArgument naming the known tools
+  } else {
+    GV_CHECK_ARG(!library.entries().empty(), library_dir, ": the tool library is empty");
+    for (const auto& e : library.entries()) tools.push_back(&e);
+  }
+  // Several tools: localize each, report the found one with the most inliers (else the first).
+  localization::StereoLocalization best;
+  bool have = false;
+  for (const auto* tool : tools) {
+    if (tools.size() > 1) Note("locating " + tool->name + " ...");
+    localization::StereoLocalization loc = localization::Locate(*tool, rig, left, right, options);
+    const int score = loc.found ? loc.left.inliers + loc.right.inliers : -1;
+    const int best_score = have && best.found ? best.left.inliers + best.right.inliers : -1;
+    if (!have || score > best_score) best = std::move(loc), have = true;
+  }
+  if (!draw_path.empty()) WriteImage(draw_path, localization::DrawLocalization(rig, left, right, best));
+  if (json) {
+    PrintJson(localization::ToJson(best));
+  } else if (best.found) {
+    char buf[320];
+    const Eigen::Vector3d e = best.euler_zyx_rad * RadToDeg(1.0);
+    std::snprintf(buf, sizeof(buf),
+                  "%s: grasp point (%.2f, %.2f, %.2f) mm +- %.2f mm, euler zyx (%.2f, %.2f, %.2f) deg +- %.2f deg, "
+                  "epipolar error %.2f px",
+                  best.tool.c_str(), best.grasp_point_mm.x(), best.grasp_point_mm.y(), best.grasp_point_mm.z(),
+                  best.sigma_position_mm, e.x(), e.y(), e.z(), best.sigma_rotation_deg, best.epipolar_error_px);
+    std::cout << buf << "\n";
+  } else {
+    std::cout << best.tool << ": not localized: " << best.reason << "\n";
+  }
+  return best.found ? kExitOk : kExitNegative;
+}
+
+}  // namespace
+
+GV_REGISTER_COMMAND("locate", 40, "localize a library tool in a stereo pair: grasp point, orientation, scope",
+                    RunLocate);
+
+}  // namespace graspvision::cli

@@ -78,6 +78,8 @@ gv_add_layer(recognition DEPS gv_features gv_geometry)
 gv_add_layer(calib DEPS gv_geometry)
 gv_add_layer(localization DEPS gv_recognition gv_calib)
 gv_add_layer(fiducial DEPS gv_geometry PkgConfig::APRILTAG)
+# fiducial preprocessing denoises with cv::fastNlMeansDenoising (opencv_photo).
+target_link_libraries(gv_fiducial PUBLIC opencv_photo)
 add_library(gv_orocos_kdl INTERFACE)
 target_link_libraries(gv_orocos_kdl INTERFACE ${orocos_kdl_LIBRARIES})
 target_include_directories(gv_orocos_kdl INTERFACE ${orocos_kdl_INCLUDE_DIRS})
@@ -92,6 +94,10 @@ target_include_directories(gv_kdl_parser INTERFACE ${GV_KDL_PARSER_INCLUDE_DIR})
 gv_add_layer(kinematics DEPS gv_core gv_orocos_kdl gv_kdl_parser)
 gv_add_layer(pipeline DEPS gv_localization gv_fiducial gv_kinematics gv_calib)
 gv_add_layer(experiments DEPS gv_pipeline gv_sim)
+# Localization tests render stereo scenes (sim is above localization, so only the test links it).
+if(TARGET localization_test)
+  target_link_libraries(localization_test PRIVATE gv_sim)
+endif()
 
 # The command-line tool: every cli/*.cc registers its subcommand itself (see cli/command.h), so
 # the sources are compiled straight into the executable (no static library to drop them).

@@ -143,10 +143,14 @@ Denoise ParseDenoise(const std::string& name) {
 
 std::string DenoiseName(Denoise denoise) {
   switch (denoise) {
-    case Denoise::kNone: return "none";
-    case Denoise::kNonLocalMeans: return "nlmeans";
-    case Denoise::kBilateral: return "bilateral";
-    case Denoise::kGaussian: return "gaussian";
+    case Denoise::kNone:
+      return "none";
+    case Denoise::kNonLocalMeans:
+      return "nlmeans";
+    case Denoise::kBilateral:
+      return "bilateral";
+    case Denoise::kGaussian:
+      return "gaussian";
   }
   return "none";
 }
@@ -172,7 +176,8 @@ cv::Mat Preprocess(const cv::Mat& image, const PreprocessOptions& options) {
     gray = image.clone();
   cv::Mat out;
   switch (options.denoise) {
-    case Denoise::kNone: break;
+    case Denoise::kNone:
+      break;
     case Denoise::kNonLocalMeans:
       cv::fastNlMeansDenoising(gray, out, options.nlmeans_h, 7, 21);
       gray = out;
@@ -188,15 +193,15 @@ cv::Mat Preprocess(const cv::Mat& image, const PreprocessOptions& options) {
       break;
   }
   if (options.clahe) {
-    cv::Ptr<cv::CLAHE> clahe = cv::createCLAHE(options.clahe_clip_limit, cv::Size(options.clahe_tiles, options.clahe_tiles));
+    cv::Ptr<cv::CLAHE> clahe =
+        cv::createCLAHE(options.clahe_clip_limit, cv::Size(options.clahe_tiles, options.clahe_tiles));
     clahe->apply(gray, out);
     gray = out;
   }
   return gray;
 }
 
-TagDetector::TagDetector(const std::vector<std::string>& families, const DetectorOptions& options)
-    : options_(options) {
+TagDetector::TagDetector(const std::vector<std::string>& families, const DetectorOptions& options) : options_(options) {
   options_.Check();
   GV_CHECK_ARG(!families.empty(), "TagDetector needs at least one family");
   for (const auto& name : families) {

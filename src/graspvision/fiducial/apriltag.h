@@ -115,7 +115,7 @@ struct PreprocessOptions {
   double clahe_clip_limit = 2.0;  // cv::createCLAHE clip limit (OpenCV's default is 40; 2 is usual)
   int clahe_tiles = 8;            // tiles per side
   Denoise denoise = Denoise::kNone;
-  float nlmeans_h = 7.0f;           // filter strength, grey levels (a bit above the noise sigma)
+  float nlmeans_h = 7.0f;  // filter strength, grey levels (a bit above the noise sigma)
   int bilateral_diameter_px = 5;
   double bilateral_sigma_color = 20.0;  // grey levels
   double bilateral_sigma_space_px = 2.0;
@@ -130,8 +130,8 @@ cv::Mat Preprocess(const cv::Mat& image, const PreprocessOptions& options);
 struct TagDetection {
   std::string family;
   int id = -1;
-  int hamming = 0;             // bit errors corrected
-  double decision_margin = 0;  // mean |bit intensity - threshold|, grey levels; higher is surer
+  int hamming = 0;                            // bit errors corrected
+  double decision_margin = 0;                 // mean |bit intensity - threshold|, grey levels; higher is surer
   std::array<Eigen::Vector2d, 4> corners_px;  // distorted image, libapriltag order (see top)
   Eigen::Vector2d center_px = Eigen::Vector2d::Zero();
   // Homography from the ideal tag square [-1, 1]^2 (corners (-1, 1), (1, 1), (1, -1), (-1, -1)

@@ -56,9 +56,10 @@ CornerRefineResult RefineTagCorners(const cv::Mat& gray, const std::array<Eigen:
     u0 = std::min(u0, c.x()), u1 = std::max(u1, c.x()), v0 = std::min(v0, c.y()), v1 = std::max(v1, c.y());
   }
   const int margin = 8;
-  const cv::Rect roi = cv::Rect(static_cast<int>(std::floor(u0)) - margin, static_cast<int>(std::floor(v0)) - margin,
-                                static_cast<int>(u1 - u0) + 2 * margin + 2, static_cast<int>(v1 - v0) + 2 * margin + 2) &
-                       cv::Rect(0, 0, gray.cols, gray.rows);
+  const cv::Rect roi =
+      cv::Rect(static_cast<int>(std::floor(u0)) - margin, static_cast<int>(std::floor(v0)) - margin,
+               static_cast<int>(u1 - u0) + 2 * margin + 2, static_cast<int>(v1 - v0) + 2 * margin + 2) &
+      cv::Rect(0, 0, gray.cols, gray.rows);
   if (roi.width < 8 || roi.height < 8) return out;
   cv::Mat img, gx, gy, mag;
   gray(roi).convertTo(img, CV_32F);
@@ -80,8 +81,8 @@ CornerRefineResult RefineTagCorners(const cv::Mat& gray, const std::array<Eigen:
     Eigen::Vector2d normal(-dir.y(), dir.x());
     if (normal.dot(0.5 * (a + b) + offset - centre) < 0) normal = -normal;  // outwards
     // One bit cell measured across this edge: the adjacent edges' mean length / border cells.
-    const double across =
-        0.5 * ((corners_px[(e + 2) % 4] - corners_px[(e + 1) % 4]).norm() + (corners_px[(e + 3) % 4] - corners_px[e]).norm());
+    const double across = 0.5 * ((corners_px[(e + 2) % 4] - corners_px[(e + 1) % 4]).norm() +
+                                 (corners_px[(e + 3) % 4] - corners_px[e]).norm());
     const double range = std::max(1.0, options.search_cells * across / border_cells);
     // Sub-pixel edge points by Devernay's method: pixels of the band around the edge whose
     // gradient points along the outward normal (dark inside) and whose gradient magnitude is a

@@ -28,8 +28,8 @@ TagEstimate TagEstimator::Estimate(const cv::Mat& image, const CameraModel& came
   GV_CHECK_ARG(tag_size_mm > 0, "tag size must be > 0 mm, got ", tag_size_mm);
   GV_CHECK_ARG(!image.empty() && image.depth() == CV_8U && (image.channels() == 1 || image.channels() == 3),
                "TagEstimator needs an 8-bit gray or BGR image");
-  GV_CHECK_ARG(image.cols == camera.image_width && image.rows == camera.image_height, "image is ", image.cols,
-               "x", image.rows, " but the camera model is ", camera.image_width, "x", camera.image_height);
+  GV_CHECK_ARG(image.cols == camera.image_width && image.rows == camera.image_height, "image is ", image.cols, "x",
+               image.rows, " but the camera model is ", camera.image_width, "x", camera.image_height);
   TagEstimate out;
   auto t0 = std::chrono::steady_clock::now();
   cv::Mat gray;

@@ -25,10 +25,10 @@ struct TagEstimatorOptions {
 };
 
 struct TagObservation {
-  TagDetection detection;        // corners_px as libapriltag found them (OpenCV pixel convention)
+  TagDetection detection;                     // corners_px as libapriltag found them (OpenCV pixel convention)
   std::array<Eigen::Vector2d, 4> corners_px;  // the corners the pose used (refined when enabled)
   int corners_refined = 0;
-  TagPose pose;                  // pose.valid false: no pose from these corners
+  TagPose pose;  // pose.valid false: no pose from these corners
 };
 
 struct TagEstimate {

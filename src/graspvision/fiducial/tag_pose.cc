@@ -43,10 +43,9 @@ Rigid3d RefineLM(const std::vector<Eigen::Vector3d>& points_in_obj, const std::v
                  const Rigid3d& start, const CameraModel& camera, const TagPoseOptions& options) {
   cv::Mat rvec, tvec;
   ToRvecTvec(start, &rvec, &tvec);
-  cv::solvePnPRefineLM(ToCv(points_in_obj), ToCv(pixels), camera.camera_matrix_cv(), camera.distortion_cv(), rvec,
-                       tvec,
-                       cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options.lm_max_iterations,
-                                        options.lm_epsilon));
+  cv::solvePnPRefineLM(
+      ToCv(points_in_obj), ToCv(pixels), camera.camera_matrix_cv(), camera.distortion_cv(), rvec, tvec,
+      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options.lm_max_iterations, options.lm_epsilon));
   return FromRvecTvec(rvec, tvec);
 }
 
@@ -63,9 +62,8 @@ std::array<Eigen::Vector3d, 4> TagCornersInTag(double tag_size_mm) {
   return {Eigen::Vector3d(-h, h, 0), Eigen::Vector3d(h, h, 0), Eigen::Vector3d(h, -h, 0), Eigen::Vector3d(-h, -h, 0)};
 }
 
-double ReprojectionRmsePx(const std::vector<Eigen::Vector3d>& points_in_obj,
-                          const std::vector<Eigen::Vector2d>& pixels, const Rigid3d& cam_from_obj,
-                          const CameraModel& camera) {
+double ReprojectionRmsePx(const std::vector<Eigen::Vector3d>& points_in_obj, const std::vector<Eigen::Vector2d>& pixels,
+                          const Rigid3d& cam_from_obj, const CameraModel& camera) {
   GV_CHECK_ARG(points_in_obj.size() == pixels.size() && !pixels.empty(),
                "ReprojectionRmsePx: points and pixels must be non-empty and of equal size");
   double sum = 0;
@@ -77,8 +75,8 @@ double ReprojectionRmsePx(const std::vector<Eigen::Vector3d>& points_in_obj,
   return std::sqrt(sum / pixels.size());
 }
 
-TagPose EstimateTagPose(const std::array<Eigen::Vector2d, 4>& corners_px, double tag_size_mm,
-                        const CameraModel& camera, const TagPoseOptions& options) {
+TagPose EstimateTagPose(const std::array<Eigen::Vector2d, 4>& corners_px, double tag_size_mm, const CameraModel& camera,
+                        const TagPoseOptions& options) {
   options.Check();
   for (const auto& c : corners_px) GV_CHECK_ARG(c.allFinite(), "EstimateTagPose: corner not finite");
   const std::array<Eigen::Vector3d, 4> corners_in_tag = TagCornersInTag(tag_size_mm);
@@ -104,7 +102,8 @@ TagPose EstimateTagPose(const std::array<Eigen::Vector2d, 4>& corners_px, double
     const Rigid3d ippe = FromRvecTvec(rvecs[i], tvecs[i]);
     c.initial_rmse_px = ReprojectionRmsePx(obj, px, ippe, camera);
     c.cam_from_tag = options.refine_lm ? RefineLM(obj, px, ippe, camera, options) : ippe;
-    c.reprojection_rmse_px = options.refine_lm ? ReprojectionRmsePx(obj, px, c.cam_from_tag, camera) : c.initial_rmse_px;
+    c.reprojection_rmse_px =
+        options.refine_lm ? ReprojectionRmsePx(obj, px, c.cam_from_tag, camera) : c.initial_rmse_px;
     if (!std::isfinite(c.reprojection_rmse_px)) continue;  // L-M wandered behind the camera
     candidates.push_back(c);
   }

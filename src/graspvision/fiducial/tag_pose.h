@@ -35,9 +35,9 @@
 namespace graspvision::fiducial {
 
 struct TagPoseOptions {
-  bool refine_lm = true;        // step 2; false = IPPE only (the "plain PnP" baseline of the paper)
-  int lm_max_iterations = 50;   // cv::solvePnPRefineLM termination
-  double lm_epsilon = 1e-10;    // its relative change criterion
+  bool refine_lm = true;       // step 2; false = IPPE only (the "plain PnP" baseline of the paper)
+  int lm_max_iterations = 50;  // cv::solvePnPRefineLM termination
+  double lm_epsilon = 1e-10;   // its relative change criterion
 
   void Check() const;  // InvalidArgument naming the field
 };
@@ -67,13 +67,12 @@ std::array<Eigen::Vector3d, 4> TagCornersInTag(double tag_size_mm);
 
 // corners_px: a detection's corners (distorted image, libapriltag order). Throws InvalidArgument
 // when tag_size_mm <= 0 or a corner is not finite; the camera must pass CameraModel::Check().
-TagPose EstimateTagPose(const std::array<Eigen::Vector2d, 4>& corners_px, double tag_size_mm,
-                        const CameraModel& camera, const TagPoseOptions& options = {});
+TagPose EstimateTagPose(const std::array<Eigen::Vector2d, 4>& corners_px, double tag_size_mm, const CameraModel& camera,
+                        const TagPoseOptions& options = {});
 
 // RMSE (px) of the projections of points_in_obj through camera * cam_from_obj against pixels.
-double ReprojectionRmsePx(const std::vector<Eigen::Vector3d>& points_in_obj,
-                          const std::vector<Eigen::Vector2d>& pixels, const Rigid3d& cam_from_obj,
-                          const CameraModel& camera);
+double ReprojectionRmsePx(const std::vector<Eigen::Vector3d>& points_in_obj, const std::vector<Eigen::Vector2d>& pixels,
+                          const Rigid3d& cam_from_obj, const CameraModel& camera);
 
 // ---- Tag bundle (beyond the paper): several tags of known layout on one rigid object. ----
 
@@ -93,7 +92,7 @@ struct BundleObservation {
 };
 
 struct BundlePose {
-  bool valid = false;        // false when no observed tag belongs to the bundle
+  bool valid = false;  // false when no observed tag belongs to the bundle
   Rigid3d cam_from_object;
   int tags_used = 0;
   std::vector<int> ids_used;

@@ -13,6 +13,11 @@ option(GV_BUILD_TESTS "Build the unit tests" ON)
 option(GV_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 
 add_compile_options(-Wall -Wextra)
+# Several build folders (Release, ASan) compile the same sources; ccache makes that cheap.
+find_program(GV_CCACHE ccache)
+if(GV_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${GV_CCACHE})
+endif()
 if(GV_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -4,7 +4,7 @@
 set -euo pipefail
 
 PACKAGES=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git ccache
   libopencv-dev libopencv-contrib-dev opencv-doc
   libapriltag-dev libeigen3-dev liborocos-kdl-dev
   liburdfdom-dev libkdl-parser-dev

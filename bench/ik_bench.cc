@@ -4,8 +4,8 @@
 // Targets: FK of 10,000 uniformly random in-limit configurations (seed 1), full 6D pose.
 // Success: FK(q) within 1e-3 mm and 1e-3 deg of the target (closed form: the best solution and
 // within limits; LMA: its one answer, limits ignored because LMA has none). LMA runs on the same
-// chain in metres (its default weights assume metres), eps 1e-5, 500 iterations, seeded at q = 0
-// (the home pose), as a caller without a good guess would.
+// chain in metres (its default weights assume metres), 500 iterations, seeded at q = 0 (the home
+// pose), as a caller without a good guess would; two eps settings, see KdlLma.
 //
 //   build-*/ik_bench --benchmark_counters_tabular=true
 #include <random>
@@ -46,12 +46,6 @@ const Setup& Data() {
   return s;
 }
 
-bool Matches(const ArmModel& arm, const Eigen::VectorXd& q, const Rigid3d& target) {
-  const Rigid3d fk = ForwardKinematics(arm, q);
-  return (fk.translation_mm() - target.translation_mm()).norm() < kPosTolMm &&
-         Rigid3d::AngularDistance(fk, target) < kOriTolRad;
-}
-
 void BM_ClosedFormIk(benchmark::State& state) {
   const Setup& d = Data();
   IkOptions o;
@@ -75,10 +69,12 @@ void BM_ClosedFormIk(benchmark::State& state) {
 }
 BENCHMARK(BM_ClosedFormIk)->Iterations(100000);
 
-void BM_KdlLma(benchmark::State& state) {
+// LMA with its default eps (1e-5 on the weighted error, metres: ~0.01 mm) judged at 0.01 mm /
+// 0.01 deg; and with eps 1e-9 judged at the closed form's 1e-3 mm / 1e-3 deg.
+void KdlLma(benchmark::State& state, double eps, double pos_tol_mm, double ori_tol_deg) {
   const Setup& d = Data();
   const KDL::Chain chain = ToKdlChain(d.arm, 1e-3);  // metres
-  KDL::ChainIkSolverPos_LMA lma(chain);
+  KDL::ChainIkSolverPos_LMA lma(chain, eps);
   const KDL::JntArray q0(d.arm.dof());  // zeros
   KDL::JntArray q_out(d.arm.dof());
   int64_t n = 0, ok = 0;
@@ -93,14 +89,19 @@ void BM_KdlLma(benchmark::State& state) {
     benchmark::DoNotOptimize(q_out.data.data());
     state.PauseTiming();
     for (int i = 0; i < d.arm.dof(); ++i) q(i) = q_out(i);
-    ok += rc >= 0 && Matches(d.arm, q, t);
+    const Rigid3d fk = ForwardKinematics(d.arm, q);
+    ok += rc >= 0 && (fk.translation_mm() - t.translation_mm()).norm() < pos_tol_mm &&
+          RadToDeg(Rigid3d::AngularDistance(fk, t)) < ori_tol_deg;
     ++n;
     state.ResumeTiming();
   }
   state.counters["success_pct"] = 100.0 * ok / n;
   state.counters["targets"] = static_cast<double>(n);
 }
-BENCHMARK(BM_KdlLma)->Iterations(kTargets)->Unit(benchmark::kMicrosecond);
+void BM_KdlLma_DefaultEps(benchmark::State& state) { KdlLma(state, 1e-5, 1e-2, 1e-2); }
+void BM_KdlLma_Eps1e9(benchmark::State& state) { KdlLma(state, 1e-9, kPosTolMm, 1e-3); }
+BENCHMARK(BM_KdlLma_DefaultEps)->Iterations(kTargets)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_KdlLma_Eps1e9)->Iterations(kTargets)->Unit(benchmark::kMicrosecond);
 
 // graspvision's own numeric IK (Levenberg-Marquardt with limits and restarts) on the same targets.
 void BM_NumericIk(benchmark::State& state) {

@@ -283,7 +283,9 @@ IkFailure IkSolver::ClosedForm(const Eigen::Vector3d& p, const Eigen::Matrix3d& 
       const Eigen::Vector2d elbow_pt = Rot2(beta2, c1);
       const Eigen::Vector2d sw(wr.x(), -wr.y()), se(elbow_pt.x(), -elbow_pt.y());
       const bool up = Cross2(sw, se) * (sw.x() >= 0 ? 1.0 : -1.0) > 0;
-      s.branch = std::string(b == 0 ? "base front" : "base back") + (up ? ", elbow up" : ", elbow down");
+      static const char* const kNames[2][2] = {{"base front, elbow down", "base front, elbow up"},
+                                               {"base back, elbow down", "base back, elbow up"}};
+      s.branch = kNames[b][up ? 1 : 0];
       out->push_back(std::move(s));
       any = true;
     }
@@ -317,6 +319,7 @@ IkResult IkSolver::SolveClosedForm(const IkTarget& target, const Eigen::VectorXd
   // All candidates for one orientation, finished; returns the geometric failure.
   auto evaluate = [&](const IkTarget& t, std::vector<IkSolution>* sols, bool* any_in_limits) {
     sols->clear();
+    sols->reserve(4);
     const IkFailure geo = ClosedForm(t.p_in_base_mm, t.base_from_ee_rotation, current, sols);
     *any_in_limits = false;
     size_t kept = 0;

@@ -109,7 +109,9 @@ struct IkSolution {
   double orientation_error_rad = 0.0;  // angle of R(FK(q))^T R_target (0 for position-only)
   bool within_limits = false;
   double distance_rad = 0.0;  // |q - current| (Euclidean, radians)
-  std::string branch;         // closed form: "base front|back, elbow up|down"; numeric: "numeric"
+  // Closed form: "base front|back, elbow up|down"; numeric: "numeric". A static string (no
+  // allocation in the solver's inner loop).
+  const char* branch = "";
 };
 
 struct IkResult {

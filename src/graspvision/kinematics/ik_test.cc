@@ -106,17 +106,17 @@ TEST(ClosedFormIk, KnownConfigurationReturnsFourNamedBranches) {
   const IkResult r = SolveIk(arm, IkTarget::Pose(ForwardKinematics(arm, q)), Eigen::VectorXd::Zero(5), ClosedOnly());
   ASSERT_TRUE(r.reachable);
   ASSERT_EQ(r.solutions.size(), 4u);
-  std::map<std::string, int> branches;
+  std::map<std::string, int> branches;  // by name
   for (const IkSolution& s : r.solutions) ++branches[s.branch];
   EXPECT_EQ(branches.size(), 4u);
   for (const char* b :
        {"base front, elbow up", "base front, elbow down", "base back, elbow up", "base back, elbow down"})
     EXPECT_EQ(branches.count(b), 1u) << b;
   for (const IkSolution& s : r.solutions) {
-    if (s.branch == "base front, elbow up") {
+    if (std::string(s.branch) == "base front, elbow up") {
       EXPECT_LT(MaxJointDiff(s.joints_rad, q), 1e-9);
     }
-    if (s.branch.rfind("base front", 0) == 0) {
+    if (std::string(s.branch).rfind("base front", 0) == 0) {
       // Same yaw, same pitch sum q2 + q3 + q4, same roll; the elbow mirrored.
       EXPECT_NEAR(s.joints_rad(0), q(0), 1e-12);
       EXPECT_NEAR(s.joints_rad(1) + s.joints_rad(2) + s.joints_rad(3), q(1) + q(2) + q(3), 1e-12);

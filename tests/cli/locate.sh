@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# graspvision locate: bad input gives a clear error or a negative result, never a 3D point (issue 5).
+set -u
+GV="$1"
+S="${GV_OPENCV_SAMPLES:-/usr/share/doc/opencv-doc/examples/data}"
+RIG="${GRASPVISION_DATA:-$(dirname "$0")/../../data}/rigs/stereo_800x600.yaml"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+
+"$GV" library add --library "$tmp/lib" --name box --image "$S/box.png" --keypoints-px 262,118,64,104 \
+  --size-mm 130,89.5 > /dev/null 2>&1 || fail "library add exit $?"
+# 800x600 images without the tool (the box sample scaled; the tool is another picture).
+python3 - "$tmp" <<'PY' || fail "could not make test images"
+import sys, zlib, struct
+def png(path, w, h, v):
+    raw = b''.join(b'\x00' + bytes([(x * 7 + y * 3 + v) % 256 for x in range(w)]) for y in range(h))
+    def chunk(t, d): return struct.pack('>I', len(d)) + t + d + struct.pack('>I', zlib.crc32(t + d) & 0xffffffff)
+    open(path, 'wb').write(b'\x89PNG\r\n\x1a\n' + chunk(b'IHDR', struct.pack('>IIBBBBB', w, h, 8, 0, 0, 0, 0))
+                           + chunk(b'IDAT', zlib.compress(raw)) + chunk(b'IEND', b''))
+png(sys.argv[1] + '/l.png', 800, 600, 0); png(sys.argv[1] + '/r.png', 800, 600, 9)
+png(sys.argv[1] + '/small.png', 640, 480, 0)
+PY
+
+# Not in the images: negative result, exit 1, JSON with found=false and no 3D point.
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json \
+  --draw "$tmp/draw.png" > "$tmp/out.json" 2> /dev/null; rc=$?
+[ $rc -eq 1 ] || fail "tool absent: exit $rc, want 1"
+jq -e '.found == false and .grasp_point_mm == null and .k1_mm == null and (.reason | length) > 0' "$tmp/out.json" \
+  > /dev/null || fail "tool absent JSON: $(head -c 400 "$tmp/out.json")"
+[ -s "$tmp/draw.png" ] || fail "--draw wrote nothing"
+# Image size not matching the rig: bad input, exit 3, message names the file.
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/small.png" --right "$tmp/r.png" 2> "$tmp/err"; rc=$?
+[ $rc -eq 3 ] || fail "size mismatch: exit $rc, want 3"
+grep -q "small.png" "$tmp/err" || fail "size mismatch message does not name the file: $(cat "$tmp/err")"
+# Tool not in the library: usage error, exit 2.
+"$GV" locate --library "$tmp/lib" --tool hammer --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" \
+  2> "$tmp/err"; rc=$?
+[ $rc -eq 2 ] || fail "unknown tool: exit $rc, want 2"
+# A rig with a non-finite field: exit 3 naming the field.
+sed 's/-1.1986758083580247e+02/.nan/' "$RIG" > "$tmp/bad_rig.yaml"
+"$GV" locate --library "$tmp/lib" --stereo "$tmp/bad_rig.yaml" --left "$tmp/l.png" --right "$tmp/r.png" \
+  2> "$tmp/err"; rc=$?
+[ $rc -eq 3 ] || fail "bad rig: exit $rc, want 3"
+grep -q "T" "$tmp/err" || fail "bad rig message: $(cat "$tmp/err")"
+# Bad transfer model name.
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --transfer-model x \
+  2> /dev/null; rc=$?
+[ $rc -eq 2 ] || fail "bad --transfer-model: exit $rc, want 2"
+echo "locate CLI: ok"

@@ -1,0 +1,159 @@
+#include "graspvision/experiments/bench_common.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "graspvision/core/error.h"
+#include "graspvision/core/io.h"
+#include "graspvision/recognition/markers.h"
+#include "graspvision/sim/tools.h"
+
+namespace graspvision::experiments {
+
+void BenchOptions::Check() const {
+  GV_CHECK_ARG(!tools.empty(), "bench: at least one tool is needed");
+  GV_CHECK_ARG(!out_dir.empty(), "bench: --out is empty");
+}
+
+namespace {
+
+// A user's tool image "PATH:W_MM:H_MM": its key points from the two coloured markers.
+std::shared_ptr<sim::PlanarObject> ObjectFromImage(const std::string& spec) {
+  const auto c2 = spec.rfind(':');
+  const auto c1 = c2 == std::string::npos ? std::string::npos : spec.rfind(':', c2 - 1);
+  GV_CHECK_ARG(c1 != std::string::npos, "bench --tool '", spec, "': expected wrench, pliers or PATH:W_MM:H_MM");
+  const std::string path = spec.substr(0, c1);
+  double w = 0, h = 0;
+  try {
+    w = std::stod(spec.substr(c1 + 1, c2 - c1 - 1));
+    h = std::stod(spec.substr(c2 + 1));
+  } catch (const std::exception&) {
+    throw InvalidArgument("bench --tool '" + spec + "': W_MM and H_MM must be numbers");
+  }
+  GV_CHECK_ARG(w > 0 && h > 0, "bench --tool '", spec, "': size must be positive");
+  auto obj = std::make_shared<sim::PlanarObject>();
+  obj->texture_bgr = LoadImage(path, ImageMode::kColor);
+  obj->width_mm = w;
+  obj->height_mm = h;
+  const auto sep = path.find_last_of('/');
+  obj->name = path.substr(sep == std::string::npos ? 0 : sep + 1);
+  const recognition::MarkerResult markers = recognition::FindMarkerKeypoints(obj->texture_bgr);
+  GV_CHECK_DATA(markers.found, path, ": no two clear coloured markers for the key points (", markers.reason, ")");
+  obj->keypoints_px = {markers.keypoints_px[0], markers.keypoints_px[1]};
+  obj->Check();
+  return obj;
+}
+
+}  // namespace
+
+Subject MakeSubject(const std::string& spec) {
+  Subject s;
+  std::shared_ptr<sim::PlanarObject> obj =
+      (spec == "wrench" || spec == "pliers") ? sim::MakeEmbeddedObject(spec) : ObjectFromImage(spec);
+  s.name = obj->name.empty() ? spec : obj->name;
+  s.object = obj;
+  const double px_per_mm = obj->texture_bgr.cols / obj->width_mm;
+  s.reference_scale = std::min(1.0, kReferencePxPerMm / px_per_mm);
+  cv::Mat reference;
+  cv::resize(obj->texture_bgr, reference, cv::Size(), s.reference_scale, s.reference_scale, cv::INTER_AREA);
+  if (!obj->mask.empty()) {
+    // Outside the tool the reference shows a plain light backdrop, as a frontal capture would.
+    cv::Mat mask;
+    cv::resize(obj->mask, mask, reference.size(), 0, 0, cv::INTER_AREA);
+    cv::Mat backdrop(reference.size(), CV_8UC3, cv::Scalar(200, 200, 200));
+    cv::Mat alpha;
+    mask.convertTo(alpha, CV_32F, 1.0 / 255);
+    cv::Mat ref_f, bg_f, a3;
+    reference.convertTo(ref_f, CV_32FC3);
+    backdrop.convertTo(bg_f, CV_32FC3);
+    cv::merge(std::vector<cv::Mat>{alpha, alpha, alpha}, a3);
+    cv::Mat out = ref_f.mul(a3) + bg_f.mul(cv::Scalar::all(1.0) - a3);
+    out.convertTo(reference, CV_8UC3);
+  }
+  // Texture pixel centres scale about the pixel-centre convention: u' = (u + 0.5) s - 0.5.
+  std::array<Eigen::Vector2d, 2> k;
+  for (int i = 0; i < 2; ++i)
+    k[i] = (obj->keypoints_px.at(i).array() + 0.5) * s.reference_scale - 0.5;
+  s.entry = recognition::MakeToolEntry(s.name, reference, k, Eigen::Vector2d(obj->width_mm, obj->height_mm));
+  return s;
+}
+
+Eigen::Matrix3d TextureFromReference(const Subject& subject) {
+  const double k = subject.reference_scale;
+  Eigen::Matrix3d m;
+  m << 1 / k, 0, 0.5 / k - 0.5, 0, 1 / k, 0.5 / k - 0.5, 0, 0, 1;
+  return m;
+}
+
+std::array<Eigen::Vector3d, 2> KeypointsInCam(const Subject& subject, const Rigid3d& cam_from_object) {
+  return {cam_from_object * subject.object->PointInObject(subject.object->keypoints_px.at(0)),
+          cam_from_object * subject.object->PointInObject(subject.object->keypoints_px.at(1))};
+}
+
+const char* ViewAxisName(ViewAxis axis) {
+  switch (axis) {
+    case ViewAxis::kLongitude: return "longitude";
+    case ViewAxis::kLatitude: return "latitude";
+    case ViewAxis::kBoth: return "longitude & latitude";
+  }
+  return "?";
+}
+
+Rigid3d ToolPose(double distance_mm, double roll_deg, double view_deg, ViewAxis axis, const Eigen::Vector2d& offset_mm) {
+  Eigen::Vector3d tilt_axis = Eigen::Vector3d::UnitY();
+  if (axis == ViewAxis::kLatitude) tilt_axis = Eigen::Vector3d::UnitX();
+  if (axis == ViewAxis::kBoth) tilt_axis = Eigen::Vector3d(1, 1, 0).normalized();
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(DegToRad(view_deg), tilt_axis) *
+                             Eigen::AngleAxisd(DegToRad(roll_deg), Eigen::Vector3d::UnitZ()))
+                                .toRotationMatrix();
+  return Rigid3d(r, Eigen::Vector3d(offset_mm.x(), offset_mm.y(), distance_mm));
+}
+
+CameraModel RecognitionCamera() {
+  CameraModel cam;
+  cam.image_width = 800;
+  cam.image_height = 600;
+  cam.camera_matrix << 2400, 0, 399.5, 0, 2400, 299.5, 0, 0, 1;
+  return cam;
+}
+
+double NominalDistanceMm(const Subject& subject) {
+  const double longest = std::max(subject.object->width_mm, subject.object->height_mm);
+  return 2400.0 * longest / 380.0;
+}
+
+Stats Summarize(std::vector<double> v) {
+  Stats s;
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  s.n = static_cast<int>(v.size());
+  if (v.empty()) {
+    s.mean = s.median = s.max = s.p90 = std::nan("");
+    return s;
+  }
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / v.size();
+  s.median = v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  s.max = v.back();
+  s.p90 = v[std::min(v.size() - 1, static_cast<size_t>(std::ceil(0.9 * v.size())) - 1)];
+  return s;
+}
+
+double Fraction(const std::vector<bool>& hits) {
+  if (hits.empty()) return 0;
+  return static_cast<double>(std::count(hits.begin(), hits.end(), true)) / hits.size();
+}
+
+std::string Fixed(double v, int digits) {
+  if (!std::isfinite(v)) return "nan";
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << v;
+  return os.str();
+}
+
+}  // namespace graspvision::experiments

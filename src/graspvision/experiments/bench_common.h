@@ -1,0 +1,82 @@
+// Shared pieces of `graspvision bench`: options, the embedded subjects (tools rendered by the
+// simulator and their library entries), the frame geometry of the papers' experiments, and
+// small statistics. Library code: progress goes through a callback, nothing is printed.
+#pragma once
+
+#include <array>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "graspvision/core/camera.h"
+#include "graspvision/core/transform.h"
+#include "graspvision/experiments/report.h"
+#include "graspvision/recognition/tool_library.h"
+#include "graspvision/sim/scene.h"
+
+namespace graspvision::experiments {
+
+using ProgressFn = std::function<void(int done, int total, const std::string& label)>;
+
+struct BenchOptions {
+  bool quick = false;  // a small subset (CI smoke, < 2 min); full = the papers' frame counts
+  uint64_t seed = 1;
+  std::string out_dir = "bench-out";
+  // Tools: embedded names ("wrench", "pliers") or user images "PATH:W_MM:H_MM" (two coloured
+  // markers on the tool give its key points, as `library add`).
+  std::vector<std::string> tools = {"wrench", "pliers"};
+  ProgressFn progress;  // may be empty
+  void Check() const;
+};
+
+// A tool as the experiments use it: the simulator's object and its library entry.
+struct Subject {
+  std::string name;
+  std::shared_ptr<const sim::PlanarObject> object;
+  recognition::ToolEntry entry;  // reference = the texture at `reference_px_per_mm`
+  double reference_scale = 1.0;  // reference px per texture px
+};
+
+// Reference images are the tool at this resolution (the paper captured 800x600 references of
+// tools filling the frame: about 2-3 px/mm for a 270 mm wrench).
+constexpr double kReferencePxPerMm = 2.0;
+
+Subject MakeSubject(const std::string& spec);
+// Texture px (the simulator's object) from reference px (the library entry): the reference is the
+// texture scaled by k about pixel centres, r = (u + 0.5) k - 0.5.
+Eigen::Matrix3d TextureFromReference(const Subject& subject);
+// The key points k1, k2 in the object frame (mm) and in a camera frame.
+std::array<Eigen::Vector3d, 2> KeypointsInCam(const Subject& subject, const Rigid3d& cam_from_object);
+
+// Viewpoint change of Fig. 18: the angle between the camera axis and the tool's normal, tilted
+//   longitude: about the camera's vertical (y) axis,
+//   latitude:  about the camera's horizontal (x) axis,
+//   both:      about the diagonal axis (x + y)/sqrt 2, i.e. equal parts of longitude and latitude
+//              making up the same viewpoint angle (so the three curves share one x axis).
+enum class ViewAxis { kLongitude, kLatitude, kBoth };
+const char* ViewAxisName(ViewAxis axis);
+
+// cam_from_object for a tool centred at `distance_mm` on the optical axis (offset by
+// `offset_mm` in x, y), rotated in its plane by `roll_deg`, then tilted by `view_deg` about `axis`.
+Rigid3d ToolPose(double distance_mm, double roll_deg, double view_deg, ViewAxis axis,
+                 const Eigen::Vector2d& offset_mm = Eigen::Vector2d::Zero());
+
+// The mono camera of the recognition experiments: 800x600 (the paper's image size), no lens
+// distortion, and a long focal length (fx = fy = 2400 px) so that perspective stays small at the
+// viewpoint sweep's 75-80 deg and the affine model is a fair description of the tool's image, as
+// in the paper's set-up where the ground truth was an affine matrix.
+CameraModel RecognitionCamera();
+// Distance at which scale = 1 (the tool's longest side about 380 px in RecognitionCamera()).
+double NominalDistanceMm(const Subject& subject);
+
+struct Stats {
+  double mean = 0, median = 0, max = 0, p90 = 0;
+  int n = 0;
+};
+Stats Summarize(std::vector<double> values);
+double Fraction(const std::vector<bool>& hits);  // in [0, 1], 0 for none
+
+std::string Fixed(double v, int digits);  // "12.35"; "nan" for non-finite
+
+}  // namespace graspvision::experiments

@@ -1,0 +1,216 @@
+#include "graspvision/experiments/localization_bench.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <random>
+
+#include "graspvision/core/io.h"
+#include "graspvision/geometry/affine.h"
+#include "graspvision/localization/stereo_locate.h"
+
+namespace graspvision::experiments {
+namespace {
+
+using recognition::Method;
+
+struct StereoSpec {
+  std::string condition;  // "illumination" | "affine" | "complex"
+  int subject = 0;
+  int illumination = 3;
+  Rigid3d cam_from_object;
+  std::optional<sim::OccluderKind> occluder;
+  double occluded_fraction = 0.25;
+  uint64_t seed = 1;
+};
+
+struct MethodOutcome {
+  bool accurate = false;
+  bool found = false;
+  double grasp_error_mm = std::nan("");
+  double angle_error_deg = std::nan("");
+  double rmse_px = std::nan("");
+  double ms = 0;
+};
+
+// Frame plan of Table 2's three rows.
+std::vector<StereoSpec> Plan(const BenchOptions& o, int n_subjects) {
+  std::mt19937_64 rng(o.seed ^ 0x5eed1234ULL);
+  auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  auto pose = [&](double view_max_deg) {
+    const double distance = uni(400, 700);
+    const auto axis = static_cast<ViewAxis>(std::uniform_int_distribution<int>(0, 2)(rng));
+    return ToolPose(distance, uni(-180, 180), uni(0, view_max_deg), axis, Eigen::Vector2d(uni(-20, 20), uni(-15, 15)));
+  };
+  const std::vector<sim::OccluderKind> kinds = {sim::OccluderKind::kObject, sim::OccluderKind::kBar,
+                                                sim::OccluderKind::kCoil, sim::OccluderKind::kDisk,
+                                                sim::OccluderKind::kPolygon};
+  const int subjects = o.quick ? 1 : n_subjects;
+  const int per_level = o.quick ? 1 : 2, affine_n = o.quick ? 4 : 8, complex_n = o.quick ? 5 : 30;
+  std::vector<StereoSpec> out;
+  for (int s = 0; s < subjects; ++s) {
+    for (int level = 1; level <= 6; ++level)
+      for (int i = 0; i < per_level; ++i) out.push_back({"illumination", s, level, pose(30), std::nullopt, 0, rng()});
+    for (int i = 0; i < affine_n; ++i)
+      out.push_back({"affine", s, std::uniform_int_distribution<int>(1, 6)(rng), pose(60), std::nullopt, 0, rng()});
+    for (int i = 0; i < complex_n; ++i)
+      out.push_back({"complex", s, 1 + i % 6, pose(60), kinds[i % kinds.size()], uni(0.15, 0.35), rng()});
+  }
+  return out;
+}
+
+}  // namespace
+
+Report RunLocalizationBench(const BenchOptions& options) {
+  options.Check();
+  std::vector<Subject> subjects;
+  for (const auto& t : options.tools) subjects.push_back(MakeSubject(t));
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const std::vector<StereoSpec> plan = Plan(options, static_cast<int>(subjects.size()));
+  const std::vector<Method> methods = {Method::kAsiftRansac, Method::kAsift, Method::kSiftRansac,
+                                       Method::kOpenCvAffineFeature};
+  std::map<std::string, std::map<Method, std::vector<MethodOutcome>>> by;  // condition -> method -> frames
+  std::map<std::string, std::map<Method, std::vector<MethodOutcome>>> by_tool;  // tool -> method
+  std::optional<std::pair<StereoSpec, localization::StereoLocalization>> sample;
+  cv::Mat sample_left, sample_right;
+
+  int done = 0;
+  for (const auto& f : plan) {
+    const Subject& subj = subjects[f.subject];
+    sim::Scene scene;
+    scene.objects.push_back({subj.object, f.cam_from_object});
+    scene.conditions.illumination_level = f.illumination;
+    scene.conditions.noise_sigma = 2.0;
+    scene.conditions.defocus_sigma_px = 0.6;
+    scene.conditions.seed = f.seed;
+    if (f.occluder) {
+      sim::Occluder occ;
+      occ.kind = *f.occluder;
+      occ.target_fraction = f.occluded_fraction;
+      scene.conditions.occluders.push_back(occ);
+    }
+    const sim::StereoFrame frame = sim::RenderStereo(scene, rig);
+    const auto truth_k = KeypointsInCam(subj, f.cam_from_object);
+    const Eigen::Vector3d truth_grasp = 0.5 * (truth_k[0] + truth_k[1]);
+    const Eigen::Vector3d truth_dir = (truth_k[0] - truth_k[1]).normalized();
+    const Eigen::Matrix3d truth_left = frame.left.truth.at(0).image_from_reference * TextureFromReference(subj);
+    for (Method m : methods) {
+      localization::LocalizationOptions lo;
+      lo.recognition.method = m;
+      lo.recognition.ransac.seed = f.seed;
+      const auto loc = localization::Locate(subj.entry, rig, frame.left.image_bgr, frame.right.image_bgr, lo);
+      MethodOutcome o;
+      o.found = loc.found;
+      o.ms = loc.time_ms;
+      if (loc.found) {
+        o.grasp_error_mm = (loc.grasp_point_mm - truth_grasp).norm();
+        o.angle_error_deg = RadToDeg(std::acos(std::clamp((loc.k1_mm - loc.k2_mm).normalized().dot(truth_dir), -1.0, 1.0)));
+        // RMSE (paper A.4) of the left transfer against the truth, over the left inliers.
+        double sum = 0;
+        int n = 0;
+        for (size_t i = 0; i < loc.left.reference_px.size(); ++i) {
+          if (!loc.left.inlier_mask.empty() && !loc.left.inlier_mask[i]) continue;
+          const Eigen::Vector2d& x = loc.left.reference_px[i];
+          sum += (geometry::Apply(loc.left_transfer.undistorted_from_reference, x) - geometry::Apply(truth_left, x))
+                     .squaredNorm();
+          ++n;
+        }
+        o.rmse_px = n ? std::sqrt(sum / n) : std::nan("");
+        o.accurate = n > 0 && o.rmse_px < lo.recognition.ransac.threshold_px &&
+                     localization::InScope(loc, truth_k[0], truth_k[1], lo.scope);
+      }
+      by[f.condition][m].push_back(o);
+      by_tool[subj.name][m].push_back(o);
+      if (m == Method::kAsiftRansac && f.condition == "complex" && loc.found && !sample) {
+        sample = std::make_pair(f, loc);
+        sample_left = frame.left.image_bgr;
+        sample_right = frame.right.image_bgr;
+      }
+    }
+    ++done;
+    if (options.progress) options.progress(done, static_cast<int>(plan.size()), f.condition + " " + subj.name);
+  }
+
+  Report report;
+  report.title = "graspvision bench localization (paper A, Table 2)";
+  report.intro = "Rendered stereo pairs (800x600, the default rig, baseline " + Fixed(rig.baseline_mm(), 1) +
+                 " mm), tool at 400-700 mm, viewpoint up to 60 deg, noise sigma 2, seed " +
+                 std::to_string(options.seed) + (options.quick ? ", --quick subset" : ", full run") +
+                 ". Accurate = grasp point and both key points inside the paper's grasp-scope cylinder around the "
+                 "true key points, and the left transfer's RMSE < 4 px against the ground truth. All four methods "
+                 "ran on the same frames in this run; times are per stereo frame (both images) on this machine.";
+
+  Table t{"table2", "Table 2: localization accuracy and speed per method and condition",
+          {"condition", "frames", "method", "accuracy (%)", "median grasp error (mm)", "median angle error (deg)",
+           "ms / stereo frame", "fps", "speed-up vs opencv-affinefeature"},
+          {}, ""};
+  Figure acc_fig{"table2_accuracy", "Localization accuracy per method and condition", "condition (1 illumination, 2 affine, 3 complex)",
+                 "accuracy (%)", {}, "", false, 0, 105, {}};
+  Figure err_fig{"grasp_error", "Median grasp-point error per method and condition", "condition (1 illumination, 2 affine, 3 complex)",
+                 "median |O' - O| (mm)", {}, "", false, 0, 0, {}};
+  const std::vector<std::string> conditions = {"illumination", "affine", "complex"};
+  for (Method m : methods) {
+    Series sa{recognition::ToString(m), {}, {}}, se{recognition::ToString(m), {}, {}};
+    for (size_t c = 0; c < conditions.size(); ++c) {
+      const auto& outs = by[conditions[c]][m];
+      const auto& peer = by[conditions[c]][Method::kOpenCvAffineFeature];
+      std::vector<bool> hits;
+      std::vector<double> ge, ae, ms, peer_ms;
+      for (const auto& o : outs) {
+        hits.push_back(o.accurate);
+        ge.push_back(o.grasp_error_mm);
+        ae.push_back(o.angle_error_deg);
+        ms.push_back(o.ms);
+      }
+      for (const auto& o : peer) peer_ms.push_back(o.ms);
+      const double mean_ms = Summarize(ms).mean, peer_mean = Summarize(peer_ms).mean;
+      t.rows.push_back({conditions[c], std::to_string(outs.size()), recognition::ToString(m),
+                        Fixed(100 * Fraction(hits), 2), Fixed(Summarize(ge).median, 3), Fixed(Summarize(ae).median, 3),
+                        Fixed(mean_ms, 1), Fixed(1000 / mean_ms, 2), Fixed(peer_mean / mean_ms, 1)});
+      sa.x.push_back(c + 1);
+      sa.y.push_back(100 * Fraction(hits));
+      se.x.push_back(c + 1);
+      se.y.push_back(Summarize(ge).median);
+      Json j;
+      j["frames"] = outs.size();
+      j["accuracy_percent"] = 100 * Fraction(hits);
+      j["median_grasp_error_mm"] = JsonNumber(Summarize(ge).median);
+      j["ms_per_stereo_frame"] = mean_ms;
+      j["fps"] = 1000 / mean_ms;
+      j["speedup_vs_opencv_affinefeature"] = peer_mean / mean_ms;
+      report.summary["table2"][conditions[c]][recognition::ToString(m)] = j;
+    }
+    acc_fig.series.push_back(sa);
+    err_fig.series.push_back(se);
+  }
+  t.caption = "Paper (METHOD.md A.8, FPGA+DSP board): ASIFT&RANSAC illumination 94.17 / 93.33 %, affine 96.25 / 97.5 %, "
+              "complex 89.33 / 88.67 % (wrench / pliers) at 23-27 fps; ASIFT 85.83 / 86.25 / 76.67 %; SIFT&RANSAC "
+              "71.25 % on the affine set.";
+  report.tables.push_back(t);
+  Table tools{"table2_per_tool", "asift-ransac accuracy per tool (all conditions)", {"tool", "frames", "accuracy (%)"}, {}, ""};
+  for (const auto& [name, m] : by_tool) {
+    std::vector<bool> hits;
+    for (const auto& o : m.at(Method::kAsiftRansac)) hits.push_back(o.accurate);
+    tools.rows.push_back({name, std::to_string(hits.size()), Fixed(100 * Fraction(hits), 2)});
+  }
+  report.tables.push_back(tools);
+  acc_fig.caption = "Share of stereo frames localized inside the grasp scope with RMSE < 4 px.";
+  err_fig.caption = "Median distance between the estimated and the true grasp point (found frames).";
+  report.figures.push_back(acc_fig);
+  report.figures.push_back(err_fig);
+
+  if (sample) {
+    std::error_code ec;
+    std::filesystem::create_directories(options.out_dir, ec);
+    const std::string path = options.out_dir + "/sample_localization.jpg";
+    WriteImage(path, localization::DrawLocalization(rig, sample_left, sample_right, sample->second));
+    report.pictures.push_back({"Complex condition: key points, epipolar lines and the projected grasp cylinder "
+                               "(left | right), asift-ransac",
+                               path});
+  }
+  return report;
+}
+
+}  // namespace graspvision::experiments

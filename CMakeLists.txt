@@ -103,6 +103,10 @@ gv_add_layer(experiments DEPS gv_pipeline gv_sim)
 if(TARGET localization_test)
   target_link_libraries(localization_test PRIVATE gv_sim)
 endif()
+# Recognition tests render tools with exact ground truth (sim/tools.h); only the test links sim.
+if(TARGET recognition_test)
+  target_link_libraries(recognition_test PRIVATE gv_sim)
+endif()
 
 # The command-line tool: every cli/*.cc registers its subcommand itself (see cli/command.h), so
 # the sources are compiled straight into the executable (no static library to drop them).

@@ -13,6 +13,8 @@ void RansacOptions::Check() const {
   GV_CHECK_ARG(threshold_px > 0, "ransac.threshold_px must be > 0, got ", threshold_px);
   GV_CHECK_ARG(iterations >= 1, "ransac.iterations must be >= 1, got ", iterations);
   GV_CHECK_ARG(refit_rounds >= 0, "ransac.refit_rounds must be >= 0, got ", refit_rounds);
+  GV_CHECK_ARG(refit_threshold_px >= 0 && refit_threshold_px <= threshold_px,
+               "ransac.refit_threshold_px must be in [0, threshold_px], got ", refit_threshold_px);
 }
 
 namespace {
@@ -100,13 +102,16 @@ RansacResult EstimateTransform2dRansac(Model2d model, const std::vector<Eigen::V
   if (best_count < m) return result;
 
   // Least-squares re-fit on the consensus set (paper A.3), optionally repeated while it grows.
-  std::vector<char> mask(n);
-  double sum;
+  const double refit_th2 =
+      options.refit_threshold_px > 0 ? options.refit_threshold_px * options.refit_threshold_px : th2;
+  std::vector<char> mask(n), fit_mask(n);
+  double sum, fit_sum;
   int count = Score(best, src, dst, th2, &sum, &mask);
   for (int round = 0; round < options.refit_rounds; ++round) {
+    Score(best, src, dst, refit_th2, &fit_sum, &fit_mask);
     std::vector<Eigen::Vector2d> is, id;
     for (int i = 0; i < n; ++i)
-      if (mask[i]) {
+      if (fit_mask[i]) {
         is.push_back(src[i]);
         id.push_back(dst[i]);
       }
@@ -123,7 +128,7 @@ RansacResult EstimateTransform2dRansac(Model2d model, const std::vector<Eigen::V
     mask.swap(mask2);
     count = count2;
     sum = sum2;
-    if (!grew) break;
+    if (!grew && options.refit_threshold_px <= 0) break;
   }
   result.success = true;
   result.dst_from_src = best;

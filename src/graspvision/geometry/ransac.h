@@ -25,6 +25,10 @@ struct RansacOptions {
   // Re-fits on the consensus set and re-scores, up to this many times while the set grows
   // (1 = the paper's single least-squares re-fit).
   int refit_rounds = 1;
+  // > 0: the re-fits use only the matches within this (tighter) error of the current model, the
+  // threshold shrinking of LO-RANSAC; 0 = threshold_px (the paper). Reported inliers and RMSE are
+  // always those within threshold_px of the final model.
+  double refit_threshold_px = 0.0;
   void Check() const;  // InvalidArgument naming the field
 };
 

@@ -77,6 +77,8 @@ void RecognitionOptions::Check() const {
   GV_CHECK_ARG(flann_checks >= 1, "flann_checks must be >= 1, got ", flann_checks);
   GV_CHECK_ARG(merge_radius_px >= 0, "merge_radius_px must be >= 0, got ", merge_radius_px);
   GV_CHECK_ARG(distinct_radius_px >= 0, "distinct_radius_px must be >= 0, got ", distinct_radius_px);
+  GV_CHECK_ARG(homography_refit_fraction > 0 && homography_refit_fraction <= 1,
+               "homography_refit_fraction must be in (0, 1], got ", homography_refit_fraction);
   GV_CHECK_ARG(knn >= 2 && knn <= 64, "knn must be in [2, 64], got ", knn);
 }
 
@@ -323,8 +325,12 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
       r.rmse_px = geometry::RmseTransfer(r.scene_from_reference, is, id);
     }
   } else {
-    const geometry::RansacResult rr =
-        geometry::EstimateTransform2dRansac(o.model, r.reference_px, r.scene_px, o.ransac);
+    geometry::RansacOptions ro = o.ransac;
+    if (o.model == geometry::Model2d::kHomography && o.homography_refit_fraction < 1) {
+      ro.refit_threshold_px = o.homography_refit_fraction * ro.threshold_px;
+      ro.refit_rounds = std::max(ro.refit_rounds, 3);
+    }
+    const geometry::RansacResult rr = geometry::EstimateTransform2dRansac(o.model, r.reference_px, r.scene_px, ro);
     estimated = rr.success;
     if (estimated) {
       r.scene_from_reference = rr.dst_from_src;

@@ -56,7 +56,12 @@ struct RecognitionOptions {
   Method method = Method::kAsiftRansac;
   geometry::Model2d model = geometry::Model2d::kAffine;
   geometry::RansacOptions ransac;  // th = 4 px, K = 1000, seed
-  double ratio = 0.8;              // Lowe's ratio: nearest / second-nearest distinct point
+  // Homography model only (not in the paper): the re-fit uses matches within this fraction of th
+  // and is repeated 3 times. A 4 px consensus of ASIFT matches contains the coarse positions of
+  // strongly tilted views (x quantised by t/2 px), which bias a projective fit at the image
+  // corners by several px (graf1 -> graf3: 5.7 px at th = 4, 0.8 px with this).
+  double homography_refit_fraction = 0.5;
+  double ratio = 0.8;  // Lowe's ratio: nearest / second-nearest distinct point
   QuerySide query_side = QuerySide::kOneSided;
   // Scene-side sampling for the one-sided query: max_tilt_level = 0 is a plain SIFT pass.
   features::AsiftOptions scene_asift = [] {

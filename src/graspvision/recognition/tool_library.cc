@@ -7,6 +7,7 @@
 #include <system_error>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
@@ -132,7 +133,7 @@ const DescriptorIndex& ToolEntry::SiftIndex(int trees) const {
 
 ToolEntry MakeToolEntry(const std::string& name, const cv::Mat& reference_bgr,
                         const std::array<Eigen::Vector2d, 2>& keypoints_px, const Eigen::Vector2d& size_mm,
-                        const features::AsiftOptions& asift) {
+                        const features::AsiftOptions& asift, const cv::Mat& reference_mask) {
   GV_CHECK_ARG(ValidName(name), "tool name '", name,
                "' must be 1-128 characters of [A-Za-z0-9_.-], not starting with '.'");
   GV_CHECK_ARG(!reference_bgr.empty(), "tool '", name, "': empty reference image");
@@ -143,13 +144,17 @@ ToolEntry MakeToolEntry(const std::string& name, const cv::Mat& reference_bgr,
         k.allFinite() && k.x() >= 0 && k.y() >= 0 && k.x() <= reference_bgr.cols - 1 && k.y() <= reference_bgr.rows - 1,
         "tool '", name, "': key point (", k.x(), ", ", k.y(), ") lies outside the ", reference_bgr.cols, "x",
         reference_bgr.rows, " reference");
+  GV_CHECK_ARG(
+      reference_mask.empty() || (reference_mask.type() == CV_8UC1 && reference_mask.size() == reference_bgr.size()),
+      "tool '", name, "': the mask must be 8-bit, 1 channel, of the reference's size");
   ToolEntry e;
   e.name = name;
   e.reference_bgr = reference_bgr.clone();
+  if (!reference_mask.empty()) cv::threshold(reference_mask, e.reference_mask, 127, 255, cv::THRESH_BINARY);
   e.size_mm = size_mm;
   e.keypoints_px = keypoints_px;
   e.asift = asift;
-  e.features = features::DetectAsift(reference_bgr, asift);
+  e.features = features::DetectAsift(reference_bgr, asift, e.reference_mask);
   // A handful of features cannot support a 3-point RANSAC with a meaningful consensus.
   GV_CHECK_DATA(e.features.size() >= 10, "tool '", name, "': the reference has only ", e.features.size(),
                 " ASIFT features (a blank or featureless image?)");
@@ -183,6 +188,11 @@ std::string SerializeToolEntry(const ToolEntry& e) {
   GV_CHECK_ARG(cv::imencode(".png", e.reference_bgr, png), "tool '", e.name, "': cannot encode the reference");
   w.Put<uint32_t>(uint32_t(png.size()));
   w.PutBytes(png.data(), png.size());
+  std::vector<uchar> mask_png;  // empty = no mask
+  if (!e.reference_mask.empty())
+    GV_CHECK_ARG(cv::imencode(".png", e.reference_mask, mask_png), "tool '", e.name, "': cannot encode the mask");
+  w.Put<uint32_t>(uint32_t(mask_png.size()));
+  w.PutBytes(mask_png.data(), mask_png.size());
   const auto& f = e.features;
   w.Put<int32_t>(f.image_size.width);
   w.Put<int32_t>(f.image_size.height);
@@ -261,6 +271,15 @@ ToolEntry DeserializeToolEntry(const std::string& bytes, const std::string& what
   r.GetBytes(png.data(), png_size, "reference");
   e.reference_bgr = cv::imdecode(png, cv::IMREAD_COLOR);
   GV_CHECK_DATA(!e.reference_bgr.empty(), what, ": field 'reference' does not decode as PNG");
+  const uint32_t mask_size = r.Get<uint32_t>("reference_mask.png_size");
+  GV_CHECK_DATA(mask_size <= r.remaining(), what, ": truncated tool file (at field 'reference_mask')");
+  if (mask_size > 0) {
+    std::vector<uchar> mpng(mask_size);
+    r.GetBytes(mpng.data(), mask_size, "reference_mask");
+    e.reference_mask = cv::imdecode(mpng, cv::IMREAD_GRAYSCALE);
+    GV_CHECK_DATA(!e.reference_mask.empty() && e.reference_mask.size() == e.reference_bgr.size(), what,
+                  ": field 'reference_mask' does not decode to a mask of the reference's size");
+  }
   auto& f = e.features;
   f.image_size.width = r.Get<int32_t>("features.image_width");
   f.image_size.height = r.Get<int32_t>("features.image_height");

@@ -37,8 +37,11 @@ struct DescriptorIndex {
 };
 
 struct ToolEntry {
-  std::string name;               // [A-Za-z0-9_.-]+, the file stem
-  cv::Mat reference_bgr;          // frontal reference image, 8-bit BGR
+  std::string name;       // [A-Za-z0-9_.-]+, the file stem
+  cv::Mat reference_bgr;  // frontal reference image, 8-bit BGR
+  // Optional 8-bit mask of the tool's own pixels (255 = tool); empty = the whole image. Features
+  // are described only inside it, so a reference background unlike the scene's adds no matches.
+  cv::Mat reference_mask;
   Eigen::Vector2d size_mm{0, 0};  // physical width, height of the reference image; 0 = unknown
   std::array<Eigen::Vector2d, 2> keypoints_px{Eigen::Vector2d::Zero(),
                                               Eigen::Vector2d::Zero()};  // k1, k2, reference px
@@ -65,7 +68,8 @@ struct ToolEntry {
 // reference without features) and computes the reference's ASIFT features.
 ToolEntry MakeToolEntry(const std::string& name, const cv::Mat& reference_bgr,
                         const std::array<Eigen::Vector2d, 2>& keypoints_px, const Eigen::Vector2d& size_mm,
-                        const features::AsiftOptions& asift = features::AsiftOptions());
+                        const features::AsiftOptions& asift = features::AsiftOptions(),
+                        const cv::Mat& reference_mask = cv::Mat());
 
 // Serialisation of one entry (the .gvtool bytes) and back; `what` names the source in errors.
 std::string SerializeToolEntry(const ToolEntry& entry);

@@ -1,0 +1,139 @@
+// Recognition on rendered scenes with exact ground truth (sim layer, issue #3): a textured planar
+// target under viewpoint changes and the six illumination levels (METHOD.md A.7). The truth is
+// the exact plane-induced homography texture px -> image px, so these cases use the homography
+// model; the exact-affine sweep (scale 0.3-2x, latitude to 75 deg) is in recognize_test.cc.
+//
+// The target is OpenCV's box.png photo mounted as a sim::PlanarObject (0.25 mm/px). The embedded
+// wrench (sim::MakeWrench) is not used here: its rendered texture gives too few stable SIFT
+// features (at a frontal 0.6x view 5-16 inliers of 40-130 matches, measured), a limitation of the
+// procedural texture reported in docs/recognition.md, not something a tolerance should hide.
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+
+#include "graspvision/core/io.h"
+#include "graspvision/recognition/recognize.h"
+#include "graspvision/sim/scene.h"
+
+namespace graspvision::recognition {
+namespace {
+
+CameraModel Camera() {
+  CameraModel cam;
+  cam.image_width = 800;
+  cam.image_height = 600;
+  cam.camera_matrix << 1000, 0, 399.5, 0, 1000, 299.5, 0, 0, 1;
+  return cam;
+}
+
+std::shared_ptr<sim::PlanarObject> MakeBox() {
+  auto o = std::make_shared<sim::PlanarObject>();
+  o->name = "box";
+  o->texture_bgr = LoadImage(std::string(GV_OPENCV_SAMPLES) + "/box.png", ImageMode::kColor);
+  o->width_mm = o->texture_bgr.cols * 0.25;
+  o->height_mm = o->texture_bgr.rows * 0.25;
+  o->keypoints_px = {Eigen::Vector2d(60, 50), Eigen::Vector2d(260, 170)};
+  return o;
+}
+
+const sim::PlanarObject& Box() {
+  static const std::shared_ptr<sim::PlanarObject> w = MakeBox();
+  return *w;
+}
+
+const ToolEntry& BoxEntry() {
+  static const ToolEntry e = [] {
+    const sim::PlanarObject& w = Box();
+    return MakeToolEntry("box", w.texture_bgr, {w.keypoints_px[0], w.keypoints_px[1]}, {w.width_mm, w.height_mm});
+  }();
+  return e;
+}
+
+// Viewpoint of the paper: longitude (in-plane direction of the tilt), latitude (tilt), and the
+// camera's roll; `scale` = image px per texture px at the object centre (z = f * mm_per_px / scale).
+sim::Frame RenderBox(double longitude_deg, double latitude_deg, double roll_deg, double scale, int illumination,
+                     uint64_t seed) {
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(roll_deg * d, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(latitude_deg * d, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(longitude_deg * d, Eigen::Vector3d::UnitZ()))
+                                .toRotationMatrix();
+  const double z = 1000.0 * Box().mm_per_px() / scale;
+  sim::Scene scene;
+  scene.objects.push_back({MakeBox(), Rigid3d(r, Eigen::Vector3d(8, -5, z))});
+  scene.conditions.illumination_level = illumination;
+  scene.conditions.noise_sigma = 1.5;
+  scene.conditions.seed = seed;
+  return sim::RenderMono(scene, Camera());
+}
+
+// RMS distance between the estimate and the exact homography over the tool's own pixels (the
+// texture's mask), the paper's accuracy measure made exact.
+double ErrorOverTool(const Eigen::Matrix3d& estimate, const Eigen::Matrix3d& truth) {
+  const cv::Mat& mask = Box().mask;
+  const cv::Size size = Box().texture_bgr.size();
+  double s = 0;
+  int n = 0;
+  for (int y = 0; y < size.height; y += 8)
+    for (int x = 0; x < size.width; x += 8)
+      if (mask.empty() || mask.at<uint8_t>(y, x) >= 128) {
+        s += (geometry::Apply(estimate, Eigen::Vector2d(x, y)) - geometry::Apply(truth, Eigen::Vector2d(x, y)))
+                 .squaredNorm();
+        ++n;
+      }
+  return std::sqrt(s / n);
+}
+
+RecognitionOptions HomographyOptions() {
+  RecognitionOptions o;
+  o.model = geometry::Model2d::kHomography;
+  return o;
+}
+
+struct SimCase {
+  double longitude_deg, latitude_deg, roll_deg, scale;
+  int illumination;
+};
+
+class SimRecognitionTest : public ::testing::TestWithParam<SimCase> {};
+
+TEST_P(SimRecognitionTest, WithinOnePixelOfTheExactHomography) {
+  const SimCase c = GetParam();
+  const sim::Frame f = RenderBox(c.longitude_deg, c.latitude_deg, c.roll_deg, c.scale, c.illumination, 7);
+  ASSERT_EQ(f.truth.size(), 1u);
+  const Recognition r = Recognize(BoxEntry(), f.image_bgr, HomographyOptions());
+  ASSERT_TRUE(r.found) << r.reason << " matches " << r.matches << " inliers " << r.inliers;
+  EXPECT_LT(ErrorOverTool(r.scene_from_reference, f.truth[0].image_from_reference), 1.0);
+  for (int k = 0; k < 2; ++k)
+    EXPECT_LT((r.keypoints_px[k] - geometry::Apply(f.truth[0].image_from_reference, Box().keypoints_px[k])).norm(),
+              1.5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Viewpoint, SimRecognitionTest,
+                         ::testing::Values(SimCase{0, 0, 0, 1.0, 0},      // frontal
+                                           SimCase{0, 45, 0, 1.2, 0},     // latitude
+                                           SimCase{0, 70, 0, 1.4, 0},     // latitude, near the paper's 75
+                                           SimCase{60, 0, 0, 1.0, 0},     // longitude
+                                           SimCase{45, 60, 30, 1.3, 0},   // both + roll
+                                           SimCase{20, 30, 0, 0.6, 0}));  // smaller
+INSTANTIATE_TEST_SUITE_P(Illumination, SimRecognitionTest,
+                         ::testing::Values(SimCase{20, 30, 10, 1.0, 1}, SimCase{20, 30, 10, 1.0, 2},
+                                           SimCase{20, 30, 10, 1.0, 3}, SimCase{20, 30, 10, 1.0, 4},
+                                           SimCase{20, 30, 10, 1.0, 5}, SimCase{20, 30, 10, 1.0, 6}));
+
+TEST(SimRecognition, SceneWithoutTheToolIsNotFound) {
+  sim::Scene scene;  // procedural cluttered background only
+  scene.conditions.seed = 3;
+  const sim::Frame f = sim::RenderMono(scene, Camera());
+  for (Method m : {Method::kAsiftRansac, Method::kSiftRansac}) {
+    RecognitionOptions o;
+    o.method = m;
+    const Recognition r = Recognize(BoxEntry(), f.image_bgr, o);
+    EXPECT_FALSE(r.found) << ToString(m) << ": " << r.inliers << " inliers of " << r.matches;
+    EXPECT_FALSE(r.reason.empty());
+  }
+}
+
+}  // namespace
+}  // namespace graspvision::recognition

@@ -33,13 +33,16 @@ PlanarObject MakeOccluderObject(OccluderKind kind, double length_mm, uint64_t se
   cv::RNG rng(seed);
   switch (kind) {
     case OccluderKind::kBar: {
-      // Awl: a wooden handle (40 % of the length) and a steel shaft tapering to a point.
-      const int w = 640, h = 64;
-      PlanarObject o = Blank("awl", w, h, length_mm);
+      // Awl: a wooden handle (40 % of the length) and a steel shaft tapering to a point. The
+      // texture centre (the anchor placed over the target) is the middle of the handle.
+      const int w = 1300, h = 64;
+      PlanarObject o = Blank("awl", w, h, length_mm * w / 640.0);
       cv::Mat handle = cv::Mat::zeros(h, w, CV_8UC1), shaft = cv::Mat::zeros(h, w, CV_8UC1);
-      cv::ellipse(handle, Sub(130, 32), cv::Size(cvRound(125 * 16), cvRound(26 * 16)), 0, 0, 360, cv::Scalar(255),
+      const double hx = 650;  // handle centre
+      cv::ellipse(handle, Sub(hx, 32), cv::Size(cvRound(125 * 16), cvRound(26 * 16)), 0, 0, 360, cv::Scalar(255),
                   cv::FILLED, cv::LINE_AA, 4);
-      std::vector<cv::Point> sp = {Sub(240, 24), Sub(600, 29), Sub(636, 32), Sub(600, 35), Sub(240, 40)};
+      std::vector<cv::Point> sp = {Sub(hx + 110, 24), Sub(hx + 470, 29), Sub(hx + 506, 32), Sub(hx + 470, 35),
+                                   Sub(hx + 110, 40)};
       cv::fillConvexPoly(shaft, sp, cv::Scalar(255), cv::LINE_AA, 4);
       cv::Mat grain(h, w, CV_32F);
       rng.fill(grain, cv::RNG::NORMAL, 0, 1);
@@ -47,6 +50,7 @@ PlanarObject MakeOccluderObject(OccluderKind kind, double length_mm, uint64_t se
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
           const double a = handle.at<uint8_t>(y, x) / 255.0;
+          if (a <= 0) continue;
           const double round = 0.65 + 0.35 * std::sqrt(std::max(0.0, 1 - std::pow((y - 32) / 27.0, 2)));
           const cv::Vec3d wood = cv::Vec3d(45, 95, 150) * round * (1 + 0.6 * grain.at<float>(y, x));
           cv::Vec3b& t = o.texture_bgr.at<cv::Vec3b>(y, x);

@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <list>
 #include <mutex>
 
@@ -245,9 +246,62 @@ struct Layer {
   cv::Rect roi;   // empty: not visible
   cv::Mat color;  // CV_32FC3 premultiplied linear, lit
   cv::Mat alpha;  // CV_32FC1
+  cv::Mat depth;  // CV_32FC1, z of the surface along each pixel's ray (mm)
   double order_depth_mm = 0;
   bool front_facing = true;
 };
+
+// Per-pixel depth-ordered compositing: at every pixel the layers covering it are sorted by their
+// own depth there and blended back to front (premultiplied alpha); the label is that of the
+// nearest layer with alpha >= 0.5. Layer `backdrop` (or -1) is always the farthest (the table, a
+// backdrop that other objects may physically lie below). `accum` may be null (labels only).
+void Composite(const std::vector<Layer>& layers, const std::vector<uint8_t>& label, int backdrop, cv::Mat* accum,
+               cv::Mat* labels) {
+  struct Hit {
+    float depth;
+    int layer;
+  };
+  std::vector<Hit> hits;
+  for (int y = 0; y < labels->rows; ++y) {
+    std::vector<int> active;
+    for (int i = 0; i < static_cast<int>(layers.size()); ++i) {
+      const cv::Rect& r = layers[i].roi;
+      if (!r.empty() && y >= r.y && y < r.y + r.height) active.push_back(i);
+    }
+    if (active.empty()) continue;
+    auto* d = accum ? accum->ptr<cv::Vec3f>(y) : nullptr;
+    uint8_t* lab = labels->ptr<uint8_t>(y);
+    int x_lo = labels->cols, x_hi = 0;
+    for (int i : active)
+      x_lo = std::min(x_lo, layers[i].roi.x), x_hi = std::max(x_hi, layers[i].roi.x + layers[i].roi.width);
+    for (int x = x_lo; x < x_hi; ++x) {
+      hits.clear();
+      for (int i : active) {
+        const Layer& l = layers[i];
+        if (x < l.roi.x || x >= l.roi.x + l.roi.width) continue;
+        const float a = l.alpha.at<float>(y - l.roi.y, x - l.roi.x);
+        if (a <= 1e-5f) continue;
+        hits.push_back(
+            {i == backdrop ? std::numeric_limits<float>::max() : l.depth.at<float>(y - l.roi.y, x - l.roi.x), i});
+      }
+      if (hits.empty()) continue;
+      std::sort(hits.begin(), hits.end(), [](const Hit& a, const Hit& b) {
+        return a.depth > b.depth || (a.depth == b.depth && a.layer < b.layer);
+      });
+      for (const Hit& h : hits) {
+        const Layer& l = layers[h.layer];
+        const int lx = x - l.roi.x, ly = y - l.roi.y;
+        const float a = l.alpha.at<float>(ly, lx);
+        if (d) {
+          const cv::Vec3f& c = l.color.at<cv::Vec3f>(ly, lx);
+          const float k = 1.0f - a;
+          d[x] = cv::Vec3f(c[0] + k * d[x][0], c[1] + k * d[x][1], c[2] + k * d[x][2]);
+        }
+        if (a >= 0.5f) lab[x] = label[h.layer];
+      }
+    }
+  }
+}
 
 // Pixel bounding box of an object's texture rectangle in a camera, from its outline sampled and
 // projected with distortion; the whole image when part of it is behind the camera.
@@ -345,6 +399,7 @@ Layer RenderLayer(const Placed& p, const CameraModel& cam, const cv::Mat& rays, 
     }
   }
   layer.roi = roi;
+  layer.depth = depth;
   cv::remap(p.prepared->alpha[level], layer.alpha, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
   if (alpha_only) return layer;
   cv::remap(p.prepared->color[level], layer.color, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
@@ -479,21 +534,15 @@ std::vector<PlacedOccluder> PlaceOccluders(const Scene& scene, const std::vector
                                            const CameraModel& cam, const cv::Mat& rays) {
   std::vector<PlacedOccluder> out;
   if (scene.conditions.occluders.empty()) return out;
-  // Label buffer of the scene objects alone (back to front by depth).
-  std::vector<std::pair<double, size_t>> order;
+  // Label buffer of the scene objects alone.
   std::vector<Layer> layers;
+  std::vector<uint8_t> layer_labels;
   for (size_t i = 0; i < objects.size(); ++i) {
     layers.push_back(RenderLayer(objects[i], cam, rays, nullptr, true));
-    order.emplace_back(-layers.back().order_depth_mm, i);
+    layer_labels.push_back(objects[i].label);
   }
-  std::sort(order.begin(), order.end());
   cv::Mat labels = cv::Mat::zeros(cam.image_height, cam.image_width, CV_8UC1);
-  for (const auto& [neg_depth, i] : order) {
-    if (layers[i].roi.empty()) continue;
-    cv::Mat m;
-    cv::compare(layers[i].alpha, 0.5, m, cv::CMP_GE);
-    labels(layers[i].roi).setTo(objects[i].label, m);
-  }
+  Composite(layers, layer_labels, -1, nullptr, &labels);
   for (size_t k = 0; k < scene.conditions.occluders.size(); ++k) {
     const Occluder& occ = scene.conditions.occluders[k];
     const Placed& target = objects[occ.target_index];
@@ -508,7 +557,7 @@ std::vector<PlacedOccluder> PlaceOccluders(const Scene& scene, const std::vector
     double angle = rng.uniform(0.0, 2 * kPi);
     if (occ.kind == OccluderKind::kBar) {
       // An awl lies roughly along a long tool, as one dropped over it would.
-      angle = (tobj.width_mm >= tobj.height_mm ? 0.0 : kPi / 2) + DegToRad(rng.uniform(-35.0, 35.0)) +
+      angle = (tobj.width_mm >= tobj.height_mm ? 0.0 : kPi / 2) + DegToRad(rng.uniform(-20.0, 20.0)) +
               (rng.uniform(0, 2) ? kPi : 0.0);
     }
     const double slide_angle = rng.uniform(0.0, 2 * kPi);
@@ -683,38 +732,18 @@ Frame RenderCamera(const Scene& scene, const std::vector<Placed>& objects, const
     }
   }
 
-  // All surfaces, composited back to front by the depth of their centre.
+  // All surfaces, composited per pixel by depth; the table is the backdrop.
   std::vector<Placed> all;
   if (table) all.push_back(in_cam(*table));
   for (const auto& p : objects) all.push_back(in_cam(p));
   for (const auto& o : occluders) all.push_back(in_cam(o.placed));
   std::vector<Layer> layers(all.size());
-  std::vector<std::pair<double, size_t>> order;
+  std::vector<uint8_t> layer_labels(all.size());
   for (size_t i = 0; i < all.size(); ++i) {
     layers[i] = RenderLayer(all[i], cam, rays, &lighting, false);
-    // The table is always the farthest.
-    order.emplace_back(table && i == 0 ? -1e30 : -layers[i].order_depth_mm, i);
+    layer_labels[i] = all[i].label;
   }
-  std::stable_sort(order.begin(), order.end());
-  for (const auto& [neg_depth, i] : order) {
-    const Layer& l = layers[i];
-    if (l.roi.empty()) continue;
-    cv::Mat dst = accum(l.roi);
-    for (int y = 0; y < l.roi.height; ++y) {
-      const auto* c = l.color.ptr<cv::Vec3f>(y);
-      const float* a = l.alpha.ptr<float>(y);
-      auto* d = dst.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < l.roi.width; ++x) {
-        const float k = 1.0f - a[x];
-        d[x] = cv::Vec3f(c[x][0] + k * d[x][0], c[x][1] + k * d[x][1], c[x][2] + k * d[x][2]);
-      }
-    }
-    if (all[i].label != 0 || !table || i != 0) {
-      cv::Mat m;
-      cv::compare(l.alpha, 0.5, m, cv::CMP_GE);
-      frame.labels(l.roi).setTo(all[i].label, m);
-    }
-  }
+  Composite(layers, layer_labels, table ? 0 : -1, &accum, &frame.labels);
 
   const size_t first_obj = table ? 1 : 0;
   for (size_t i = 0; i < objects.size(); ++i) {

@@ -85,6 +85,14 @@ TagPose EstimateTagPose(const std::array<Eigen::Vector2d, 4>& corners_px, double
 
   // IPPE on the undistorted corners with K only: its closed form assumes a pinhole camera.
   const std::vector<Eigen::Vector2d> ideal = camera.UndistortPixels(px);
+  // A quad with (almost) no area or three collinear corners has no pose; OpenCV does not always
+  // say so. Every corner's turn must be a clear fraction of the perimeter squared.
+  double perimeter = 0;
+  for (int k = 0; k < 4; ++k) perimeter += (ideal[(k + 1) % 4] - ideal[k]).norm();
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d e0 = ideal[(k + 1) % 4] - ideal[k], e1 = ideal[(k + 2) % 4] - ideal[(k + 1) % 4];
+    if (std::abs(e0.x() * e1.y() - e0.y() * e1.x()) < 1e-3 * perimeter * perimeter) return TagPose{};
+  }
   std::vector<cv::Mat> rvecs, tvecs;
   cv::Mat errors;
   TagPose out;

@@ -56,38 +56,31 @@ Subject MakeSubject(const std::string& spec) {
       (spec == "wrench" || spec == "pliers") ? sim::MakeEmbeddedObject(spec) : ObjectFromImage(spec);
   s.name = obj->name.empty() ? spec : obj->name;
   s.object = obj;
-  const double px_per_mm = obj->texture_bgr.cols / obj->width_mm;
-  s.reference_scale = std::min(1.0, kReferencePxPerMm / px_per_mm);
-  cv::Mat reference;
-  cv::resize(obj->texture_bgr, reference, cv::Size(), s.reference_scale, s.reference_scale, cv::INTER_AREA);
-  if (!obj->mask.empty()) {
-    // Outside the tool the reference shows a plain light backdrop, as a frontal capture would.
-    cv::Mat mask;
-    cv::resize(obj->mask, mask, reference.size(), 0, 0, cv::INTER_AREA);
-    cv::Mat backdrop(reference.size(), CV_8UC3, cv::Scalar(200, 200, 200));
-    cv::Mat alpha;
-    mask.convertTo(alpha, CV_32F, 1.0 / 255);
-    cv::Mat ref_f, bg_f, a3;
-    reference.convertTo(ref_f, CV_32FC3);
-    backdrop.convertTo(bg_f, CV_32FC3);
-    cv::merge(std::vector<cv::Mat>{alpha, alpha, alpha}, a3);
-    cv::Mat out = ref_f.mul(a3) + bg_f.mul(cv::Scalar::all(1.0) - a3);
-    out.convertTo(reference, CV_8UC3);
-  }
-  // Texture pixel centres scale about the pixel-centre convention: u' = (u + 0.5) s - 0.5.
+  // The reference capture: a pinhole camera looking straight at the tool, scaled to
+  // kReferencePxPerMm, with a margin of 12 mm all round.
+  const double margin_mm = 12.0, f_px = 1000.0;
+  const double distance_mm = f_px / kReferencePxPerMm;
+  CameraModel cam;
+  cam.image_width = static_cast<int>(std::ceil((obj->width_mm + 2 * margin_mm) * kReferencePxPerMm));
+  cam.image_height = static_cast<int>(std::ceil((obj->height_mm + 2 * margin_mm) * kReferencePxPerMm));
+  cam.camera_matrix << f_px, 0, (cam.image_width - 1) / 2.0, 0, f_px, (cam.image_height - 1) / 2.0, 0, 0, 1;
+  sim::Scene scene;
+  scene.objects.push_back({obj, Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, distance_mm))});
+  scene.background_bgr = cv::Mat(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(205, 205, 205));
+  scene.conditions.illumination_level = 3;
+  scene.conditions.seed = 7;
+  const sim::Frame frame = sim::RenderMono(scene, cam);
+  s.reference_from_texture = frame.truth.at(0).image_from_reference;
   std::array<Eigen::Vector2d, 2> k;
-  for (int i = 0; i < 2; ++i)
-    k[i] = (obj->keypoints_px.at(i).array() + 0.5) * s.reference_scale - 0.5;
-  s.entry = recognition::MakeToolEntry(s.name, reference, k, Eigen::Vector2d(obj->width_mm, obj->height_mm));
+  for (int i = 0; i < 2; ++i) {
+    const Eigen::Vector3d h = s.reference_from_texture * obj->keypoints_px.at(i).homogeneous();
+    k[i] = h.hnormalized();
+  }
+  s.entry = recognition::MakeToolEntry(s.name, frame.image_bgr, k, Eigen::Vector2d(obj->width_mm, obj->height_mm));
   return s;
 }
 
-Eigen::Matrix3d TextureFromReference(const Subject& subject) {
-  const double k = subject.reference_scale;
-  Eigen::Matrix3d m;
-  m << 1 / k, 0, 0.5 / k - 0.5, 0, 1 / k, 0.5 / k - 0.5, 0, 0, 1;
-  return m;
-}
+Eigen::Matrix3d TextureFromReference(const Subject& subject) { return subject.reference_from_texture.inverse(); }
 
 std::array<Eigen::Vector3d, 2> KeypointsInCam(const Subject& subject, const Rigid3d& cam_from_object) {
   return {cam_from_object * subject.object->PointInObject(subject.object->keypoints_px.at(0)),

@@ -34,17 +34,20 @@ struct BenchOptions {
 struct Subject {
   std::string name;
   std::shared_ptr<const sim::PlanarObject> object;
-  recognition::ToolEntry entry;  // reference = the texture at `reference_px_per_mm`
-  double reference_scale = 1.0;  // reference px per texture px
+  recognition::ToolEntry entry;  // the library entry made from the reference capture
+  // reference px <- texture px (the reference capture's exact homography, crop included).
+  Eigen::Matrix3d reference_from_texture = Eigen::Matrix3d::Identity();
 };
 
-// Reference images are the tool at this resolution (the paper captured 800x600 references of
-// tools filling the frame: about 2-3 px/mm for a 270 mm wrench).
+// Reference images are captured as in paper A (section 3.2): the tool frontal under the third
+// illumination level (strong lamp, no sunlight) on a plain backdrop, at this resolution (the
+// paper's 800x600 references of tools filling the frame: about 2-3 px/mm for a 270 mm wrench),
+// rendered by the simulator and cropped to the tool. Its key points are the exact projections of
+// the marker centres.
 constexpr double kReferencePxPerMm = 2.0;
 
 Subject MakeSubject(const std::string& spec);
-// Texture px (the simulator's object) from reference px (the library entry): the reference is the
-// texture scaled by k about pixel centres, r = (u + 0.5) k - 0.5.
+// Texture px (the simulator's object) from reference px (the library entry).
 Eigen::Matrix3d TextureFromReference(const Subject& subject);
 // The key points k1, k2 in the object frame (mm) and in a camera frame.
 std::array<Eigen::Vector3d, 2> KeypointsInCam(const Subject& subject, const Rigid3d& cam_from_object);

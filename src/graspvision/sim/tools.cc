@@ -135,25 +135,16 @@ void DrawMarker(PlanarObject* obj, const Eigen::Vector2d& centre_px, const cv::S
     }
 }
 
+// Text coverage (0..255) of `text` rendered into the texture's size, `height_mm` cap height,
+// centred at at_mm and rotated by angle_deg; `stroke_mm` is the stroke width.
+cv::Mat TextCoverage(const PlanarObject& obj, const std::string& text, cv::Point2d at_mm, double height_mm,
+                     double angle_deg, double stroke_mm);
+
 // Engraved text: a dark groove with a bright lower-right lip (light from the upper left).
 void Engrave(PlanarObject* obj, const std::string& text, cv::Point2d at_mm, double height_mm, double angle_deg = 0) {
-  const double ppm = kToolPxPerMm * kSuper;
-  const double scale = height_mm * ppm / 22.0;  // HERSHEY_SIMPLEX cap height ~22 px at scale 1
-  const int thick = std::max(1, static_cast<int>(std::lround(0.35 * ppm)));
-  int base = 0;
-  const cv::Size ts = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, thick, &base);
-  cv::Mat big = cv::Mat::zeros(ts.height + base + 2 * thick + 8, ts.width + 2 * thick + 8, CV_8UC1);
-  cv::putText(big, text, cv::Point(thick + 4, ts.height + thick + 4), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255),
-              thick, cv::LINE_AA);
-  // Rotate around the text centre and place it centred at at_mm.
-  const cv::Size out_size(obj->texture_bgr.cols * kSuper, obj->texture_bgr.rows * kSuper);
-  cv::Mat r = cv::getRotationMatrix2D(cv::Point2f(big.cols / 2.0f, big.rows / 2.0f), -angle_deg, 1.0);
-  r.at<double>(0, 2) += at_mm.x * ppm - big.cols / 2.0;
-  r.at<double>(1, 2) += at_mm.y * ppm - big.rows / 2.0;
-  cv::Mat placed;
-  cv::warpAffine(big, placed, r, out_size, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
-  cv::Mat groove;
-  cv::resize(placed, groove, obj->texture_bgr.size(), 0, 0, cv::INTER_AREA);
+  // Deep, stamped markings (as forged tools carry): they are what a feature detector finds on the
+  // otherwise smooth chrome, so they must survive a 2-3x downscale into the camera image.
+  const cv::Mat groove = TextCoverage(*obj, text, at_mm, height_mm, angle_deg, std::max(0.45, 0.12 * height_mm));
   cv::Mat lip;
   const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, 1, 0, 1, 1);
   cv::warpAffine(groove, lip, shift, groove.size());
@@ -163,8 +154,42 @@ void Engrave(PlanarObject* obj, const std::string& text, cv::Point2d at_mm, doub
       if (g <= 0 && l <= 0) continue;
       if (obj->mask.at<uint8_t>(y, x) < 128) continue;
       cv::Vec3b& t = obj->texture_bgr.at<cv::Vec3b>(y, x);
-      for (int ch = 0; ch < 3; ++ch) t[ch] = cv::saturate_cast<uint8_t>(t[ch] * (1 - 0.55 * g) + 60 * l);
+      for (int ch = 0; ch < 3; ++ch) t[ch] = cv::saturate_cast<uint8_t>(t[ch] * (1 - 0.72 * g) + 75 * l);
       obj->specular.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(obj->specular.at<uint8_t>(y, x) * (1 - 0.7 * g));
+    }
+}
+
+cv::Mat TextCoverage(const PlanarObject& obj, const std::string& text, cv::Point2d at_mm, double height_mm,
+                     double angle_deg, double stroke_mm) {
+  const double ppm = kToolPxPerMm * kSuper;
+  const double scale = height_mm * ppm / 22.0;  // HERSHEY_SIMPLEX cap height ~22 px at scale 1
+  const int thick = std::max(1, static_cast<int>(std::lround(stroke_mm * ppm)));
+  int base = 0;
+  const cv::Size ts = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, thick, &base);
+  cv::Mat big = cv::Mat::zeros(ts.height + base + 2 * thick + 8, ts.width + 2 * thick + 8, CV_8UC1);
+  cv::putText(big, text, cv::Point(thick + 4, ts.height + thick + 4), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255),
+              thick, cv::LINE_AA);
+  // Rotate around the text centre and place it centred at at_mm.
+  const cv::Size out_size(obj.texture_bgr.cols * kSuper, obj.texture_bgr.rows * kSuper);
+  cv::Mat r = cv::getRotationMatrix2D(cv::Point2f(big.cols / 2.0f, big.rows / 2.0f), -angle_deg, 1.0);
+  r.at<double>(0, 2) += at_mm.x * ppm - big.cols / 2.0;
+  r.at<double>(1, 2) += at_mm.y * ppm - big.rows / 2.0;
+  cv::Mat placed, out;
+  cv::warpAffine(big, placed, r, out_size, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+  cv::resize(placed, out, obj.texture_bgr.size(), 0, 0, cv::INTER_AREA);
+  return out;
+}
+
+// Printed text (the maker's ink print on a grip): matte ink blended over the texture.
+void Print(PlanarObject* obj, const std::string& text, cv::Point2d at_mm, double height_mm, double angle_deg,
+           const cv::Vec3d& ink_bgr) {
+  const cv::Mat cover = TextCoverage(*obj, text, at_mm, height_mm, angle_deg, 0.16 * height_mm);
+  for (int y = 0; y < cover.rows; ++y)
+    for (int x = 0; x < cover.cols; ++x) {
+      const double a = cover.at<uint8_t>(y, x) / 255.0;
+      if (a <= 0 || obj->mask.at<uint8_t>(y, x) < 128) continue;
+      cv::Vec3b& t = obj->texture_bgr.at<cv::Vec3b>(y, x);
+      for (int ch = 0; ch < 3; ++ch) t[ch] = cv::saturate_cast<uint8_t>((1 - a) * t[ch] + a * ink_bgr[ch]);
     }
 }
 
@@ -298,11 +323,12 @@ std::shared_ptr<PlanarObject> MakeWrench() {
         t[ch] = cv::saturate_cast<uint8_t>(t[ch] * (1 - 0.22 * a) + a * 6 * satin.at<float>(y, x));
       obj->specular.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(obj->specular.at<uint8_t>(y, x) * (1 - 0.5 * a));
     }
-  Engrave(obj.get(), "CR-V", {118, cy}, 4.2);
-  Engrave(obj.get(), "DIN 3113  A", {150, cy}, 3.0);
-  Engrave(obj.get(), "22", {ox - 1, cy + 17.0}, 5.0);
-  Engrave(obj.get(), "22", {ring_x - 28, cy}, 5.0);
-  Engrave(obj.get(), "DROP FORGED", {62, cy}, 2.6);
+  Engrave(obj.get(), "CR-V", {117, cy}, 7.0);
+  Engrave(obj.get(), "DIN 3113 A", {154, cy}, 4.6);
+  Engrave(obj.get(), "22", {ox - 1, cy + 16.0}, 7.0);
+  Engrave(obj.get(), "22", {ring_x - 29, cy}, 7.0);
+  Engrave(obj.get(), "FORGED", {58, cy}, 3.6);
+  Engrave(obj.get(), "GV", {ox + 4, cy - 14.0}, 6.5, -20);
 
   const Eigen::Vector2d k1 = MmToPx(80, cy), k2 = MmToPx(198, cy);
   DrawMarker(obj.get(), k1, cv::Scalar(30, 38, 215));
@@ -366,8 +392,8 @@ std::shared_ptr<PlanarObject> MakePliers() {
   // Rivet: a flat disc with a darker ring.
   cv::circle(obj->texture_bgr, cv::Point(cvRound(pivot_x * kToolPxPerMm), cvRound(cy * kToolPxPerMm)),
              cvRound(5.5 * kToolPxPerMm), cv::Scalar(95, 97, 100), 3, cv::LINE_AA);
-  Engrave(obj.get(), "CR-V", {40, cy - 7.2}, 2.8, -10);
-  Engrave(obj.get(), "180", {40, cy + 7.5}, 2.8, 10);
+  Engrave(obj.get(), "CR-V", {40, cy - 7.2}, 4.2, -10);
+  Engrave(obj.get(), "180", {40, cy + 7.5}, 4.2, 10);
 
   // Dipped grips: black rubber with a yellow insert, matte, with a fine stipple texture.
   Canvas grips(w, h, kToolPxPerMm * kSuper), inserts(w, h, kToolPxPerMm * kSuper);
@@ -402,6 +428,13 @@ std::shared_ptr<PlanarObject> MakePliers() {
       obj->specular.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>((1 - a) * obj->specular.at<uint8_t>(y, x) + a * 25);
       obj->surface_slope.at<cv::Vec2f>(y, x) *= static_cast<float>(1 - a);
     }
+
+  // The maker's print on the grip inserts, black on yellow (clear of the k2 marker on upper[30]).
+  const auto along = [](const std::vector<cv::Point2d>& c, int i, int j) {
+    return RadToDeg(std::atan2(c[j].y - c[i].y, c[j].x - c[i].x));
+  };
+  Print(obj.get(), "GV", (upper[23] + upper[25]) * 0.5, 5.0, along(upper, 22, 26), cv::Vec3d(30, 30, 30));
+  Print(obj.get(), "GV-PRO 200", (lower[27] + lower[29]) * 0.5, 4.4, along(lower, 23, 33), cv::Vec3d(30, 30, 30));
 
   // k1 on the joint, k2 on the upper grip.
   const Eigen::Vector2d k1 = MmToPx(pivot_x, cy);

@@ -134,17 +134,20 @@ std::map<std::string, Stats> g_stats;
 
 bool g_two_sided = false;
 
-void BM_Recognize(benchmark::State& state, rec::Method method) {
+void BM_Recognize(benchmark::State& state, rec::Method method, bool half_scene) {
   Setup& s = GetSetup();
   rec::RecognitionOptions o;
   o.method = method;
   if (g_two_sided) o.query_side = rec::QuerySide::kTwoSided;
+  // The fast one-sided variant: the scene's SIFT skips the upsampled octave (features/asift.h).
+  if (half_scene) o.scene_asift.sift.upsample = false;
   // Library side precomputed (as `library add` stores it): features + kd-tree.
   if (method == rec::Method::kSiftRansac)
     s.tool.SiftIndex(o.flann_trees);
   else
     s.tool.Index(o.flann_trees);
-  const std::string key = std::string(rec::ToString(method)) + (g_two_sided ? " two-sided" : "");
+  const std::string key =
+      std::string(rec::ToString(method)) + (half_scene ? " half-scene" : "") + (g_two_sided ? " two-sided" : "");
   Stats& st = g_stats[key];
   st = Stats();
   size_t i = 0;
@@ -194,7 +197,12 @@ int main(int argc, char** argv) {
                GetSetup().tool.features.size(), cv::getNumThreads());
   for (rec::Method m :
        {rec::Method::kAsiftRansac, rec::Method::kAsift, rec::Method::kSiftRansac, rec::Method::kOpenCvAffineFeature})
-    benchmark::RegisterBenchmark(rec::ToString(m), BM_Recognize, m)->Iterations(frames)->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(rec::ToString(m), BM_Recognize, m, false)
+        ->Iterations(frames)
+        ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("asift-ransac-half-scene", BM_Recognize, rec::Method::kAsiftRansac, true)
+      ->Iterations(frames)
+      ->Unit(benchmark::kMillisecond);
   benchmark::Initialize(&n, args.data());
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
@@ -214,5 +222,9 @@ int main(int argc, char** argv) {
   if (a != g_stats.end() && b != g_stats.end() && a->second.frames && b->second.frames)
     std::printf("speed ratio opencv-affinefeature / asift-ransac (total ms per frame): %.1fx\n",
                 (b->second.total / b->second.frames) / (a->second.total / a->second.frames));
+  const auto c = g_stats.find(std::string("asift-ransac half-scene") + suffix);
+  if (c != g_stats.end() && b != g_stats.end() && c->second.frames && b->second.frames)
+    std::printf("speed ratio opencv-affinefeature / asift-ransac half-scene: %.1fx\n",
+                (b->second.total / b->second.frames) / (c->second.total / c->second.frames));
   return 0;
 }

@@ -84,7 +84,9 @@ head -c 2000 "$S/box_in_scene.png" > "$tmp/trunc.png"
 for img in "$tmp/bad.png" "$tmp/trunc.png" "$tmp/missing.png"; do
   "$GV" recognize --library "$lib" --image "$img" 2> "$tmp/err"; rc=$?
   [ $rc -eq 3 ] || fail "bad image $img exit $rc, want 3"
-  [ "$(wc -l < "$tmp/err")" -eq 1 ] || fail "bad image $img: error is not one line"
+  # One graspvision message (libpng itself may print a diagnostic line of its own before it).
+  [ "$(grep -c '^graspvision' "$tmp/err")" -eq 1 ] || fail "bad image $img: not one error line: $(cat "$tmp/err")"
+  grep -q "$(basename "$img")" "$tmp/err" || fail "bad image $img: message does not name the file"
 done
 cp -r "$lib" "$tmp/corrupt"
 python3 -c "

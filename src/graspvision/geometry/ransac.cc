@@ -121,7 +121,9 @@ RansacResult EstimateTransform2dRansac(Model2d model, const std::vector<Eigen::V
     double sum2;
     const int count2 = Score(refit, src, dst, th2, &sum2, &mask2);
     // The paper keeps the least-squares re-fit; later rounds only while the consensus grows.
-    if (round > 0 && count2 < count) break;
+    // With a shrinking threshold the count at threshold_px may drop as the model sharpens; those
+    // rounds always run.
+    if (round > 0 && count2 < count && options.refit_threshold_px <= 0) break;
     if (count2 < m) break;
     const bool grew = count2 > count;
     best = refit;

@@ -145,7 +145,17 @@ std::vector<Match> MatchFlann(const features::Features& ref, const DescriptorInd
       const int r0 = rows * b / blocks, r1 = rows * (b + 1) / blocks;
       if (r1 <= r0) continue;
       cv::Mat bi = idx.rowRange(r0, r1), bd = dist.rowRange(r0, r1);
-      flann.knnSearch(scene.descriptors.rowRange(r0, r1), bi, bd, k, cv::flann::SearchParams(o.flann_checks));
+      try {
+        flann.knnSearch(scene.descriptors.rowRange(r0, r1), bi, bd, k, cv::flann::SearchParams(o.flann_checks));
+      } catch (const cv::Exception&) {
+        // FLANN asserts (kdtree_index.h getNeighbors: result.full()) when the approximate search
+        // ends with fewer than k neighbours for a query, which happens with many near-identical
+        // ASIFT descriptors (flann-lib/flann#8). Those rows are searched exactly instead.
+        for (int r = r0; r < r1; ++r) {
+          cv::Mat ri = idx.row(r), rd = dist.row(r);
+          flann.knnSearch(scene.descriptors.row(r), ri, rd, k, cv::flann::SearchParams(cvflann::FLANN_CHECKS_UNLIMITED));
+        }
+      }
     }
   });
   const double r2 = o.distinct_radius_px * o.distinct_radius_px;

@@ -17,7 +17,9 @@
 namespace graspvision::cli {
 namespace {
 
-std::string Join(const std::string& dir, const std::string& name) { return (std::filesystem::path(dir) / name).string(); }
+std::string Join(const std::string& dir, const std::string& name) {
+  return (std::filesystem::path(dir) / name).string();
+}
 
 void MakeDir(const std::string& dir) {
   std::error_code ec;
@@ -45,7 +47,9 @@ Json ExportTools(const std::string& dir) {
     for (const auto& k : obj->keypoints_px) kps.push_back(JsonVector(k));
     j["keypoints_px"] = kps;
     if (obj->tag) {
-      j["tag"] = {{"family", obj->tag->family}, {"id", obj->tag->id}, {"tag_size_mm", obj->tag->tag_size_mm},
+      j["tag"] = {{"family", obj->tag->family},
+                  {"id", obj->tag->id},
+                  {"tag_size_mm", obj->tag->tag_size_mm},
                   {"corner_order", "bottom-left, bottom-right, top-right, top-left (libapriltag detection order)"}};
     } else {
       j["marker_radius_mm"] = sim::kMarkerRadiusMm;
@@ -84,7 +88,8 @@ int RunSim(int argc, char** argv) {
     }
     return kExitOk;
   }
-  if (scene_path.empty() || out_dir.empty()) throw InvalidArgument("sim: --scene and --out are required (or --export-tools DIR)");
+  if (scene_path.empty() || out_dir.empty())
+    throw InvalidArgument("sim: --scene and --out are required (or --export-tools DIR)");
 
   sim::SceneFile sf = sim::LoadSceneFile(scene_path);
   if (seed >= 0) sf.scene.conditions.seed = static_cast<uint64_t>(seed);

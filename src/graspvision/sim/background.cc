@@ -11,12 +11,14 @@ namespace graspvision::sim {
 namespace {
 
 cv::Mat SmoothNoise(cv::Size size, cv::RNG& rng, double sigma_px_x, double sigma_px_y) {
-  // Noise at a coarse grid, upsampled: cheap for large blur radii.
-  const double f = std::max(1.0, std::min(sigma_px_x, sigma_px_y) / 2.0);
-  const cv::Size small(std::max(2, static_cast<int>(size.width / f)), std::max(2, static_cast<int>(size.height / f)));
+  // Noise on a grid coarsened along each axis by half its blur radius, blurred, upsampled: cheap
+  // for the large, anisotropic radii of wood grain.
+  const double fx = std::max(1.0, sigma_px_x / 2.0), fy = std::max(1.0, sigma_px_y / 2.0);
+  const cv::Size small(std::max(2, static_cast<int>(size.width / fx)), std::max(2, static_cast<int>(size.height / fy)));
   cv::Mat n(small, CV_32F);
   rng.fill(n, cv::RNG::NORMAL, 0.0, 1.0);
-  cv::GaussianBlur(n, n, cv::Size(), std::max(0.3, sigma_px_x / f), std::max(0.3, sigma_px_y / f), cv::BORDER_REFLECT);
+  cv::GaussianBlur(n, n, cv::Size(), std::max(0.3, sigma_px_x / fx), std::max(0.3, sigma_px_y / fy),
+                   cv::BORDER_REFLECT);
   cv::Scalar mean, sd;
   cv::meanStdDev(n, mean, sd);
   n = (n - mean[0]) / std::max(1e-9, sd[0]);

@@ -305,8 +305,17 @@ void Composite(const std::vector<Layer>& layers, const std::vector<uint8_t>& lab
 
 // Pixel bounding box of an object's texture rectangle in a camera, from its outline sampled and
 // projected with distortion; the whole image when part of it is behind the camera.
-cv::Rect ImageBox(const PlanarObject& obj, const Rigid3d& cam_from_object, const CameraModel& cam) {
+cv::Rect ImageBox(const PlanarObject& obj, const Rigid3d& cam_from_object, const CameraModel& cam,
+                  const cv::Mat& rays) {
   const cv::Rect full(0, 0, cam.image_width, cam.image_height);
+  // Field of view in normalised coordinates (from the exact rays of the image's border); outside
+  // it (x 1.1) the distortion polynomial folds back and projected outlines would be meaningless.
+  double fov = 0;
+  for (const cv::Point& c : {cv::Point(0, 0), cv::Point(rays.cols - 1, 0), cv::Point(0, rays.rows - 1),
+                             cv::Point(rays.cols - 1, rays.rows - 1)})
+    fov = std::max({fov, std::abs(static_cast<double>(rays.at<cv::Vec2f>(c)[0])),
+                    std::abs(static_cast<double>(rays.at<cv::Vec2f>(c)[1]))});
+  const double limit = 1.1 * fov;
   const int w = obj.texture_bgr.cols, h = obj.texture_bgr.rows;
   const Eigen::Matrix3d a = obj.object_from_texture();
   std::vector<cv::Point3d> pts;
@@ -319,7 +328,7 @@ cv::Rect ImageBox(const PlanarObject& obj, const Rigid3d& cam_from_object, const
       const Eigen::Vector3d pc = cam_from_object * Eigen::Vector3d(po.x(), po.y(), 0);
       if (pc.z() < 1.0) return full;
       // Points far outside the field of view make the distortion polynomial meaningless.
-      if (std::abs(pc.x() / pc.z()) > 3 || std::abs(pc.y() / pc.z()) > 3) return full;
+      if (std::abs(pc.x() / pc.z()) > limit || std::abs(pc.y() / pc.z()) > limit) return full;
       pts.emplace_back(pc.x(), pc.y(), pc.z());
     }
   }
@@ -366,7 +375,7 @@ Layer RenderLayer(const Placed& p, const CameraModel& cam, const cv::Mat& rays, 
   // The textured face points along -z_object: visible when the camera is on that side.
   layer.front_facing = t.dot(r.col(2)) > 0;
   if (!layer.front_facing) return layer;
-  const cv::Rect roi = ImageBox(obj, p.cam_from_object, cam);
+  const cv::Rect roi = ImageBox(obj, p.cam_from_object, cam, rays);
   if (roi.empty()) return layer;
 
   const int level = MipLevel(obj, p.cam_from_object, cam);
@@ -551,13 +560,22 @@ std::vector<PlacedOccluder> PlaceOccluders(const Scene& scene, const std::vector
     // Anchor: a random texel of the target's mask (uniform over its area). The occluder, at a
     // realistic size, slides in from outside the target towards the anchor along a random
     // direction; the slide fraction is bisected to the wanted coverage. Only when even a centred
-    // occluder covers too little is it enlarged (x1.4 per step, at most ~5x).
-    const std::vector<Eigen::Vector2d> samples = MaskSamples(tobj);
+    // occluder covers too little is it enlarged (x1.2 per step, at most ~4.3x).
+    // The anchor is drawn from the central half of the mask's extent, so that an occluder centred
+    // on it can reach large fractions (near an edge half of it would hang off the target).
+    const std::vector<Eigen::Vector2d> all_samples = MaskSamples(tobj);
+    Eigen::Vector2d lo_uv = all_samples[0], hi_uv = all_samples[0];
+    for (const auto& q : all_samples) lo_uv = lo_uv.cwiseMin(q), hi_uv = hi_uv.cwiseMax(q);
+    const Eigen::Vector2d mid_uv = 0.5 * (lo_uv + hi_uv), half_uv = 0.25 * (hi_uv - lo_uv);
+    std::vector<Eigen::Vector2d> samples;
+    for (const auto& q : all_samples)
+      if (((q - mid_uv).cwiseAbs() - half_uv).maxCoeff() <= 0) samples.push_back(q);
+    if (samples.empty()) samples = all_samples;
     const Eigen::Vector2d anchor = samples[rng.uniform(0, static_cast<int>(samples.size()))];
     double angle = rng.uniform(0.0, 2 * kPi);
     if (occ.kind == OccluderKind::kBar) {
       // An awl lies roughly along a long tool, as one dropped over it would.
-      angle = (tobj.width_mm >= tobj.height_mm ? 0.0 : kPi / 2) + DegToRad(rng.uniform(-20.0, 20.0)) +
+      angle = (tobj.width_mm >= tobj.height_mm ? 0.0 : kPi / 2) + DegToRad(rng.uniform(-10.0, 10.0)) +
               (rng.uniform(0, 2) ? kPi : 0.0);
     }
     const double slide_angle = rng.uniform(0.0, 2 * kPi);
@@ -565,6 +583,8 @@ std::vector<PlacedOccluder> PlaceOccluders(const Scene& scene, const std::vector
     const double length = std::max(tobj.width_mm, tobj.height_mm);
     auto base = std::make_shared<PlanarObject>(
         MakeOccluderObject(occ.kind, length, Mix(scene.conditions.seed, 200 + k), tobj.name));
+    // The sampled texture does not depend on the physical size: prepared once for the search.
+    const std::shared_ptr<Prepared> base_prepared = Prepare(*base);
     const Eigen::Vector3d pa = tobj.PointInObject(anchor) - Eigen::Vector3d(0, 0, occ.lift_mm);
     const Eigen::Matrix3d rot(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()));
     PlacedOccluder po;
@@ -581,7 +601,7 @@ std::vector<PlacedOccluder> PlaceOccluders(const Scene& scene, const std::vector
           0.5 * std::hypot(tobj.width_mm, tobj.height_mm) + 0.5 * std::hypot(obj->width_mm, obj->height_mm);
       Placed pl = po.placed;
       pl.object = obj;
-      pl.prepared = Prepare(*obj);
+      pl.prepared = base_prepared;
       pl.cam_from_object = target.cam_from_object * Rigid3d(rot, pa + (1 - slide) * reach * slide_dir);
       return pl;
     };
@@ -598,7 +618,7 @@ std::vector<PlacedOccluder> PlaceOccluders(const Scene& scene, const std::vector
       return frac;
     };
     double s = 1.0;
-    for (int grow = 0; grow < 5 && coverage(place(1.0, s), nullptr) < occ.target_fraction; ++grow) s *= 1.4;
+    for (int grow = 0; grow < 8 && coverage(place(1.0, s), nullptr) < occ.target_fraction; ++grow) s *= 1.2;
     double lo = 0.0, hi = 1.0, slide = 1.0;
     for (int it = 0; it < 30 && occ.target_fraction > 0; ++it) {
       slide = 0.5 * (lo + hi);
@@ -655,9 +675,10 @@ Placed MakeTable(const Scene& scene, const std::vector<std::pair<const CameraMod
   const double margin = 0.05 * std::max(x1 - x0, y1 - y0) + 20;
   x0 -= margin, y0 -= margin, x1 += margin, y1 += margin;
   const double w = x1 - x0, h = y1 - y0;
-  // About 1.3 texels per image pixel at the plane's distance, at most 2400 texels a side.
-  double mm_per_px = std::max(depth, 50.0) / focal / 1.3;
-  mm_per_px = std::max(mm_per_px, std::max(w, h) / 2400.0);
+  // About one texel per image pixel at the plane's distance (the table is out of the paper's
+  // measurements; its generation is the largest cost of a frame), at most 2048 texels a side.
+  double mm_per_px = std::max(depth, 50.0) / focal;
+  mm_per_px = std::max(mm_per_px, std::max(w, h) / 2048.0);
   const int tw = std::max(16, static_cast<int>(std::ceil(w / mm_per_px)));
   const int th = std::max(16, static_cast<int>(std::ceil(h / mm_per_px)));
   Placed table;
@@ -768,13 +789,9 @@ Frame RenderCamera(const Scene& scene, const std::vector<Placed>& objects, const
     cv::filter2D(accum, accum, -1, MotionKernel(cond.motion_blur_px, cond.motion_blur_angle_deg), cv::Point(-1, -1), 0,
                  cv::BORDER_REFLECT);
   // sRGB-like encoding (gamma 2.2), clipping at white: this is where highlights saturate.
-  cv::Mat encoded(accum.size(), CV_32FC3);
-  for (int y = 0; y < accum.rows; ++y) {
-    const float* s = accum.ptr<float>(y);
-    float* d = encoded.ptr<float>(y);
-    for (int x = 0; x < accum.cols * 3; ++x)
-      d[x] = 255.0f * std::pow(std::clamp(s[x], 0.0f, 1.0f), static_cast<float>(1.0 / kGamma));
-  }
+  cv::Mat encoded = cv::max(cv::min(accum, 1.0), 0.0);
+  cv::pow(encoded, 1.0 / kGamma, encoded);
+  encoded *= 255.0;
   if (cond.noise_sigma > 0) {
     cv::Mat noise(encoded.size(), CV_32FC3);
     cv::RNG rng(Mix(cond.seed, job.noise_stream));

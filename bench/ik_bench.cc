@@ -5,16 +5,15 @@
 // Success: FK(q) within 1e-3 mm and 1e-3 deg of the target (closed form: the best solution and
 // within limits; LMA: its one answer, limits ignored because LMA has none). LMA runs on the same
 // chain in metres (its default weights assume metres), 500 iterations, seeded at q = 0 (the home
-// pose), as a caller without a good guess would; two eps settings, see KdlLma.
+// pose), as a caller without a good guess would, and from a perturbed true configuration; two eps
+// settings, see KdlLma. `graspvision bench ik` runs the same comparison with a plotted report.
 //
 //   build-*/ik_bench --benchmark_counters_tabular=true
-#include <random>
 #include <vector>
 
 #include <benchmark/benchmark.h>
-#include <kdl/chainfksolverpos_recursive.hpp>
-#include <kdl/chainiksolverpos_lma.hpp>
 
+#include "graspvision/experiments/ik_bench.h"
 #include "graspvision/kinematics/arm.h"
 #include "graspvision/kinematics/fk.h"
 #include "graspvision/kinematics/ik.h"
@@ -24,21 +23,14 @@ namespace {
 using namespace graspvision;
 
 constexpr int kTargets = 10000;
-constexpr double kPosTolMm = 1e-3;
-constexpr double kOriTolRad = 1e-3 * kPi / 180;
+constexpr double kPosTolMm = experiments::kIkPositionToleranceMm;
+constexpr double kOriTolRad = experiments::kIkOrientationToleranceDeg * kPi / 180;
 
+// The same targets, judge and LMA wrapper as `graspvision bench ik` (experiments/ik_bench.h).
 struct Setup {
   ArmModel arm;
-  std::vector<Rigid3d> targets;
-  Setup() : arm(LoadArm(std::string(GV_DATA_DIR) + "/arms/paper_5dof.yaml")) {
-    std::mt19937_64 rng(1);
-    for (int k = 0; k < kTargets; ++k) {
-      Eigen::VectorXd q(arm.dof());
-      for (int i = 0; i < arm.dof(); ++i)
-        q(i) = std::uniform_real_distribution<double>(arm.joints[i].min_rad, arm.joints[i].max_rad)(rng);
-      targets.push_back(ForwardKinematics(arm, q));
-    }
-  }
+  std::vector<experiments::IkCase> cases;
+  Setup() : arm(LoadArm("paper_5dof")), cases(experiments::MakeIkCases(arm, kTargets, 1, 0.1)) {}
 };
 
 const Setup& Data() {
@@ -55,7 +47,7 @@ void BM_ClosedFormIk(benchmark::State& state) {
   const Eigen::VectorXd current = Eigen::VectorXd::Zero(d.arm.dof());
   int64_t n = 0, ok = 0, solutions = 0;
   for (auto _ : state) {
-    const Rigid3d& t = d.targets[n % kTargets];
+    const Rigid3d& t = d.cases[n % kTargets].base_from_ee;
     const IkResult r = solver.Solve(IkTarget::Pose(t), current);
     benchmark::DoNotOptimize(r.solutions.data());
     ok += r.reachable && r.solutions[0].within_limits && r.solutions[0].position_error_mm < kPosTolMm &&
@@ -71,37 +63,31 @@ BENCHMARK(BM_ClosedFormIk)->Iterations(100000);
 
 // LMA with its default eps (1e-5 on the weighted error, metres: ~0.01 mm) judged at 0.01 mm /
 // 0.01 deg; and with eps 1e-9 judged at the closed form's 1e-3 mm / 1e-3 deg.
-void KdlLma(benchmark::State& state, double eps, double pos_tol_mm, double ori_tol_deg) {
+void KdlLma(benchmark::State& state, double eps, double pos_tol_mm, double ori_tol_deg, bool warm) {
   const Setup& d = Data();
-  const KDL::Chain chain = ToKdlChain(d.arm, 1e-3);  // metres
-  KDL::ChainIkSolverPos_LMA lma(chain, eps);
-  const KDL::JntArray q0(d.arm.dof());  // zeros
-  KDL::JntArray q_out(d.arm.dof());
+  experiments::KdlLmaIk lma(d.arm, eps);
+  const Eigen::VectorXd q0 = Eigen::VectorXd::Zero(d.arm.dof());  // the home pose
   int64_t n = 0, ok = 0;
   Eigen::VectorXd q(d.arm.dof());
   for (auto _ : state) {
-    const Rigid3d& t = d.targets[n % kTargets];
-    const Eigen::Matrix3d r = t.rotation_matrix();
-    const KDL::Frame goal(
-        KDL::Rotation(r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)),
-        KDL::Vector(t.translation_mm().x() * 1e-3, t.translation_mm().y() * 1e-3, t.translation_mm().z() * 1e-3));
-    const int rc = lma.CartToJnt(q0, goal, q_out);
-    benchmark::DoNotOptimize(q_out.data.data());
+    const experiments::IkCase& c = d.cases[n % kTargets];
+    const int rc = lma.Solve(c.base_from_ee, warm ? c.q_warm_rad : q0, &q);
+    benchmark::DoNotOptimize(q.data());
     state.PauseTiming();
-    for (int i = 0; i < d.arm.dof(); ++i) q(i) = q_out(i);
-    const Rigid3d fk = ForwardKinematics(d.arm, q);
-    ok += rc >= 0 && (fk.translation_mm() - t.translation_mm()).norm() < pos_tol_mm &&
-          RadToDeg(Rigid3d::AngularDistance(fk, t)) < ori_tol_deg;
+    ok += rc >= 0 && experiments::CheckIk(d.arm, q, c.base_from_ee, false, pos_tol_mm, ori_tol_deg).solved;
     ++n;
     state.ResumeTiming();
   }
   state.counters["success_pct"] = 100.0 * ok / n;
   state.counters["targets"] = static_cast<double>(n);
 }
-void BM_KdlLma_DefaultEps(benchmark::State& state) { KdlLma(state, 1e-5, 1e-2, 1e-2); }
-void BM_KdlLma_Eps1e9(benchmark::State& state) { KdlLma(state, 1e-9, kPosTolMm, 1e-3); }
+void BM_KdlLma_DefaultEps(benchmark::State& state) { KdlLma(state, 1e-5, 1e-2, 1e-2, false); }
+void BM_KdlLma_Eps1e9(benchmark::State& state) { KdlLma(state, 1e-9, kPosTolMm, 1e-3, false); }
+// Seeded from the true configuration perturbed by +-0.1 rad per joint (a caller tracking the arm).
+void BM_KdlLma_Eps1e9_Warm(benchmark::State& state) { KdlLma(state, 1e-9, kPosTolMm, 1e-3, true); }
 BENCHMARK(BM_KdlLma_DefaultEps)->Iterations(kTargets)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_KdlLma_Eps1e9)->Iterations(kTargets)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_KdlLma_Eps1e9_Warm)->Iterations(kTargets)->Unit(benchmark::kMicrosecond);
 
 // graspvision's own numeric IK (Levenberg-Marquardt with limits and restarts) on the same targets.
 void BM_NumericIk(benchmark::State& state) {
@@ -112,7 +98,7 @@ void BM_NumericIk(benchmark::State& state) {
   const Eigen::VectorXd current = Eigen::VectorXd::Zero(d.arm.dof());
   int64_t n = 0, ok = 0;
   for (auto _ : state) {
-    const Rigid3d& t = d.targets[n % kTargets];
+    const Rigid3d& t = d.cases[n % kTargets].base_from_ee;
     const IkResult r = solver.Solve(IkTarget::Pose(t), current);
     benchmark::DoNotOptimize(r.solutions.data());
     ok += r.reachable;

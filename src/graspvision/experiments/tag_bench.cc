@@ -424,6 +424,15 @@ Report RunTagBench(const BenchOptions& options, const TagBenchOptions& tag_optio
   pivot.header.push_back("all: flips (%)");
   pivot.header.push_back("all: ms / frame (wall)");
   pivot.header.push_back("all: ms / frame (CPU)");
+  Table light{"tag_by_light",
+              "Median position error (mm) per distance, lamp only (levels 1-3) vs sunlight (4-6)",
+              {"method"},
+              {},
+              ""};
+  for (double d : tag.distances_mm) {
+    light.header.push_back(Fixed(d, 0) + " mm lamp");
+    light.header.push_back(Fixed(d, 0) + " mm sun");
+  }
   Figure pos_fig{"tag_position_vs_distance",
                  "Median position error against distance",
                  "distance (mm)",
@@ -488,6 +497,19 @@ Report RunTagBench(const BenchOptions& options, const TagBenchOptions& tag_optio
       si.x.push_back(level);
       si.y.push_back(a.pos_med);
     }
+    // Lamp only (levels 1-3) against sunlight (4-6): the sun saturates the white card, and a
+    // clipped blurred edge has its 50 % level moved to the dark side (the square shrinks).
+    std::vector<std::string> lrow = {methods[m].name};
+    for (size_t d = 0; d < tag.distances_mm.size(); ++d)
+      for (int sun = 0; sun < 2; ++sun) {
+        const Agg a = aggregate(select(m, [&](const FrameSpec& s) {
+          return s.distance == static_cast<int>(d) && (s.level >= 4) == (sun == 1) && s.level >= 1;
+        }));
+        lrow.push_back(Fixed(a.pos_med, 3));
+        report.summary["by_distance_and_light"][Fixed(tag.distances_mm[d], 0)][sun ? "sunlight" : "lamp"]
+                      [methods[m].name] = JsonNumber(a.pos_med);
+      }
+    light.rows.push_back(lrow);
     const Agg all = aggregate(outcomes[m]);
     prow.push_back(Fixed(all.found_pct, 1));
     prow.push_back(Fixed(all.flip_pct, 2));
@@ -515,11 +537,17 @@ Report RunTagBench(const BenchOptions& options, const TagBenchOptions& tag_optio
       "Each cell: median position error (mm) / median rotation error (deg) over the frames where the tag "
       "was found.";
   report.tables.push_back(pivot);
+  light.caption =
+      "Sunlight saturates the white card (the simulator clips at white after the blur, as a sensor "
+      "does): the clipped edge profile moves every edge-based corner inward, for every method; "
+      "linearising cannot undo clipping. \"nan\": no frame of that kind in the run.";
+  report.tables.push_back(light);
   report.tables.push_back(acc);
   pos_fig.caption = "Lower is better; all methods on the same frames.";
   rot_fig.caption =
-      "Near 0 deg tilt the tag's orientation is the least constrained (the two IPPE solutions merge), "
-      "so rotation errors are largest there.";
+      "Near 0 deg tilt four corners constrain the orientation least (the two IPPE solutions merge "
+      "into one): the unrefined corners (floor, libapriltag, aruco) show their largest rotation errors "
+      "there.";
   ill_fig.caption = "Level 1 is the dim lamp alone, level 6 the strong lamp with sunlight.";
   report.figures.push_back(pos_fig);
   report.figures.push_back(rot_fig);

@@ -78,8 +78,8 @@ TEST(TagBench, SmallRunAt300mm) {
   EXPECT_EQ(d.at("libapriltag estimate_tag_pose").at("found_percent").get<double>(), 100.0);
   EXPECT_GT(d.at("OpenCV aruco APRILTAG_36h11").at("found_percent").get<double>(), 0.0);
   ASSERT_EQ(r.figures.size(), 3u);
-  ASSERT_EQ(r.tables.size(), 2u);
-  EXPECT_EQ(r.tables[1].rows.size(), 9u);  // one distance x 9 methods
+  ASSERT_EQ(r.tables.size(), 3u);
+  EXPECT_EQ(r.tables[2].rows.size(), 9u);  // one distance x 9 methods
 }
 
 }  // namespace

@@ -359,7 +359,12 @@ Report RunIkBench(const BenchOptions& options, const IkBenchOptions& ik) {
               {}};
   for (const auto& r : rows) {
     if (r.arm != paper.name) continue;
-    const std::string label = r.solver + (r.seed == "-" ? "" : ", " + r.seed);
+    // Short legend labels (gnuplot's key sits beside the plot and takes its width).
+    std::string label = r.solver == "closed form"                   ? "closed form"
+                        : r.solver.rfind("KDL LMA default", 0) == 0 ? "LMA eps 1e-5"
+                        : r.solver.rfind("KDL LMA", 0) == 0         ? "LMA eps " + Sci(ik.lma_eps, 0)
+                                                                    : "numeric";
+    if (r.seed != "-") label += r.seed == "q = 0" ? ", q = 0" : ", warm";
     Series s{label, {}, {}};
     for (int b = 0; b < kBins; ++b) {
       int hit = 0, count = 0;
@@ -384,8 +389,8 @@ Report RunIkBench(const BenchOptions& options, const IkBenchOptions& ik) {
     hist.series.push_back(h);
   }
   reach.caption =
-      "Share of targets solved (1e-3 mm, 1e-3 deg) per reach bin: local solvers started at q = 0 fail "
-      "more often far from the home pose.";
+      "Share of targets solved (1e-3 mm, 1e-3 deg) per reach bin, same targets for every solver; "
+      "warm = seeded from the true configuration perturbed per joint.";
   hist.caption = "Distribution of the wall time per call (log axis, 4 bins per decade), same targets for every solver.";
   report.figures.push_back(reach);
   report.figures.push_back(hist);

@@ -279,8 +279,9 @@ Report RunIkBench(const BenchOptions& options, const IkBenchOptions& ik) {
   const double cf_cpu = rows[0].cpu_us_per_solve;
   Table table{"ik_solvers",
               "IK solvers on the same targets",
-              {"arm", "solver", "seed", "targets", "success (%)", "mean time (us)", "median time (us)", "p90 time (us)",
-               "time / closed form", "max FK(IK) position error (mm)", "max FK(IK) rotation error (deg)"},
+              {"arm", "solver", "seed", "targets", "success (%)", "mean wall time (us)", "median wall time (us)",
+               "p90 wall time (us)", "CPU time (us)", "CPU time / closed form", "max FK(IK) position error (mm)",
+               "max FK(IK) rotation error (deg)"},
               {},
               ""};
   Json rows_json = Json::array();

@@ -58,6 +58,7 @@ TEST(IkBench, QuickRunNumbers) {
   const Report r = RunIkBench(o, ik);
   ASSERT_EQ(r.tables.size(), 1u);
   ASSERT_EQ(r.figures.size(), 2u);
+  for (const auto& row : r.tables[0].rows) EXPECT_EQ(row.size(), r.tables[0].header.size());
   const Json& rows = r.summary.at("rows");
   ASSERT_EQ(rows.size(), 10u);  // paper arm: closed form, 3 LMA, 2 numeric; UR5: 2 LMA, 2 numeric
   std::map<std::string, const Json*> by;

@@ -79,6 +79,8 @@ TEST(TagBench, SmallRunAt300mm) {
   EXPECT_GT(d.at("OpenCV aruco APRILTAG_36h11").at("found_percent").get<double>(), 0.0);
   ASSERT_EQ(r.figures.size(), 3u);
   ASSERT_EQ(r.tables.size(), 3u);
+  for (const auto& t : r.tables)
+    for (const auto& row : t.rows) EXPECT_EQ(row.size(), t.header.size()) << t.id;
   EXPECT_EQ(r.tables[2].rows.size(), 9u);  // one distance x 9 methods
 }
 

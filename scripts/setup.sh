@@ -10,7 +10,7 @@ PACKAGES=(
   liburdfdom-dev libkdl-parser-dev
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  gnuplot-nox chromium python3
+  gnuplot-nox chromium python3 jq
 )
 
 missing=()

@@ -131,6 +131,7 @@ void DetectorOptions::Check() const {
   GV_CHECK_ARG(decode_sharpening >= 0.0, "DetectorOptions.decode_sharpening must be >= 0");
   GV_CHECK_ARG(max_hamming >= 0 && max_hamming <= 3, "DetectorOptions.max_hamming must be in [0, 3], got ",
                max_hamming);
+  GV_CHECK_ARG(min_decision_margin >= 0.0, "DetectorOptions.min_decision_margin must be >= 0");
 }
 
 Denoise ParseDenoise(const std::string& name) {
@@ -244,6 +245,7 @@ std::vector<TagDetection> TagDetector::Detect(const cv::Mat& image) {
   for (int i = 0; i < zarray_size(found.get()); ++i) {
     apriltag_detection_t* det = nullptr;
     zarray_get(found.get(), i, &det);
+    if (det->decision_margin < options_.min_decision_margin) continue;
     TagDetection d;
     d.family = det->family->name;
     d.id = det->id;

@@ -93,6 +93,10 @@ struct DetectorOptions {
   // Bit errors corrected when decoding, 0..3. libapriltag warns that 3 takes a lot of memory and
   // raises false positives; 2 is its recommended value.
   int max_hamming = 2;
+  // Detections whose decision margin (mean |bit intensity - threshold|, grey levels) is below this
+  // are dropped: genuine tags decode with margins of 50-150 even in dim light, while the small
+  // families (tag16h5) "find" codes with margins of 1-5 in cluttered texture. 0 keeps everything.
+  double min_decision_margin = 15.0;
 
   void Check() const;  // InvalidArgument naming the field
 };

@@ -1,10 +1,8 @@
 // graspvision bench tag | bench ik: paper B's tag-pose accuracy experiment and the IK solver
 // comparison, with a report (JSON, CSV, gnuplot plots, one self-contained HTML page) in --out.
-//
-// ParseArm/Finish mirror ParseBench/Finish of cmd_bench.cc (kept separate so the two files have
-// one owner each; the options differ: no --tool here).
 #include <iostream>
 
+#include "graspvision/cli/bench_report.h"
 #include "graspvision/cli/command.h"
 #include "graspvision/cli/progress.h"
 #include "graspvision/experiments/ik_bench.h"
@@ -16,39 +14,6 @@ namespace {
 using experiments::BenchOptions;
 using experiments::Report;
 
-void AddCommon(CLI::App& app, BenchOptions* options, bool* json) {
-  app.add_flag("--quick", options->quick, "a small subset (CI smoke)");
-  app.add_option("--out", options->out_dir, "folder for the report (created)")->capture_default_str();
-  app.add_option("--seed", options->seed, "seed of every random choice")->capture_default_str();
-  app.add_flag("--json", *json, "print the report's summary as one JSON document");
-}
-
-int Finish(const Report& report, const BenchOptions& options, bool json) {
-  const experiments::ReportFiles files = experiments::WriteReport(report, options.out_dir);
-  if (json) {
-    Json doc;
-    doc["title"] = report.title;
-    doc["summary"] = report.summary;
-    doc["html"] = files.html;
-    doc["json"] = files.json;
-    doc["plots"] = files.plots;
-    PrintJson(doc);
-    return kExitOk;
-  }
-  for (const auto& t : report.tables) {
-    std::cout << "\n" << t.title << "\n";
-    for (size_t i = 0; i < t.header.size(); ++i) std::cout << (i ? " | " : "") << t.header[i];
-    std::cout << "\n";
-    for (const auto& row : t.rows) {
-      for (size_t i = 0; i < row.size(); ++i) std::cout << (i ? " | " : "") << row[i];
-      std::cout << "\n";
-    }
-  }
-  std::cout << "\nreport: " << files.html << " (" << files.plots.size() << " plots; data in " << files.json << " and "
-            << files.csv.size() << " CSV files)\n";
-  return kExitOk;
-}
-
 int RunBenchIk(int argc, char** argv) {
   CLI::App app(
       "IK solvers on the same random reachable targets: closed form (paper's 5-DOF arm) vs KDL LMA vs "
@@ -57,7 +22,7 @@ int RunBenchIk(int argc, char** argv) {
   options.out_dir = "bench-out/ik";
   experiments::IkBenchOptions ik;
   bool json = false;
-  AddCommon(app, &options, &json);
+  AddBenchOptions(app, &options, &json);
   app.add_option("--targets", ik.targets, "targets per arm (0 = 10000, or 1000 with --quick)")->capture_default_str();
   double perturb_deg = RadToDeg(ik.perturb_rad);
   app.add_option("--perturb-deg", perturb_deg, "warm-start perturbation per joint, uniform +- (deg)")
@@ -68,7 +33,7 @@ int RunBenchIk(int argc, char** argv) {
   options.progress = [&](int done, int total, const std::string& label) { bar.Update(done, total, label); };
   const Report report = experiments::RunIkBench(options, ik);
   bar.Finish();
-  return Finish(report, options, json);
+  return FinishBench(report, options, json);
 }
 
 int RunBenchTag(int argc, char** argv) {
@@ -80,7 +45,7 @@ int RunBenchTag(int argc, char** argv) {
   options.out_dir = "bench-out/tag";
   experiments::TagBenchOptions tag;
   bool json = false;
-  AddCommon(app, &options, &json);
+  AddBenchOptions(app, &options, &json);
   app.add_option("--repeats", tag.repeats,
                  "frames per (distance, tilt, illumination) cell (0 = 3, or 1 on every other tilt with --quick)")
       ->capture_default_str();
@@ -92,7 +57,7 @@ int RunBenchTag(int argc, char** argv) {
   options.progress = [&](int done, int total, const std::string& label) { bar.Update(done, total, label); };
   const Report report = experiments::RunTagBench(options, tag);
   bar.Finish();
-  return Finish(report, options, json);
+  return FinishBench(report, options, json);
 }
 
 }  // namespace

@@ -71,7 +71,7 @@ Report RunLocalizationBench(const BenchOptions& options) {
   const std::vector<StereoSpec> plan = Plan(options, static_cast<int>(subjects.size()));
   const std::vector<Method> methods = {Method::kAsiftRansac, Method::kAsift, Method::kSiftRansac,
                                        Method::kOpenCvAffineFeature};
-  std::map<std::string, std::map<Method, std::vector<MethodOutcome>>> by;  // condition -> method -> frames
+  std::map<std::string, std::map<Method, std::vector<MethodOutcome>>> by;       // condition -> method -> frames
   std::map<std::string, std::map<Method, std::vector<MethodOutcome>>> by_tool;  // tool -> method
   std::optional<std::pair<StereoSpec, localization::StereoLocalization>> sample;
   cv::Mat sample_left, sample_right;
@@ -106,7 +106,8 @@ Report RunLocalizationBench(const BenchOptions& options) {
       o.ms = loc.time_ms;
       if (loc.found) {
         o.grasp_error_mm = (loc.grasp_point_mm - truth_grasp).norm();
-        o.angle_error_deg = RadToDeg(std::acos(std::clamp((loc.k1_mm - loc.k2_mm).normalized().dot(truth_dir), -1.0, 1.0)));
+        o.angle_error_deg =
+            RadToDeg(std::acos(std::clamp((loc.k1_mm - loc.k2_mm).normalized().dot(truth_dir), -1.0, 1.0)));
         // RMSE (paper A.4) of the left transfer against the truth, over the left inliers.
         double sum = 0;
         int n = 0;
@@ -142,14 +143,32 @@ Report RunLocalizationBench(const BenchOptions& options) {
                  "true key points, and the left transfer's RMSE < 4 px against the ground truth. All four methods "
                  "ran on the same frames in this run; times are per stereo frame (both images) on this machine.";
 
-  Table t{"table2", "Table 2: localization accuracy and speed per method and condition",
+  Table t{"table2",
+          "Table 2: localization accuracy and speed per method and condition",
           {"condition", "frames", "method", "accuracy (%)", "median grasp error (mm)", "median angle error (deg)",
            "ms / stereo frame", "fps", "speed-up vs opencv-affinefeature"},
-          {}, ""};
-  Figure acc_fig{"table2_accuracy", "Localization accuracy per method and condition", "condition (1 illumination, 2 affine, 3 complex)",
-                 "accuracy (%)", {}, "", false, 0, 105, {}};
-  Figure err_fig{"grasp_error", "Median grasp-point error per method and condition", "condition (1 illumination, 2 affine, 3 complex)",
-                 "median |O' - O| (mm)", {}, "", false, 0, 0, {}};
+          {},
+          ""};
+  Figure acc_fig{"table2_accuracy",
+                 "Localization accuracy per method and condition",
+                 "condition (1 illumination, 2 affine, 3 complex)",
+                 "accuracy (%)",
+                 {},
+                 "",
+                 false,
+                 0,
+                 105,
+                 {}};
+  Figure err_fig{"grasp_error",
+                 "Median grasp-point error per method and condition",
+                 "condition (1 illumination, 2 affine, 3 complex)",
+                 "median |O' - O| (mm)",
+                 {},
+                 "",
+                 false,
+                 0,
+                 0,
+                 {}};
   const std::vector<std::string> conditions = {"illumination", "affine", "complex"};
   for (Method m : methods) {
     Series sa{recognition::ToString(m), {}, {}}, se{recognition::ToString(m), {}, {}};
@@ -185,11 +204,13 @@ Report RunLocalizationBench(const BenchOptions& options) {
     acc_fig.series.push_back(sa);
     err_fig.series.push_back(se);
   }
-  t.caption = "Paper (METHOD.md A.8, FPGA+DSP board): ASIFT&RANSAC illumination 94.17 / 93.33 %, affine 96.25 / 97.5 %, "
-              "complex 89.33 / 88.67 % (wrench / pliers) at 23-27 fps; ASIFT 85.83 / 86.25 / 76.67 %; SIFT&RANSAC "
-              "71.25 % on the affine set.";
+  t.caption =
+      "Paper (METHOD.md A.8, FPGA+DSP board): ASIFT&RANSAC illumination 94.17 / 93.33 %, affine 96.25 / 97.5 %, "
+      "complex 89.33 / 88.67 % (wrench / pliers) at 23-27 fps; ASIFT 85.83 / 86.25 / 76.67 %; SIFT&RANSAC "
+      "71.25 % on the affine set.";
   report.tables.push_back(t);
-  Table tools{"table2_per_tool", "asift-ransac accuracy per tool (all conditions)", {"tool", "frames", "accuracy (%)"}, {}, ""};
+  Table tools{
+      "table2_per_tool", "asift-ransac accuracy per tool (all conditions)", {"tool", "frames", "accuracy (%)"}, {}, ""};
   for (const auto& [name, m] : by_tool) {
     std::vector<bool> hits;
     for (const auto& o : m.at(Method::kAsiftRansac)) hits.push_back(o.accurate);
@@ -206,9 +227,10 @@ Report RunLocalizationBench(const BenchOptions& options) {
     std::filesystem::create_directories(options.out_dir, ec);
     const std::string path = options.out_dir + "/sample_localization.jpg";
     WriteImage(path, localization::DrawLocalization(rig, sample_left, sample_right, sample->second));
-    report.pictures.push_back({"Complex condition: key points, epipolar lines and the projected grasp cylinder "
-                               "(left | right), asift-ransac",
-                               path});
+    report.pictures.push_back(
+        {"Complex condition: key points, epipolar lines and the projected grasp cylinder "
+         "(left | right), asift-ransac",
+         path});
   }
   return report;
 }

@@ -1,8 +1,8 @@
 #include "graspvision/experiments/recognition_bench.h"
 
 #include <chrono>
-#include <filesystem>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <optional>
 #include <random>
@@ -19,8 +19,8 @@ namespace {
 using recognition::Method;
 
 struct FrameSpec {
-  std::string set;     // "threshold", "illumination", "affine", "scale", "viewpoint", "complex"
-  int subject = 0;     // index into the subjects
+  std::string set;  // "threshold", "illumination", "affine", "scale", "viewpoint", "complex"
+  int subject = 0;  // index into the subjects
   int illumination = 3;
   double scale = 1.0;
   double view_deg = 0;
@@ -110,10 +110,8 @@ struct Transform {
   double scale;
 };
 constexpr Transform kTransforms[] = {
-    {"H1", 30, 30, ViewAxis::kLongitude, 1.0},
-    {"H2", -60, 45, ViewAxis::kLatitude, 0.8},
-    {"H3", 120, 50, ViewAxis::kBoth, 1.3},
-    {"H4", 200, 60, ViewAxis::kLongitude, 0.6},
+    {"H1", 30, 30, ViewAxis::kLongitude, 1.0}, {"H2", -60, 45, ViewAxis::kLatitude, 0.8},
+    {"H3", 120, 50, ViewAxis::kBoth, 1.3},     {"H4", 200, 60, ViewAxis::kLongitude, 0.6},
     {"H0", 10, 15, ViewAxis::kBoth, 1.0},  // the complex set's fifth, near-frontal transform
 };
 
@@ -126,7 +124,8 @@ class Planner {
     const int per_level = quick_ ? 1 : 4;
     for (int s = 0; s < SubjectsInQuick(); ++s)
       for (int level = 1; level <= 6; ++level)
-        for (int i = 0; i < per_level; ++i) out.push_back(RandomPose("threshold", s, level, "level " + std::to_string(level)));
+        for (int i = 0; i < per_level; ++i)
+          out.push_back(RandomPose("threshold", s, level, "level " + std::to_string(level)));
     return out;
   }
   std::vector<FrameSpec> Illumination() {
@@ -143,13 +142,15 @@ class Planner {
     const int per = quick_ ? 2 : 20;
     for (int s = 0; s < SubjectsInQuick(); ++s)
       for (int t = 0; t < 4; ++t)
-        for (int i = 0; i < per; ++i) out.push_back(FromTransform("affine", s, kTransforms[t], Level(), kTransforms[t].name));
+        for (int i = 0; i < per; ++i)
+          out.push_back(FromTransform("affine", s, kTransforms[t], Level(), kTransforms[t].name));
     return out;
   }
   std::vector<FrameSpec> Scale() {
     std::vector<FrameSpec> out;
-    const std::vector<double> scales =
-        quick_ ? std::vector<double>{0.2, 0.3, 1.0, 2.0} : std::vector<double>{0.2, 0.3, 0.4, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0};
+    const std::vector<double> scales = quick_
+                                           ? std::vector<double>{0.2, 0.3, 1.0, 2.0}
+                                           : std::vector<double>{0.2, 0.3, 0.4, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0};
     const int per = quick_ ? 1 : 4;
     for (int s = 0; s < SubjectsInQuick(); ++s)
       for (double sc : scales)
@@ -163,8 +164,8 @@ class Planner {
   }
   std::vector<FrameSpec> Viewpoint() {
     std::vector<FrameSpec> out;
-    const std::vector<double> angles = quick_ ? std::vector<double>{0, 45, 75, 80}
-                                              : std::vector<double>{0, 10, 20, 30, 40, 50, 60, 65, 70, 75, 80};
+    const std::vector<double> angles =
+        quick_ ? std::vector<double>{0, 45, 75, 80} : std::vector<double>{0, 10, 20, 30, 40, 50, 60, 65, 70, 75, 80};
     const int per = quick_ ? 1 : 3;
     for (int s = 0; s < SubjectsInQuick(); ++s)
       for (ViewAxis axis : {ViewAxis::kLongitude, ViewAxis::kLatitude, ViewAxis::kBoth})
@@ -267,8 +268,9 @@ Report RunRecognitionBench(const BenchOptions& options) {
   report.intro = "Paper A's recognition experiments on rendered 800x600 frames (seed " + std::to_string(options.seed) +
                  (options.quick ? ", --quick subset" : ", full run") + "). Tools: ";
   for (size_t i = 0; i < subjects.size(); ++i) report.intro += (i ? ", " : "") + subjects[i].name;
-  report.intro += ". RMSE is measured against the exact ground-truth homography over the retained matches; a frame "
-                  "counts as recognized when the tool is found with RMSE < th = 4 px.";
+  report.intro +=
+      ". RMSE is measured against the exact ground-truth homography over the retained matches; a frame "
+      "counts as recognized when the tool is found with RMSE < th = 4 px.";
 
   // ---- Fig. 11: threshold sweep.
   {
@@ -279,7 +281,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
       const auto opts = OptionsFor(Method::kAsiftRansac, f.seed);
       const recognition::SceneFeatures sf = recognition::ComputeSceneFeatures(img.image, opts);
       for (size_t t = 0; t < thresholds.size(); ++t) {
-        const auto r = recognition::Recognize(subjects[f.subject].entry, sf, OptionsFor(Method::kAsiftRansac, f.seed, thresholds[t]));
+        const auto r = recognition::Recognize(subjects[f.subject].entry, sf,
+                                              OptionsFor(Method::kAsiftRansac, f.seed, thresholds[t]));
         const Outcome o = Evaluate(r, img.truth_from_reference, thresholds[t]);
         before[f.illumination * 100 + static_cast<int>(t)].push_back(r.matches);
         after_by[f.illumination * 100 + static_cast<int>(t)].push_back(r.inliers);
@@ -287,8 +290,16 @@ Report RunRecognitionBench(const BenchOptions& options) {
       }
       tick("threshold sweep");
     }
-    Figure fig{"fig11_threshold_sweep", "Fig. 11: matches kept by RANSAC vs threshold th, per illumination level",
-               "RANSAC threshold th (px)", "mean matches", {}, "", false, 0, 0, {}};
+    Figure fig{"fig11_threshold_sweep",
+               "Fig. 11: matches kept by RANSAC vs threshold th, per illumination level",
+               "RANSAC threshold th (px)",
+               "mean matches",
+               {},
+               "",
+               false,
+               0,
+               0,
+               {}};
     for (int level = 1; level <= 6; ++level) {
       Series s{"after, level " + std::to_string(level), {}, {}};
       for (size_t t = 0; t < thresholds.size(); ++t) {
@@ -306,11 +317,20 @@ Report RunRecognitionBench(const BenchOptions& options) {
       b.y.push_back(Mean(all));
     }
     fig.series.push_back(b);
-    fig.caption = "Matches after the ratio test (before) and in RANSAC's consensus set (after) for each threshold; "
-                  "the paper chose th = 4 px.";
+    fig.caption =
+        "Matches after the ratio test (before) and in RANSAC's consensus set (after) for each threshold; "
+        "the paper chose th = 4 px.";
     report.figures.push_back(fig);
-    Figure accf{"fig11_threshold_accuracy", "Recognition accuracy (RMSE < th) vs threshold", "RANSAC threshold th (px)",
-                "accuracy (%)", {{"asift-ransac", {}, {}}}, "", false, 0, 105, {}};
+    Figure accf{"fig11_threshold_accuracy",
+                "Recognition accuracy (RMSE < th) vs threshold",
+                "RANSAC threshold th (px)",
+                "accuracy (%)",
+                {{"asift-ransac", {}, {}}},
+                "",
+                false,
+                0,
+                105,
+                {}};
     for (size_t t = 0; t < thresholds.size(); ++t) {
       accf.series[0].x.push_back(thresholds[t]);
       accf.series[0].y.push_back(100 * Fraction(acc[static_cast<int>(t)]));
@@ -324,7 +344,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
     std::vector<Outcome> out;
     for (const auto& f : set) {
       const Rendered img = Render(f, subjects, camera);
-      const auto r = recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(Method::kAsiftRansac, f.seed));
+      const auto r =
+          recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(Method::kAsiftRansac, f.seed));
       out.push_back(Evaluate(r, img.truth_from_reference, 4.0));
       tick(label);
     }
@@ -359,40 +380,88 @@ Report RunRecognitionBench(const BenchOptions& options) {
   auto rmse_or_cap = [](const Outcome& o) { return o.found ? std::min(o.rmse_px, 20.0) : 20.0; };
 
   {
-    Figure m{"fig10_illumination_matches", "Fig. 10: matches before and after RANSAC per illumination level",
-             "illumination level (1-6: 58.98 ... 410.87 lux)", "mean matches", {}, "", false, 0, 0, {}};
+    Figure m{"fig10_illumination_matches",
+             "Fig. 10: matches before and after RANSAC per illumination level",
+             "illumination level (1-6: 58.98 ... 410.87 lux)",
+             "mean matches",
+             {},
+             "",
+             false,
+             0,
+             0,
+             {}};
     auto lvl = [](const FrameSpec& f) { return static_cast<double>(f.illumination); };
-    for (auto s : grouped(illum, illum_o, lvl, [](const Outcome& o) { return o.matches; }, [](const FrameSpec&) { return std::string("before"); }))
+    for (auto s : grouped(
+             illum, illum_o, lvl, [](const Outcome& o) { return o.matches; },
+             [](const FrameSpec&) { return std::string("before"); }))
       m.series.push_back(s);
-    for (auto s : grouped(illum, illum_o, lvl, [](const Outcome& o) { return o.inliers; }, [](const FrameSpec&) { return std::string("after"); }))
+    for (auto s : grouped(
+             illum, illum_o, lvl, [](const Outcome& o) { return o.inliers; },
+             [](const FrameSpec&) { return std::string("after"); }))
       m.series.push_back(s);
     m.caption = "Merged ASIFT matches (before) and RANSAC inliers (after), mean over the frames of each level.";
     report.figures.push_back(m);
-    Figure e{"fig13_illumination_rmse", "Fig. 13: RMSE against ground truth per illumination level",
-             "illumination level", "mean RMSE (px)", {}, "", false, 0, 0, {{"th = 4 px", 4.0}}};
+    Figure e{"fig13_illumination_rmse",
+             "Fig. 13: RMSE against ground truth per illumination level",
+             "illumination level",
+             "mean RMSE (px)",
+             {},
+             "",
+             false,
+             0,
+             0,
+             {{"th = 4 px", 4.0}}};
     for (auto s : grouped(illum, illum_o, lvl, rmse_or_cap, [](const FrameSpec&) { return std::string("RMSE"); }))
       e.series.push_back(s);
     e.caption = "Not-found frames count as 20 px. The paper's frames stay below th = 4 px at all six levels.";
     report.figures.push_back(e);
   }
   {
-    Figure e{"fig17_scale", "Fig. 17: RMSE vs scale", "scale (x nominal size)", "mean RMSE (px, capped at 20)", {}, "",
-             false, 0, 0, {{"th = 4 px", 4.0}}};
-    for (auto s : grouped(scale, scale_o, [](const FrameSpec& f) { return f.scale; }, rmse_or_cap,
-                          [](const FrameSpec&) { return std::string("scale"); }))
+    Figure e{"fig17_scale",
+             "Fig. 17: RMSE vs scale",
+             "scale (x nominal size)",
+             "mean RMSE (px, capped at 20)",
+             {},
+             "",
+             false,
+             0,
+             0,
+             {{"th = 4 px", 4.0}}};
+    for (auto s : grouped(
+             scale, scale_o, [](const FrameSpec& f) { return f.scale; }, rmse_or_cap,
+             [](const FrameSpec&) { return std::string("scale"); }))
       e.series.push_back(s);
-    e.caption = "Scale 1 puts the tool's longest side at about 380 px. The paper found 0.3-2x to work and 0.2x to fail.";
+    e.caption =
+        "Scale 1 puts the tool's longest side at about 380 px. The paper found 0.3-2x to work and 0.2x to fail.";
     report.figures.push_back(e);
-    Figure v{"fig18_viewpoint", "Fig. 18: RMSE vs viewpoint angle", "viewpoint angle (deg)",
-             "mean RMSE (px, capped at 20)", {}, "", false, 0, 0, {{"th = 4 px", 4.0}}};
-    for (auto s : grouped(view, view_o, [](const FrameSpec& f) { return f.view_deg; }, rmse_or_cap,
-                          [](const FrameSpec& f) { return std::string(ViewAxisName(f.axis)); }))
+    Figure v{"fig18_viewpoint",
+             "Fig. 18: RMSE vs viewpoint angle",
+             "viewpoint angle (deg)",
+             "mean RMSE (px, capped at 20)",
+             {},
+             "",
+             false,
+             0,
+             0,
+             {{"th = 4 px", 4.0}}};
+    for (auto s : grouped(
+             view, view_o, [](const FrameSpec& f) { return f.view_deg; }, rmse_or_cap,
+             [](const FrameSpec& f) { return std::string(ViewAxisName(f.axis)); }))
       v.series.push_back(s);
-    v.caption = "Tilt about the vertical axis (longitude), the horizontal axis (latitude) and the diagonal (both). "
-                "The paper found 0-75 deg to work and 80 deg to fail.";
+    v.caption =
+        "Tilt about the vertical axis (longitude), the horizontal axis (latitude) and the diagonal (both). "
+        "The paper found 0-75 deg to work and 80 deg to fail.";
     report.figures.push_back(v);
-    Figure a{"fig16_affine", "Fig. 16: RMSE on the affine set (H1..H4)", "frame", "RMSE (px, capped at 20)", {}, "",
-             false, 0, 0, {{"th = 4 px", 4.0}}};
+    Figure a{"fig16_affine",
+             "Fig. 16: RMSE on the affine set (H1..H4)",
+             "frame",
+             "RMSE (px, capped at 20)",
+             {},
+             "",
+             false,
+             0,
+             0,
+             {{"th = 4 px", 4.0}}};
     std::map<std::string, int> counter;
     for (size_t i = 0; i < aff.size(); ++i) {
       const std::string l = subjects[aff[i].subject].name + " - " + aff[i].group;
@@ -406,20 +475,32 @@ Report RunRecognitionBench(const BenchOptions& options) {
     }
     a.caption = "Per-frame RMSE for the four transforms (rotation + viewpoint + scale), random illumination levels.";
     report.figures.push_back(a);
-    Figure c{"fig21_complex", "Fig. 21: accuracy in complex conditions per occluder", "illumination level",
-             "accuracy (%)", {}, "", false, 0, 105, {}};
-    for (auto s : grouped(cplx, cplx_o, [](const FrameSpec& f) { return static_cast<double>(f.illumination); },
-                          [](const Outcome& o) { return o.accurate ? 100.0 : 0.0; },
-                          [](const FrameSpec& f) { return f.group; }))
+    Figure c{"fig21_complex",
+             "Fig. 21: accuracy in complex conditions per occluder",
+             "illumination level",
+             "accuracy (%)",
+             {},
+             "",
+             false,
+             0,
+             105,
+             {}};
+    for (auto s : grouped(
+             cplx, cplx_o, [](const FrameSpec& f) { return static_cast<double>(f.illumination); },
+             [](const Outcome& o) { return o.accurate ? 100.0 : 0.0; }, [](const FrameSpec& f) { return f.group; }))
       c.series.push_back(s);
-    c.caption = "Occluders (another tool, an awl, a wire coil, a tape roll, a card) covering 15-35 % of the tool, "
-                "over the six illumination levels and five transforms.";
+    c.caption =
+        "Occluders (another tool, an awl, a wire coil, a tape roll, a card) covering 15-35 % of the tool, "
+        "over the six illumination levels and five transforms.";
     report.figures.push_back(c);
   }
 
   // Accuracy per set, per tool (the asift-ransac column of the paper's Table 2).
-  Table acc_table{"recognition_accuracy", "asift-ransac recognition accuracy (found, RMSE < 4 px)",
-                  {"set", "tool", "frames", "accuracy (%)", "median RMSE (px)", "mean inliers"}, {}, ""};
+  Table acc_table{"recognition_accuracy",
+                  "asift-ransac recognition accuracy (found, RMSE < 4 px)",
+                  {"set", "tool", "frames", "accuracy (%)", "median RMSE (px)", "mean inliers"},
+                  {},
+                  ""};
   auto add_rows = [&](const std::string& name, const std::vector<FrameSpec>& set, const std::vector<Outcome>& out) {
     for (size_t s = 0; s < subjects.size(); ++s) {
       std::vector<bool> hits;
@@ -451,15 +532,19 @@ Report RunRecognitionBench(const BenchOptions& options) {
   };
   limit_rows("scale", scale, scale_o, [](const FrameSpec& f) { return f.scale; });
   limit_rows("viewpoint deg", view, view_o, [](const FrameSpec& f) { return f.view_deg; });
-  acc_table.caption = "Paper (Table 2, ASIFT&RANSAC): illumination 94.17 / 93.33 %, affine 96.25 / 97.5 %, complex "
-                      "89.33 / 88.67 % (wrench / pliers); scale 0.3-2x and viewpoint 0-75 deg work.";
+  acc_table.caption =
+      "Paper (Table 2, ASIFT&RANSAC): illumination 94.17 / 93.33 %, affine 96.25 / 97.5 %, complex "
+      "89.33 / 88.67 % (wrench / pliers); scale 0.3-2x and viewpoint 0-75 deg work.";
   report.tables.push_back(acc_table);
 
   // ---- The four methods on the same frames.
   {
-    Table t{"methods", "Methods on the same frames: accuracy and speed",
-            {"method", "frames", "accuracy (%)", "median RMSE (px)", "mean ms / frame", "fps", "speed-up vs opencv-affinefeature"},
-            {}, ""};
+    Table t{"methods",
+            "Methods on the same frames: accuracy and speed",
+            {"method", "frames", "accuracy (%)", "median RMSE (px)", "mean ms / frame", "fps",
+             "speed-up vs opencv-affinefeature"},
+            {},
+            ""};
     std::map<Method, std::vector<Outcome>> by_method;
     for (const auto& f : compare) {
       const Rendered img = Render(f, subjects, camera);
@@ -490,9 +575,10 @@ Report RunRecognitionBench(const BenchOptions& options) {
       j["speedup_vs_opencv_affinefeature"] = peer_ms / ms;
       report.summary["methods"][recognition::ToString(m)] = j;
     }
-    t.caption = "Every 4th frame of the illumination, affine and complex sets (every 3rd with --quick); the library "
-                "side is precomputed for asift-ransac, asift and sift-ransac, while opencv-affinefeature describes "
-                "reference and scene at every call, as the OpenCV samples do. Times on this machine, same run.";
+    t.caption =
+        "Every 4th frame of the illumination, affine and complex sets (every 3rd with --quick); the library "
+        "side is precomputed for asift-ransac, asift and sift-ransac, while opencv-affinefeature describes "
+        "reference and scene at every call, as the OpenCV samples do. Times on this machine, same run.";
     report.tables.push_back(t);
   }
 
@@ -505,7 +591,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
       if (set->empty()) continue;
       const FrameSpec& f = (*set)[set->size() / 2];
       const Rendered img = Render(f, subjects, camera);
-      const auto r = recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(Method::kAsiftRansac, f.seed));
+      const auto r =
+          recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(Method::kAsiftRansac, f.seed));
       const std::string path = options.out_dir + "/sample_" + f.set + ".jpg";
       WriteImage(path, recognition::DrawRecognition(subjects[f.subject].entry, img.image, r));
       report.pictures.push_back({"Figure 12 style: " + subjects[f.subject].name + ", " + f.set + " set (" + f.group +

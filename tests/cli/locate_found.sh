@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# graspvision locate, positive path (issue 5): a textured planar tool (OpenCV's box.png printed
+# 130 mm wide) rendered 450 mm in front of the default stereo rig, tilted 25 deg, under the
+# sunlit level 4. The library entry is the image itself with two key points given; locate must
+# find it and put the grasp point within 1.5 mm of the ground truth.
+set -u
+GV="$1"
+D="$GRASPVISION_DATA"
+BOX="$GV_OPENCV_SAMPLES/box.png"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+cat > "$tmp/scene.yaml" <<YAML
+%YAML:1.0
+---
+stereo: "$D/rigs/stereo_800x600.yaml"
+objects:
+  - image: "$BOX"
+    size_mm: 130.0
+    keypoints_px: [80, 110, 250, 110]
+    position_mm: [10.0, -5.0, 450.0]
+    euler_zyx_deg: [15.0, 25.0, -10.0]
+conditions:
+  illumination_level: 4
+  noise_sigma: 1.5
+  seed: 11
+YAML
+"$GV" sim --scene "$tmp/scene.yaml" --out "$tmp/s" > /dev/null 2>&1 || fail "sim exit $?"
+"$GV" library add --library "$tmp/lib" --name box --image "$BOX" --keypoints-px 80,110,250,110 \
+  --size-mm 130,89.51 > /dev/null 2>&1 || fail "library add exit $?"
+"$GV" locate --library "$tmp/lib" --tool box --stereo "$D/rigs/stereo_800x600.yaml" --left "$tmp/s/left.png" \
+  --right "$tmp/s/right.png" --draw "$tmp/draw.png" --json > "$tmp/loc.json" 2> "$tmp/err"; rc=$?
+[ $rc -eq 0 ] || fail "locate exit $rc: $(cat "$tmp/err") $(jq -c '{found, reason}' "$tmp/loc.json" 2>/dev/null)"
+[ -s "$tmp/draw.png" ] || fail "--draw wrote nothing"
+# Ground truth: the key points' texture pixels through cam_from_object (texel = 130 mm / width).
+python3 - "$tmp/loc.json" "$tmp/s/truth.json" <<'PY' || fail "grasp point vs truth"
+import json, math, sys
+loc = json.load(open(sys.argv[1])); truth = json.load(open(sys.argv[2]))
+o = truth["left"]["objects"][0]
+R = o["cam_from_object"]["R"]; t = o["cam_from_object"]["t_mm"]
+w_px, h_px = 324, 223                      # box.png
+s = 130.0 / w_px; W, H = 130.0, h_px * s
+def cam(u, v):
+    p = [(u + 0.5) * s - W / 2, (v + 0.5) * s - H / 2, 0.0]
+    return [sum(R[i][j] * p[j] for j in range(3)) + t[i] for i in range(3)]
+k1, k2 = cam(80, 110), cam(250, 110)
+g = [(a + b) / 2 for a, b in zip(k1, k2)]
+err = math.dist(g, loc["grasp_point_mm"])
+print("grasp point error %.3f mm, sigma %.3f mm" % (err, loc["sigma"]["position_mm"]))
+assert loc["found"] and err < 1.5, err
+assert math.dist(k1, loc["k1_mm"]) < 2.0 and math.dist(k2, loc["k2_mm"]) < 2.0
+PY
+echo "locate found: ok"

@@ -4,7 +4,7 @@
 # Usage: scripts/check_report.sh REPORT.html SCREENSHOT.png [MIN_PLOTS]
 set -euo pipefail
 html="$(realpath "$1")"; shot="$2"; min_plots="${3:-1}"
-browser="$(command -v chromium || command -v chromium-browser || true)"
+browser="$(command -v chromium || command -v chromium-browser)" || browser=""
 [ -n "$browser" ] || { echo "check_report: chromium is not installed (scripts/setup.sh installs it)" >&2; exit 3; }
 profile="$(mktemp -d)"; trap 'rm -rf "$profile"' EXIT
 flags=(--headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking

@@ -192,7 +192,7 @@ TEST(PoseCsv, RoundTripAndErrorsNameTheLine) {
 
 TEST(Chessboard, DetectsOpenCvSampleBoard) {
   const std::string path = std::string(GV_OPENCV_SAMPLES) + "/left01.jpg";
-  if (!FileExists(path)) GTEST_SKIP() << path << " missing";
+  ASSERT_TRUE(FileExists(path)) << path << " missing (scripts/setup.sh installs opencv-doc)";
   CameraModel cam;  // OpenCV's own calibration of its left*.jpg camera (samples/data/left_intrinsics)
   cam.image_width = 640;
   cam.image_height = 480;

@@ -124,7 +124,9 @@ Report RunLocalizationBench(const BenchOptions& options) {
       }
       by[f.condition][m].push_back(o);
       by_tool[subj.name][m].push_back(o);
-      if (m == Method::kAsiftRansac && f.condition == "complex" && loc.found && !sample) {
+      // The sample picture: the first located frame of the complex condition, else of any.
+      const bool better = !sample || (sample->first.condition != "complex" && f.condition == "complex");
+      if (m == Method::kAsiftRansac && loc.found && better) {
         sample = std::make_pair(f, loc);
         sample_left = frame.left.image_bgr;
         sample_right = frame.right.image_bgr;
@@ -228,8 +230,8 @@ Report RunLocalizationBench(const BenchOptions& options) {
     const std::string path = options.out_dir + "/sample_localization.jpg";
     WriteImage(path, localization::DrawLocalization(rig, sample_left, sample_right, sample->second));
     report.pictures.push_back(
-        {"Complex condition: key points, epipolar lines and the projected grasp cylinder "
-         "(left | right), asift-ransac",
+        {sample->first.condition + " condition, " + sample->second.tool +
+             ": key points, epipolar lines and the projected grasp cylinder (left | right), asift-ransac",
          path});
   }
   return report;

@@ -119,6 +119,23 @@ double NominalDistanceMm(const Subject& subject) {
   return 2400.0 * longest / 380.0;
 }
 
+sim::Scene ToolScene(const Subject& subject, const Rigid3d& cam_from_object, int illumination_level, uint64_t seed,
+                     const std::optional<sim::OccluderKind>& occluder, double occluded_fraction) {
+  sim::Scene scene;
+  scene.objects.push_back({subject.object, cam_from_object});
+  scene.conditions.illumination_level = illumination_level;
+  scene.conditions.noise_sigma = 2.0;
+  scene.conditions.defocus_sigma_px = 0.6;
+  scene.conditions.seed = seed;
+  if (occluder) {
+    sim::Occluder occ;
+    occ.kind = *occluder;
+    occ.target_fraction = occluded_fraction;
+    scene.conditions.occluders.push_back(occ);
+  }
+  return scene;
+}
+
 Stats Summarize(std::vector<double> v) {
   Stats s;
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());

@@ -6,6 +6,7 @@
 #include <array>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,12 @@ Rigid3d ToolPose(double distance_mm, double roll_deg, double view_deg, ViewAxis 
 CameraModel RecognitionCamera();
 // Distance at which scale = 1 (the tool's longest side about 380 px in RecognitionCamera()).
 double NominalDistanceMm(const Subject& subject);
+
+// The scene of one experiment frame: the tool at cam_from_object on the procedural table, sensor
+// noise sigma 2 and defocus 0.6 px (every bench frame), the illumination level, and optionally
+// one occluder covering `occluded_fraction` of the tool.
+sim::Scene ToolScene(const Subject& subject, const Rigid3d& cam_from_object, int illumination_level, uint64_t seed,
+                     const std::optional<sim::OccluderKind>& occluder = std::nullopt, double occluded_fraction = 0.25);
 
 struct Stats {
   double mean = 0, median = 0, max = 0, p90 = 0;

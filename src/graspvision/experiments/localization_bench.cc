@@ -79,18 +79,7 @@ Report RunLocalizationBench(const BenchOptions& options) {
   int done = 0;
   for (const auto& f : plan) {
     const Subject& subj = subjects[f.subject];
-    sim::Scene scene;
-    scene.objects.push_back({subj.object, f.cam_from_object});
-    scene.conditions.illumination_level = f.illumination;
-    scene.conditions.noise_sigma = 2.0;
-    scene.conditions.defocus_sigma_px = 0.6;
-    scene.conditions.seed = f.seed;
-    if (f.occluder) {
-      sim::Occluder occ;
-      occ.kind = *f.occluder;
-      occ.target_fraction = f.occluded_fraction;
-      scene.conditions.occluders.push_back(occ);
-    }
+    const sim::Scene scene = ToolScene(subj, f.cam_from_object, f.illumination, f.seed, f.occluder, f.occluded_fraction);
     const sim::StereoFrame frame = sim::RenderStereo(scene, rig);
     const auto truth_k = KeypointsInCam(subj, f.cam_from_object);
     const Eigen::Vector3d truth_grasp = 0.5 * (truth_k[0] + truth_k[1]);

@@ -49,21 +49,9 @@ struct Outcome {
 
 Rendered Render(const FrameSpec& f, const std::vector<Subject>& subjects, const CameraModel& camera) {
   const Subject& s = subjects.at(f.subject);
-  sim::Scene scene;
-  sim::SceneObject obj;
-  obj.object = s.object;
-  obj.cam_from_object = ToolPose(NominalDistanceMm(s) / f.scale, f.roll_deg, f.view_deg, f.axis, f.offset_mm);
-  scene.objects.push_back(obj);
-  scene.conditions.illumination_level = f.illumination;
-  scene.conditions.noise_sigma = 2.0;
-  scene.conditions.defocus_sigma_px = 0.6;
-  scene.conditions.seed = f.seed;
-  if (f.occluder) {
-    sim::Occluder occ;
-    occ.kind = *f.occluder;
-    occ.target_fraction = f.occluded_fraction;
-    scene.conditions.occluders.push_back(occ);
-  }
+  const Rigid3d cam_from_object =
+      ToolPose(NominalDistanceMm(s) / f.scale, f.roll_deg, f.view_deg, f.axis, f.offset_mm);
+  const sim::Scene scene = ToolScene(s, cam_from_object, f.illumination, f.seed, f.occluder, f.occluded_fraction);
   const sim::Frame frame = sim::RenderMono(scene, camera);
   Rendered r;
   r.image = frame.image_bgr;

@@ -38,7 +38,9 @@ const Setup& Data() {
   return s;
 }
 
-void BM_ClosedFormIk(benchmark::State& state) {
+// `reuse_result`: one IkResult for every call (Solve's caller-owned form, as a caller solving in a
+// loop would, and as `graspvision bench ik` does), or a fresh one per call.
+void ClosedFormIk(benchmark::State& state, bool reuse_result) {
   const Setup& d = Data();
   IkOptions o;
   o.solver = IkSolverKind::kClosedForm;
@@ -46,9 +48,12 @@ void BM_ClosedFormIk(benchmark::State& state) {
   const IkSolver solver(d.arm, o);
   const Eigen::VectorXd current = Eigen::VectorXd::Zero(d.arm.dof());
   int64_t n = 0, ok = 0, solutions = 0;
+  IkResult reused;
   for (auto _ : state) {
     const Rigid3d& t = d.cases[n % kTargets].base_from_ee;
-    const IkResult r = solver.Solve(IkTarget::Pose(t), current);
+    IkResult fresh;
+    IkResult& r = reuse_result ? reused : fresh;
+    solver.Solve(IkTarget::Pose(t), current, &r);
     benchmark::DoNotOptimize(r.solutions.data());
     ok += r.reachable && r.solutions[0].within_limits && r.solutions[0].position_error_mm < kPosTolMm &&
           r.solutions[0].orientation_error_rad < kOriTolRad;
@@ -59,7 +64,10 @@ void BM_ClosedFormIk(benchmark::State& state) {
   state.counters["solutions_per_target"] = static_cast<double>(solutions) / n;
   state.counters["targets"] = static_cast<double>(n);
 }
+void BM_ClosedFormIk(benchmark::State& state) { ClosedFormIk(state, true); }
+void BM_ClosedFormIk_FreshResult(benchmark::State& state) { ClosedFormIk(state, false); }
 BENCHMARK(BM_ClosedFormIk)->Iterations(100000);
+BENCHMARK(BM_ClosedFormIk_FreshResult)->Iterations(100000);
 
 // LMA with its default eps (1e-5 on the weighted error, metres: ~0.01 mm) judged at 0.01 mm /
 // 0.01 deg; and with eps 1e-9 judged at the closed form's 1e-3 mm / 1e-3 deg.

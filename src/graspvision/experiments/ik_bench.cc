@@ -156,9 +156,13 @@ Report RunIkBench(const BenchOptions& options, const IkBenchOptions& ik) {
                          o.solver = IkSolverKind::kClosedForm;
                          o.numeric_fallback = false;
                          auto solver = std::make_shared<IkSolver>(arm, o);
-                         return [solver, zero](const IkCase& c) {
-                           const IkResult r = solver->Solve(IkTarget::Pose(c.base_from_ee), zero);
-                           return r.solutions.empty() ? Eigen::VectorXd() : r.solutions[0].joints_rad;
+                         // One result reused across calls (Solve's caller-owned form), as a caller
+                         // solving in a loop would: its vectors keep their capacity. The LMA rows
+                         // likewise reuse KdlLmaIk's joint arrays.
+                         auto result = std::make_shared<IkResult>();
+                         return [solver, zero, result](const IkCase& c) {
+                           solver->Solve(IkTarget::Pose(c.base_from_ee), zero, result.get());
+                           return result->solutions.empty() ? Eigen::VectorXd() : result->solutions[0].joints_rad;
                          };
                        },
                        true});

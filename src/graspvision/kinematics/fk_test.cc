@@ -1,6 +1,9 @@
 #include "graspvision/kinematics/fk.h"
 
+#include <algorithm>
+#include <cmath>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <kdl/chainfksolverpos_recursive.hpp>
@@ -115,6 +118,64 @@ TEST(ForwardKinematics, UrdfArmEqualsItsDhTableAndKdl) {
   CompareWithKdl(urdf, 2000, &pos, &rot);
   EXPECT_LT(pos, 1e-9);
   EXPECT_LT(rot, 1e-12);
+}
+
+// SinCos against libm: a million angles over the joint range and beyond, the quadrant boundaries
+// (multiples of pi/4 and pi/2, where the reduction and the kernels hand over) and the fallback.
+TEST(SinCos, EqualsLibmToTwoUlp) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-64, 64);
+  std::vector<double> angles;
+  for (int k = 0; k < 1000000; ++k) angles.push_back(k % 2 ? u(rng) : u(rng) / 16);
+  for (int k = -81; k <= 81; ++k)
+    for (double eps : {-1e-12, 0.0, 1e-12}) angles.push_back(k * kPi / 4 + eps);
+  for (double a : {0.0, -0.0, 1e-300, 63.9999, 64.0, -64.0, 64.5, 1e6, -1e10}) angles.push_back(a);
+  double max_err = 0;
+  for (double a : angles) {
+    double s = 0, c = 0;
+    SinCos(a, &s, &c);
+    max_err = std::max({max_err, std::abs(s - std::sin(a)), std::abs(c - std::cos(a))});
+  }
+  EXPECT_LT(max_err, 4.5e-16);  // two ulp of 1: both within one ulp of the true value
+  double s = 0, c = 0;
+  SinCos(std::nan(""), &s, &c);
+  EXPECT_TRUE(std::isnan(s) && std::isnan(c));
+}
+
+// The precomputed chain (used by the closed-form IK to check its candidates) is the same product:
+// DH arms (z axes), the URDF arm (its axes are not all z) and a random table with offsets.
+TEST(ChainFk, EqualsForwardKinematicsOn10000Configurations) {
+  std::vector<ArmModel> arms = {LoadArm(ArmPath("paper_5dof.yaml")), LoadArm(ArmPath("ur5.yaml")),
+                                LoadArm(ArmPath("paper_5dof.urdf"))};
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> len(-300, 300), ang(-kPi, kPi);
+  std::vector<DhRow> rows(6);
+  for (DhRow& r : rows) {
+    r.a_mm = len(rng);
+    r.alpha_rad = ang(rng);
+    r.d_mm = len(rng);
+    r.theta_offset_rad = ang(rng);
+  }
+  arms.push_back(ArmFromDh("random", DhConvention::kModified, rows, Eigen::Vector3d(len(rng), len(rng), len(rng))));
+  bool any_non_z = false;
+  for (const ArmModel& arm : arms) {
+    SCOPED_TRACE(arm.name);
+    for (const RevoluteJoint& j : arm.joints) any_non_z = any_non_z || !j.axis_is_z;
+    const ChainFk fk(arm);
+    ASSERT_EQ(fk.dof(), arm.dof());
+    double max_mm = 0, max_rot = 0;
+    for (int k = 0; k < 10000; ++k) {
+      const Eigen::VectorXd q = RandomJoints(arm, &rng);
+      const Eigen::Isometry3d a = ForwardKinematicsIso(arm, q), b = fk(q);
+      max_mm = std::max(max_mm, (a.translation() - b.translation()).cwiseAbs().maxCoeff());
+      max_rot = std::max(max_rot, (a.linear() - b.linear()).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(max_mm, 1e-9);
+    EXPECT_LT(max_rot, 1e-12);
+  }
+  EXPECT_TRUE(any_non_z);  // the Rodrigues path was exercised
+  const ChainFk paper_fk(arms[0]);
+  EXPECT_THROW(paper_fk(Eigen::VectorXd::Zero(4)), InvalidArgument);
 }
 
 TEST(GeometricJacobian, EqualsKdlAndFiniteDifferences) {

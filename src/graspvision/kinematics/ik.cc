@@ -18,22 +18,44 @@ namespace {
 constexpr double kTwoPi = 2.0 * kPi;
 
 double Wrap(double a) {
+  // Fast paths, what the remainder below returns: quotient 0, or +-1 for |a| in [pi, 9] where
+  // a -+ 2 pi is exact (Sterbenz) and the quotient cannot round to 2 (9 < 3 pi).
+  if (a > -kPi && a <= kPi) return a;
+  if (a > kPi && a < 9.0) return a - kTwoPi;
+  if (a <= -kPi && a > -9.0) return a + kTwoPi;
   a = std::remainder(a, kTwoPi);  // [-pi, pi]
   return a <= -kPi ? a + kTwoPi : a;
 }
 
-Eigen::Vector2d Rot2(double angle, const Eigen::Vector2d& x) {
-  const double c = std::cos(angle), s = std::sin(angle);
+// x turned by the angle whose cosine and sine are c and s.
+Eigen::Vector2d Rot2(double c, double s, const Eigen::Vector2d& x) {
   return Eigen::Vector2d(c * x.x() - s * x.y(), s * x.x() + c * x.y());
+}
+
+// x rotated about the unit `axis` by the angle whose cosine and sine are c and s (Rodrigues;
+// s -> -s gives the inverse rotation). What AngleAxisd(angle, axis) * x computes.
+inline Eigen::Vector3d RotateAbout(const Eigen::Vector3d& axis, double c, double s, const Eigen::Vector3d& x) {
+  const double k = (1.0 - c) * axis.dot(x);
+  return Eigen::Vector3d(c * x.x() + s * (axis.y() * x.z() - axis.z() * x.y()) + k * axis.x(),
+                         c * x.y() + s * (axis.z() * x.x() - axis.x() * x.z()) + k * axis.y(),
+                         c * x.z() + s * (axis.x() * x.y() - axis.y() * x.x()) + k * axis.z());
 }
 
 double Cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
 // Angle of the rotation a^T b, accurate near 0 (atan2 of sine and cosine, not acos of the trace).
+// Below 1e-4 rad, atan(t) = t - t^3/3 + t^5/5 - ...: the first two terms are exact to a relative
+// t^4/5 < 2e-17, under double rounding, and skip the atan2 call (an FK check of an exact IK
+// candidate lands there).
 double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   const Eigen::Matrix3d r = a.transpose() * b;
   const Eigen::Vector3d s(r(2, 1) - r(1, 2), r(0, 2) - r(2, 0), r(1, 0) - r(0, 1));
-  return std::atan2(0.5 * s.norm(), 0.5 * (r.trace() - 1.0));
+  const double sin_angle = 0.5 * s.norm(), cos_angle = 0.5 * (r.trace() - 1.0);
+  if (cos_angle > 0 && sin_angle < 1e-4 * cos_angle) {
+    const double t = sin_angle / cos_angle;
+    return t - t * t * t / 3.0;
+  }
+  return std::atan2(sin_angle, cos_angle);
 }
 
 // Rotation vector (axis * angle) of r.
@@ -153,8 +175,13 @@ IkTarget IkTarget::PositionOnly(const Eigen::Vector3d& p_in_base_mm) {
   return t;
 }
 
-IkSolver::IkSolver(const ArmModel& arm, const IkOptions& options) : arm_(arm), options_(options) {
+IkSolver::IkSolver(const ArmModel& arm, const IkOptions& options)
+    : arm_(arm), options_(options), chain_fk_(arm_), zero_rad_(Eigen::VectorXd::Zero(arm_.dof())) {
   options_.Check();
+  // asin is increasing on [0, 1] and never exceeds pi/2.
+  sin_orientation_tolerance_ = options_.orientation_tolerance_rad < kPi / 2
+                                   ? std::sin(options_.orientation_tolerance_rad)
+                                   : std::numeric_limits<double>::infinity();
   GV_CHECK_ARG(arm_.dof() > 0, "IkSolver: arm '", arm_.name, "' has no joints");
   std::vector<Eigen::Isometry3d> frames;
   const Eigen::Isometry3d ee0 = JointFrames(arm_, Eigen::VectorXd::Zero(arm_.dof()), &frames);
@@ -208,6 +235,10 @@ IkSolver::IkSolver(const ArmModel& arm, const IkOptions& options) : arm_(arm), o
         fail("a link between the pitch axes has zero length");
       } else {
         f.valid = true;
+        w5_in_ee_ = f.r0.transpose() * f.w5;
+        w2_in_ee_ = f.r0.transpose() * f.w2;
+        const double turn = f.c1_angle - f.c2_angle;
+        c2_aligned_ = Rot2(std::cos(turn), std::sin(turn), f.q4 - f.q3);
       }
     }
   }
@@ -225,72 +256,133 @@ void IkSolver::Finish(const IkTarget& target, const Eigen::VectorXd& current, Ik
   s->distance_rad = (s->joints_rad - current).norm();
 }
 
+struct IkSolver::Candidate {
+  Eigen::Matrix<double, 5, 1> q;
+  const char* branch = "";
+  double position_error_mm = 0.0, orientation_error_rad = 0.0, distance_rad = 0.0;
+  bool within_limits = false;
+};
+
 IkFailure IkSolver::ClosedForm(const Eigen::Vector3d& p, const Eigen::Matrix3d& r, const Eigen::VectorXd& current,
-                               std::vector<IkSolution>* out) const {
+                               Candidate* out, int* count) const {
+  // Every rotation below is applied through its cosine and sine (RotateAbout, Rot2), which come
+  // from the vectors the angles are measured between, so that the only transcendental calls are
+  // the atan2/acos that give joint values: 1 + 3 per base branch + 1 per candidate.
+  *count = 0;
   const Family& f = family_;
   const Eigen::Vector3d d = p - f.q1;
   const Eigen::Vector3d d_perp = d - d.dot(f.w1) * f.w1;
   // The roll axis wanted in the base frame: FK's rotation is R = Rot1 Rot2..4 Rot5 R0 and Rot5
   // keeps w5, so the world roll axis is R R0^T w5.
-  const Eigen::Vector3d w = r * (f.r0.transpose() * f.w5);
-  auto yaw_towards = [&](const Eigen::Vector3d& x) { return std::atan2(f.w1.dot(f.u.cross(x)), f.u.dot(x)); };
-  double yaw;
+  const Eigen::Vector3d w = r * w5_in_ee_;
+  // Yaw that turns u towards x (x perpendicular to w1), with its cosine and sine.
+  double yaw = 0, cos_yaw = 1, sin_yaw = 0;
+  auto yaw_towards = [&](const Eigen::Vector3d& x) {
+    const double y_part = f.w1.dot(f.u.cross(x)), x_part = f.u.dot(x);
+    const double h = std::sqrt(x_part * x_part + y_part * y_part);
+    yaw = std::atan2(y_part, x_part);
+    cos_yaw = x_part / h;
+    sin_yaw = y_part / h;
+  };
   if (d_perp.norm() > 1e-9) {
-    yaw = yaw_towards(d_perp);
+    yaw_towards(d_perp);
   } else {
     // On the base axis the position leaves the yaw free: the approach direction fixes it, or
     // (straight up/down) the current yaw is kept.
     const Eigen::Vector3d w_perp = w - w.dot(f.w1) * f.w1;
-    yaw = w_perp.norm() > 1e-9 ? yaw_towards(w_perp) : current(0);
+    if (w_perp.norm() > 1e-9) {
+      yaw_towards(w_perp);
+    } else {
+      yaw = current(0);
+      SinCos(yaw, &sin_yaw, &cos_yaw);
+    }
   }
-  // A 5-DOF arm of this family can only point its roll axis within the yawed pitch plane.
-  const Eigen::Vector3d n = Eigen::AngleAxisd(yaw, f.w1) * f.w2;
-  if (std::asin(std::min(1.0, std::abs(w.dot(n)))) > options_.orientation_tolerance_rad)
-    return IkFailure::kOrientationNotAchievable;
+  // A 5-DOF arm of this family can only point its roll axis within the yawed pitch plane:
+  // asin(|w . n|) is the out-of-plane angle.
+  const Eigen::Vector3d n = RotateAbout(f.w1, cos_yaw, sin_yaw, f.w2);
+  if (std::abs(w.dot(n)) > sin_orientation_tolerance_) return IkFailure::kOrientationNotAchievable;
 
-  const Eigen::Vector2d c1 = f.q3 - f.q2, c2 = f.q4 - f.q3;
+  const Eigen::Vector2d c1 = f.q3 - f.q2;
   const double l1l2 = 2.0 * f.l1 * f.l2;
-  bool any = false;
+  const Eigen::Vector3d r_w2 = r * w2_in_ee_;  // the pitch axis carried by the wanted rotation
   for (int b = 0; b < 2; ++b) {
     const double yaw_b = b == 0 ? yaw : Wrap(yaw + kPi);
-    const Eigen::Matrix3d r1 = Eigen::AngleAxisd(yaw_b, f.w1).toRotationMatrix();
-    const Eigen::Vector3d p_local = r1.transpose() * d;  // target with the yaw undone (q1 origin)
-    const Eigen::Vector3d w_local = r1.transpose() * w;
+    const double c_yaw = b == 0 ? cos_yaw : -cos_yaw, s_yaw = b == 0 ? sin_yaw : -sin_yaw;
+    // Undo the yaw: Rot1^T x.
+    const Eigen::Vector3d p_local = RotateAbout(f.w1, c_yaw, -s_yaw, d);  // target, q1 origin
+    const Eigen::Vector3d w_local = RotateAbout(f.w1, c_yaw, -s_yaw, w);
     // Pitch sum: the signed angle about w2 that turns w5 onto the wanted roll axis.
-    const double phi = std::atan2(f.w2.dot(f.w5.cross(w_local)), f.w5.dot(w_local));
+    const double phi_sin = f.w2.dot(f.w5.cross(w_local)), phi_cos = f.w5.dot(w_local);
+    const double phi_h = std::sqrt(phi_sin * phi_sin + phi_cos * phi_cos);  // ~1: w_local is in the plane
+    const double c_phi = phi_h > 0 ? phi_cos / phi_h : 1.0, s_phi = phi_h > 0 ? phi_sin / phi_h : 0.0;
     const Eigen::Vector2d p2(f.u.dot(p_local), f.v.dot(p_local));
     // Wrist point: the target moved back along the (pitched) last link.
-    const Eigen::Vector2d wrist = p2 - Rot2(phi, f.tool);
+    const Eigen::Vector2d wrist = p2 - Rot2(c_phi, s_phi, f.tool);
     const Eigen::Vector2d wr = wrist - f.q2;
     double k = (wr.squaredNorm() - f.l1 * f.l1 - f.l2 * f.l2) / l1l2;  // law of cosines
     if (k > 1.0 + 1e-10 || k < -1.0 - 1e-10) continue;
     k = std::clamp(k, -1.0, 1.0);
-    const double elbow = std::acos(k);
-    // Roll: what remains of R after the yaw and the pitch sum is a rotation about w5.
-    const Eigen::Matrix3d m = (r1 * Eigen::AngleAxisd(phi, f.w2).toRotationMatrix()).transpose() * r * f.r0.transpose();
-    const Eigen::Vector3d e = m * f.w2;
+    const double phi = std::atan2(phi_sin, phi_cos);
+    const double elbow = std::acos(k), sin_elbow = std::sqrt(std::max(0.0, 1.0 - k * k));
+    // Roll: what remains of R after the yaw and the pitch sum is a rotation about w5, which
+    // turns w2 into e = (Rot1 Rot_phi)^T R R0^T w2.
+    const Eigen::Vector3d e = RotateAbout(f.w2, c_phi, -s_phi, RotateAbout(f.w1, c_yaw, -s_yaw, r_w2));
     const double q5 = std::atan2(f.w5.dot(f.w2.cross(e)), f.w2.dot(e));
     for (int sgn = 1; sgn >= -1; sgn -= 2) {
       if (sgn < 0 && elbow < 1e-12) break;  // stretched or folded: one solution, not two
       const double beta3 = sgn * elbow + f.c1_angle - f.c2_angle;
-      const Eigen::Vector2d vv = c1 + Rot2(beta3, c2);
-      const double beta2 = std::atan2(wr.y(), wr.x()) - std::atan2(vv.y(), vv.x());
+      // q4 - q2 at beta3: c1 + Rot(beta3) c2 = c1 + Rot(sgn elbow) c2_aligned.
+      const Eigen::Vector2d vv = c1 + Rot2(k, sgn * sin_elbow, c2_aligned_);
+      // The shoulder turns vv onto the wrist direction: beta2 = angle(wr) - angle(vv).
+      const double b2_cos = vv.dot(wr), b2_sin = Cross2(vv, wr);
+      const double beta2 = std::atan2(b2_sin, b2_cos);
       const double beta4 = phi - beta2 - beta3;
-      IkSolution s;
-      s.joints_rad.resize(5);
-      s.joints_rad << yaw_b, Wrap(beta2), Wrap(f.sign3 * beta3), Wrap(f.sign4 * beta4), q5;
-      // Elbow above or below the shoulder-wrist line, in world height (-v is up).
-      const Eigen::Vector2d elbow_pt = Rot2(beta2, c1);
+      Candidate& s = out[(*count)++];
+      s.q << yaw_b, Wrap(beta2), Wrap(f.sign3 * beta3), Wrap(f.sign4 * beta4), q5;
+      // Elbow above or below the shoulder-wrist line, in world height (-v is up); elbow_pt is
+      // Rot(beta2) c1 scaled by |vv| |wr| > 0, which leaves the sign of the cross product alone.
+      const Eigen::Vector2d elbow_pt = Rot2(b2_cos, b2_sin, c1);
       const Eigen::Vector2d sw(wr.x(), -wr.y()), se(elbow_pt.x(), -elbow_pt.y());
       const bool up = Cross2(sw, se) * (sw.x() >= 0 ? 1.0 : -1.0) > 0;
       static const char* const kNames[2][2] = {{"base front, elbow down", "base front, elbow up"},
                                                {"base back, elbow down", "base back, elbow up"}};
       s.branch = kNames[b][up ? 1 : 0];
-      out->push_back(std::move(s));
-      any = true;
     }
   }
-  return any ? IkFailure::kNone : IkFailure::kOutOfReach;
+  return *count > 0 ? IkFailure::kNone : IkFailure::kOutOfReach;
+}
+
+void IkSolver::CheckCandidates(const IkTarget& target, const Eigen::VectorXd& current, Candidate* cands,
+                               int count) const {
+  double cos_q[kMaxCandidates][5], sin_q[kMaxCandidates][5];
+  for (int k = 0; k < count; ++k) {
+    Candidate& s = cands[k];
+    for (int i = 0; i < 5; ++i) {
+      const RevoluteJoint& j = arm_.joints[i];
+      s.q(i) = Representative(s.q(i), current(i), j.min_rad, j.max_rad);
+      // Both elbows of a base branch share q1 and q5: the same value gives the same sin/cos.
+      int same = -1;
+      for (int o = 0; o < k && same < 0; ++o)
+        if (cands[o].q(i) == s.q(i)) same = o;
+      if (same >= 0) {
+        cos_q[k][i] = cos_q[same][i];
+        sin_q[k][i] = sin_q[same][i];
+      } else {
+        SinCos(chain_fk_.Angle(i, s.q(i)), &sin_q[k][i], &cos_q[k][i]);
+      }
+    }
+    Eigen::Matrix3d base_from_ee_rotation;
+    Eigen::Vector3d ee_in_base_mm;
+    chain_fk_.FromCosSin(cos_q[k], sin_q[k], &base_from_ee_rotation, &ee_in_base_mm);
+    s.position_error_mm = (ee_in_base_mm - target.p_in_base_mm).norm();
+    s.orientation_error_rad =
+        target.has_orientation ? RotationAngle(base_from_ee_rotation, target.base_from_ee_rotation) : 0.0;
+    s.within_limits = true;
+    for (int i = 0; i < 5; ++i)  // ArmModel::WithinLimits' test and tolerance
+      s.within_limits =
+          s.within_limits && s.q(i) >= arm_.joints[i].min_rad - 1e-9 && s.q(i) <= arm_.joints[i].max_rad + 1e-9;
+    s.distance_rad = (s.q - current).norm();
+  }
 }
 
 namespace {
@@ -311,43 +403,40 @@ std::string Mm(double v) {
 
 }  // namespace
 
-IkResult IkSolver::SolveClosedForm(const IkTarget& target, const Eigen::VectorXd& current) const {
-  IkResult result;
-  result.solver = "closed_form";
+void IkSolver::SolveClosedForm(const IkTarget& target, const Eigen::VectorXd& current, IkResult* result) const {
+  result->solver = "closed_form";
   const double pos_tol = options_.position_tolerance_mm, ori_tol = options_.orientation_tolerance_rad;
 
-  // All candidates for one orientation, finished; returns the geometric failure.
-  auto evaluate = [&](const IkTarget& t, std::vector<IkSolution>* sols, bool* any_in_limits) {
-    sols->clear();
-    sols->reserve(4);
-    const IkFailure geo = ClosedForm(t.p_in_base_mm, t.base_from_ee_rotation, current, sols);
+  // All candidates for one orientation, checked; keeps the solutions (within tolerances) at the
+  // front of sols[0..*kept) and returns the geometric failure.
+  auto evaluate = [&](const IkTarget& t, Candidate* sols, int* kept, bool* any_in_limits) {
+    int count = 0;
+    const IkFailure geo = ClosedForm(t.p_in_base_mm, t.base_from_ee_rotation, current, sols, &count);
+    CheckCandidates(t, current, sols, count);
     *any_in_limits = false;
-    size_t kept = 0;
-    for (IkSolution& s : *sols) {
-      Finish(t, current, &s);
-      if (s.position_error_mm > pos_tol || s.orientation_error_rad > ori_tol) continue;  // not a solution
+    *kept = 0;
+    for (int k = 0; k < count; ++k) {
+      const Candidate& s = sols[k];
+      if (!(s.position_error_mm <= pos_tol && s.orientation_error_rad <= ori_tol)) continue;  // not a solution
       *any_in_limits = *any_in_limits || s.within_limits;
-      if (&(*sols)[kept] != &s) (*sols)[kept] = std::move(s);  // no self-move
-      ++kept;
+      if (*kept != k) sols[*kept] = s;
+      ++*kept;
     }
-    sols->resize(kept);
     return geo;
   };
 
-  std::vector<IkSolution> sols;
+  Candidate sols[kMaxCandidates];
+  int kept = 0;
   bool in_limits = false;
   IkFailure failure = IkFailure::kNone;
   if (target.has_orientation) {
-    failure = evaluate(target, &sols, &in_limits);
-    double roll;
-    PitchRollFromRotation(target.p_in_base_mm, target.base_from_ee_rotation, &result.pitch_rad, &roll);
+    failure = evaluate(target, sols, &kept, &in_limits);
+    result->pitch_rad = PitchOfApproach(target.p_in_base_mm, target.base_from_ee_rotation.col(2));
   } else {
     // Position only: the reachable pitch closest to the preferred one.
     const double roll = options_.position_only_roll_rad;
-    auto at_pitch = [&](double pitch, std::vector<IkSolution>* out, bool* ok) {
-      IkTarget t = IkTarget::PitchRoll(target.p_in_base_mm, pitch, roll);
-      const IkFailure fl = evaluate(t, out, ok);
-      return std::make_pair(fl, t);
+    auto at_pitch = [&](double pitch, Candidate* out, int* out_kept, bool* ok) {
+      return evaluate(IkTarget::PitchRoll(target.p_in_base_mm, pitch, roll), out, out_kept, ok);
     };
     bool any_geometric = false;
     const int steps = static_cast<int>(std::ceil(kPi / options_.pitch_step_rad));
@@ -357,7 +446,7 @@ IkResult IkSolver::SolveClosedForm(const IkTarget& target, const Eigen::VectorXd
         if (k == 0 && side < 0) continue;
         const double offset = side * std::min(k * options_.pitch_step_rad, kPi);
         bool ok = false;
-        const auto [fl, t] = at_pitch(options_.preferred_pitch_rad + offset, &sols, &ok);
+        const IkFailure fl = at_pitch(options_.preferred_pitch_rad + offset, sols, &kept, &ok);
         any_geometric = any_geometric || fl == IkFailure::kNone;
         if (ok) {
           found = offset;
@@ -368,49 +457,71 @@ IkResult IkSolver::SolveClosedForm(const IkTarget& target, const Eigen::VectorXd
     }
     if (std::isnan(found)) {
       failure = any_geometric ? IkFailure::kJointLimits : IkFailure::kOutOfReach;
-      sols.clear();
+      kept = 0;
     } else {
       if (found != 0.0) {
         // Bisect towards the preferred pitch: [unreachable_side, found] brackets the boundary.
         double bad = unreachable_side, good = found;
-        std::vector<IkSolution> tmp;
+        Candidate tmp[kMaxCandidates];
+        int tmp_kept = 0;
         for (int it = 0; it < 60 && std::abs(good - bad) > 1e-9; ++it) {
           const double mid = 0.5 * (bad + good);
           bool ok = false;
-          at_pitch(options_.preferred_pitch_rad + mid, &tmp, &ok);
+          at_pitch(options_.preferred_pitch_rad + mid, tmp, &tmp_kept, &ok);
           (ok ? good : bad) = mid;
         }
         found = good;
       }
-      result.pitch_rad = Wrap(options_.preferred_pitch_rad + found);
-      at_pitch(result.pitch_rad, &sols, &in_limits);
+      result->pitch_rad = Wrap(options_.preferred_pitch_rad + found);
+      at_pitch(result->pitch_rad, sols, &kept, &in_limits);
     }
   }
 
   if (!in_limits && failure == IkFailure::kNone) failure = IkFailure::kJointLimits;
-  if (!options_.keep_out_of_limits)
-    sols.erase(std::remove_if(sols.begin(), sols.end(), [](const IkSolution& s) { return !s.within_limits; }),
-               sols.end());
-  SortSolutions(&sols);
-  result.solutions = std::move(sols);
-  result.reachable = in_limits;
-  result.failure = in_limits ? IkFailure::kNone : failure;
-  switch (result.failure) {
+  // Sorted as SortSolutions sorts (stable: within limits first, then by distance), on indices;
+  // insertion sort of at most four.
+  auto before = [](const Candidate& a, const Candidate& b) {
+    if (a.within_limits != b.within_limits) return a.within_limits;
+    return a.distance_rad < b.distance_rad;
+  };
+  int order[kMaxCandidates];
+  int n_out = 0;
+  for (int k = 0; k < kept; ++k) {
+    if (!options_.keep_out_of_limits && !sols[k].within_limits) continue;
+    int pos = n_out++;
+    for (; pos > 0 && before(sols[k], sols[order[pos - 1]]); --pos) order[pos] = order[pos - 1];
+    order[pos] = k;
+  }
+  // Into the result, reusing its vectors' capacity.
+  result->solutions.resize(n_out);
+  for (int j = 0; j < n_out; ++j) {
+    const Candidate& c = sols[order[j]];
+    IkSolution& s = result->solutions[j];
+    s.joints_rad = c.q;  // no allocation when it already holds 5 entries
+    s.position_error_mm = c.position_error_mm;
+    s.orientation_error_rad = c.orientation_error_rad;
+    s.within_limits = c.within_limits;
+    s.distance_rad = c.distance_rad;
+    s.branch = c.branch;
+  }
+  result->reachable = in_limits;
+  result->failure = in_limits ? IkFailure::kNone : failure;
+  switch (result->failure) {
     case IkFailure::kOutOfReach:
-      result.reason = "out of reach: the wrist point is outside the annulus the two pitch links can reach";
+      result->reason = "out of reach: the wrist point is outside the annulus the two pitch links can reach";
       break;
     case IkFailure::kJointLimits:
-      result.reason = "joint limit: every geometric solution has a joint outside its limits";
+      result->reason = "joint limit: every geometric solution has a joint outside its limits";
       break;
     case IkFailure::kOrientationNotAchievable:
-      result.reason =
+      result->reason =
           "orientation not achievable by a 5-DOF arm: the approach axis must lie in the vertical plane through "
           "the base axis and the target";
       break;
     default:
+      result->reason.clear();
       break;
   }
-  return result;
 }
 
 IkResult IkSolver::SolveNumeric(const IkTarget& target, const Eigen::VectorXd& current) const {
@@ -543,41 +654,51 @@ IkResult IkSolver::SolveNumeric(const IkTarget& target, const Eigen::VectorXd& c
 }
 
 IkResult IkSolver::Solve(const IkTarget& target, const Eigen::VectorXd& current_rad) const {
+  IkResult result;
+  Solve(target, current_rad, &result);
+  return result;
+}
+
+void IkSolver::Solve(const IkTarget& target, const Eigen::VectorXd& current_rad, IkResult* result) const {
   const auto t0 = std::chrono::steady_clock::now();
+  GV_CHECK_ARG(result != nullptr, "IkSolver::Solve: result must not be null");
   GV_CHECK_ARG(target.p_in_base_mm.allFinite(), "IK target position must be finite");
   if (target.has_orientation) {
     GV_CHECK_ARG(target.base_from_ee_rotation.allFinite() && OrthonormalityError(target.base_from_ee_rotation) < 1e-6 &&
                      target.base_from_ee_rotation.determinant() > 0,
                  "IK target rotation must be a rotation matrix");
   }
-  const Eigen::VectorXd current = current_rad.size() == 0 ? Eigen::VectorXd::Zero(arm_.dof()) : current_rad;
+  const Eigen::VectorXd& current = current_rad.size() == 0 ? zero_rad_ : current_rad;
   GV_CHECK_ARG(current.size() == arm_.dof(), "arm '", arm_.name, "' has ", arm_.dof(),
                " joints, the current configuration has ", current.size());
   GV_CHECK_ARG(current.allFinite(), "the current configuration must be finite");
 
   const bool closed =
       options_.solver == IkSolverKind::kClosedForm || (options_.solver == IkSolverKind::kAuto && family_.valid);
-  IkResult result;
   if (closed) {
-    result = SolveClosedForm(target, current);
-    if (!result.reachable && options_.numeric_fallback) {
+    // Every field SolveClosedForm does not write, reset (solutions keeps its capacity).
+    result->has_nearest = false;
+    result->nearest = IkSolution();
+    result->nearest_base_from_ee = Rigid3d();
+    result->pitch_rad = 0.0;
+    SolveClosedForm(target, current, result);
+    if (!result->reachable && options_.numeric_fallback) {
       IkResult num = SolveNumeric(target, current);
       if (num.reachable) {
         num.solver = "closed_form+numeric";
-        result = std::move(num);
+        *result = std::move(num);
       } else {
-        result.has_nearest = true;
-        result.nearest = num.nearest;
-        result.nearest_base_from_ee = num.nearest_base_from_ee;
-        result.reason +=
+        result->has_nearest = true;
+        result->nearest = num.nearest;
+        result->nearest_base_from_ee = num.nearest_base_from_ee;
+        result->reason +=
             num.reason.substr(num.reason.find(';') == std::string::npos ? num.reason.size() : num.reason.find(';'));
       }
     }
   } else {
-    result = SolveNumeric(target, current);
+    *result = SolveNumeric(target, current);
   }
-  result.time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-  return result;
+  result->time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
 }
 
 IkResult SolveIk(const ArmModel& arm, const IkTarget& target, const Eigen::VectorXd& current_rad,

@@ -32,6 +32,7 @@
 
 #include "graspvision/core/transform.h"
 #include "graspvision/kinematics/arm.h"
+#include "graspvision/kinematics/fk.h"
 
 namespace graspvision {
 
@@ -143,6 +144,11 @@ class IkSolver {
   // when the target is on the base axis); empty = all zeros. Throws InvalidArgument when it has
   // the wrong number of joints or the target is non-finite.
   IkResult Solve(const IkTarget& target, const Eigen::VectorXd& current_rad = Eigen::VectorXd()) const;
+  // The same into a caller-owned result, every field overwritten. It keeps the capacity of
+  // result->solutions and of their joint vectors, so a caller solving in a loop with one result
+  // makes the closed form allocate nothing once the vectors have grown (the ~4 allocations of a
+  // fresh result are ~4 % of a closed-form solve; `graspvision bench ik` uses this form).
+  void Solve(const IkTarget& target, const Eigen::VectorXd& current_rad, IkResult* result) const;
 
   bool closed_form_available() const { return family_.valid; }
   // Why the arm is not of the closed-form family ("" when it is).
@@ -167,11 +173,18 @@ class IkSolver {
   const Family& family() const { return family_; }
 
  private:
-  // Closed form for a target with orientation. Appends candidates (all branches, unsorted);
-  // returns the failure when none exists geometrically.
+  // A closed-form candidate in fixed-size storage (no allocation until the result is written).
+  struct Candidate;
+  static constexpr int kMaxCandidates = 4;  // base front/back x elbow up/down
+
+  // Closed form for a target with orientation. Writes the candidates (all branches, unsorted,
+  // not yet checked) to out[0..*count); returns the failure when none exists geometrically.
   IkFailure ClosedForm(const Eigen::Vector3d& p, const Eigen::Matrix3d& r, const Eigen::VectorXd& current,
-                       std::vector<IkSolution>* out) const;
-  IkResult SolveClosedForm(const IkTarget& target, const Eigen::VectorXd& current) const;
+                       Candidate* out, int* count) const;
+  // Finish for closed-form candidates: the representative angles, then FK (ChainFk, sin/cos of a
+  // joint value shared by several candidates taken once), errors, limits, distance.
+  void CheckCandidates(const IkTarget& target, const Eigen::VectorXd& current, Candidate* c, int count) const;
+  void SolveClosedForm(const IkTarget& target, const Eigen::VectorXd& current, IkResult* result) const;
   IkResult SolveNumeric(const IkTarget& target, const Eigen::VectorXd& current) const;
   void Finish(const IkTarget& target, const Eigen::VectorXd& current, IkSolution* s) const;
 
@@ -179,6 +192,13 @@ class IkSolver {
   IkOptions options_;
   Family family_;
   double reach_bound_mm_ = 0.0;  // sum of link lengths: no point farther from joint 1 is reachable
+  ChainFk chain_fk_;
+  Eigen::VectorXd zero_rad_;  // the current configuration when the caller passes none
+  // Derived from family_ once, so that ClosedForm needs no rotation matrices.
+  Eigen::Vector3d w5_in_ee_, w2_in_ee_;  // R0^T w5, R0^T w2: roll and pitch axes in the ee frame
+  Eigen::Vector2d c2_aligned_;           // (q4 - q3) turned by c1_angle - c2_angle (onto q3 - q2)
+  // The out-of-plane test asin(|w . n|) > orientation_tolerance_rad as |w . n| > this.
+  double sin_orientation_tolerance_ = 0.0;
 };
 
 // One-shot convenience: IkSolver(arm, options).Solve(target, current).

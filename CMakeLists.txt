@@ -107,6 +107,10 @@ endif()
 if(TARGET recognition_test)
   target_link_libraries(recognition_test PRIVATE gv_sim)
 endif()
+# Fiducial tests render tags through the simulator's camera encoding (gamma 2.2); only the test links sim.
+if(TARGET fiducial_test)
+  target_link_libraries(fiducial_test PRIVATE gv_sim)
+endif()
 
 # The command-line tool: every cli/*.cc registers its subcommand itself (see cli/command.h), so
 # the sources are compiled straight into the executable (no static library to drop them).

@@ -1,5 +1,9 @@
 %YAML:1.0
 ---
+# Response: the simulator (sim/render.cc) encodes every image it renders with a pure power law,
+# value = 255 * linear^(1/2.2), after blurring in linear light; tag corner refinement decodes it.
+response: gamma
+gamma: 2.2
 image_width: 640
 image_height: 480
 camera_matrix: !!opencv-matrix

@@ -1,5 +1,9 @@
 %YAML:1.0
 ---
+# Response of both cameras: the simulator (sim/render.cc) encodes every image it renders with a
+# pure power law, value = 255 * linear^(1/2.2), after blurring in linear light.
+response: gamma
+gamma: 2.2
 image_width: 800
 image_height: 600
 K1: !!opencv-matrix

@@ -1,5 +1,6 @@
 // graspvision grasp tag|tool: the whole chain from images to joint angles.
-//   tag  (method B): image -> AprilTag pose (CLAHE optional, PnP + L-M) -> base_from_cam (hand-eye)
+//   tag  (method B): image -> AprilTag pose (CLAHE optional, corners refined on the image decoded
+//                    with the camera's response, PnP + L-M) -> base_from_cam (hand-eye)
 //                    -> grasp pose (approach offset, a reachable pitch) -> IK -> joints
 //   tool (method A): stereo pair + library -> grasp point and orientation -> base -> IK -> joints
 #include <iomanip>
@@ -117,11 +118,19 @@ int RunGraspTag(int argc, char** argv) {
   app.add_option("--size-mm", size_mm, "tag size: edge of the detected square (black border), mm")->required();
   app.add_option("--tag-id", tag_id, "the tag to grasp (default: the first detected)");
   app.add_flag("--clahe", clahe, "CLAHE contrast enhancement before detection (paper B.3)");
+  std::string response;
+  std::optional<double> gamma;
+  app.add_option("--response", response,
+                 "camera response: linear, gamma or srgb (default: the camera file's, linear when it has none); "
+                 "corner refinement reads the image decoded with it")
+      ->check(CLI::IsMember({"linear", "gamma", "srgb"}));
+  app.add_option("--gamma", gamma, "exponent of --response gamma (default 2.2; alone it means --response gamma)");
   AddArmOptions(app, &a);
   if (!Parse(app, argc, argv)) return kExitOk;
   GV_CHECK_ARG(size_mm > 0, "--size-mm must be positive");
 
-  const CameraModel camera = LoadCameraModel(camera_path);
+  CameraModel camera = LoadCameraModel(camera_path);
+  if (!response.empty() || gamma) camera.response = MakeCameraResponse(response.empty() ? "gamma" : response, gamma);
   const cv::Mat image = LoadImage(image_path, ImageMode::kGray);
   GV_CHECK_DATA(image.cols == camera.image_width && image.rows == camera.image_height, image_path, ": image is ",
                 image.cols, "x", image.rows, " but ", camera_path, " is calibrated for ", camera.image_width, "x",
@@ -150,7 +159,8 @@ int RunGraspTag(int argc, char** argv) {
   doc["tag"] = {{"id", chosen->detection.id},
                 {"family", family},
                 {"reprojection_rmse_px", chosen->pose.best.reprojection_rmse_px},
-                {"ambiguity_ratio", chosen->pose.ambiguity_ratio}};
+                {"ambiguity_ratio", chosen->pose.ambiguity_ratio},
+                {"response", camera.response.ToString()}};
   doc["time_ms"] = est.total_ms();
   return Report(plan, c, "cam_from_tag", doc, a.json);
 }

@@ -1,8 +1,10 @@
 #include "graspvision/core/camera.h"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <sstream>
 
 #include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
@@ -94,6 +96,40 @@ void CheckLoaded(const std::string& path, const T& value) {
   }
 }
 
+// The optional `response` / `gamma` keys (camera.h); linear when both are absent.
+CameraResponse ReadResponse(const cv::FileStorage& fs, const std::string& path) {
+  const cv::FileNode r = fs["response"], g = fs["gamma"];
+  std::string name = "linear";
+  if (!r.empty()) {
+    GV_CHECK_DATA(r.isString(), path, ": field 'response' must be linear, gamma or srgb");
+    name = r.string();
+  } else if (!g.empty()) {
+    name = "gamma";  // `gamma: G` alone
+  }
+  std::optional<double> gamma;
+  if (!g.empty()) {
+    GV_CHECK_DATA(g.isInt() || g.isReal(), path, ": field 'gamma' must be a number");
+    gamma = g.real();
+  }
+  try {
+    return MakeCameraResponse(name, gamma);
+  } catch (const InvalidArgument& e) {
+    throw DataError(path + ": " + e.what());
+  }
+}
+
+void WriteResponse(cv::FileStorage& fs, const CameraResponse& response) {
+  if (response.is_linear()) return;  // the default: files without the keys stay as they were
+  if (response.curve == ResponseCurve::kSrgb) {
+    fs << "response"
+       << "srgb";
+  } else {
+    fs << "response"
+       << "gamma"
+       << "gamma" << response.gamma;
+  }
+}
+
 cv::Mat ToCv(const Eigen::Matrix3d& m) {
   cv::Mat out;
   cv::eigen2cv(m, out);
@@ -102,9 +138,68 @@ cv::Mat ToCv(const Eigen::Matrix3d& m) {
 
 }  // namespace
 
+void CameraResponse::Check() const {
+  if (curve != ResponseCurve::kGamma) return;
+  GV_CHECK_ARG(std::isfinite(gamma) && gamma >= 0.2 && gamma <= 5, "response gamma must be in [0.2, 5], got ", gamma);
+}
+
+double CameraResponse::Decode(double v) const {
+  v = std::clamp(v, 0.0, 1.0);
+  switch (curve) {
+    case ResponseCurve::kLinear:
+      return v;
+    case ResponseCurve::kGamma:
+      return std::pow(v, gamma);
+    case ResponseCurve::kSrgb:
+      return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
+  }
+  return v;
+}
+
+cv::Mat CameraResponse::LinearizationLut() const {
+  Check();
+  cv::Mat lut(1, 256, CV_32F);
+  for (int i = 0; i < 256; ++i) lut.at<float>(i) = static_cast<float>(255.0 * Decode(i / 255.0));
+  return lut;
+}
+
+std::string CameraResponse::ToString() const {
+  switch (curve) {
+    case ResponseCurve::kLinear:
+      return "linear";
+    case ResponseCurve::kSrgb:
+      return "srgb";
+    case ResponseCurve::kGamma: {
+      std::ostringstream s;
+      s << "gamma " << gamma;
+      return s.str();
+    }
+  }
+  return "linear";
+}
+
+CameraResponse MakeCameraResponse(const std::string& response, const std::optional<double>& gamma) {
+  CameraResponse out;
+  if (response == "linear") {
+    out.curve = ResponseCurve::kLinear;
+  } else if (response == "srgb") {
+    out.curve = ResponseCurve::kSrgb;
+  } else if (response == "gamma") {
+    out.curve = ResponseCurve::kGamma;
+    if (gamma) out.gamma = *gamma;
+  } else {
+    throw InvalidArgument("response must be linear, gamma or srgb, got '" + response + "'");
+  }
+  GV_CHECK_ARG(!gamma || out.curve == ResponseCurve::kGamma, "a gamma exponent (", *gamma,
+               ") needs response gamma, got response ", response);
+  out.Check();
+  return out;
+}
+
 void CameraModel::Check() const {
   CheckIntrinsics("", image_width, image_height, camera_matrix, distortion, "camera_matrix",
                   "distortion_coefficients");
+  response.Check();
 }
 
 cv::Mat CameraModel::camera_matrix_cv() const { return ToCv(camera_matrix); }
@@ -158,6 +253,8 @@ std::vector<Eigen::Vector2d> CameraModel::UndistortPixels(const std::vector<Eige
 void StereoRig::Check() const {
   CheckIntrinsics("", left.image_width, left.image_height, left.camera_matrix, left.distortion, "K1", "D1");
   CheckIntrinsics("", right.image_width, right.image_height, right.camera_matrix, right.distortion, "K2", "D2");
+  left.response.Check();
+  right.response.Check();
   GV_CHECK_ARG(baseline_mm() > 1e-9, "T must be non-zero (the two cameras coincide)");
 }
 
@@ -189,6 +286,7 @@ CameraModel LoadCameraModel(const std::string& path) {
   cam.image_height = ReadPositiveInt(fs, path, "image_height");
   cam.camera_matrix = ReadMat33(fs, path, "camera_matrix");
   cam.distortion = ReadDistortion(fs, path, "distortion_coefficients");
+  cam.response = ReadResponse(fs, path);
   CheckLoaded(path, cam);
   return cam;
 }
@@ -202,6 +300,7 @@ StereoRig LoadStereoRig(const std::string& path) {
   rig.left.distortion = ReadDistortion(fs, path, "D1");
   rig.right.camera_matrix = ReadMat33(fs, path, "K2");
   rig.right.distortion = ReadDistortion(fs, path, "D2");
+  rig.left.response = rig.right.response = ReadResponse(fs, path);
   const Eigen::Matrix3d r = ReadMat33(fs, path, "R");
   GV_CHECK_DATA(OrthonormalityError(r) < 1e-6 && r.determinant() > 0, path,
                 ": field 'R' is not a rotation (orthonormality error ", OrthonormalityError(r), ", det ",
@@ -218,15 +317,20 @@ void WriteCameraModel(cv::FileStorage& fs, const CameraModel& cam) {
   fs << "image_width" << cam.image_width << "image_height" << cam.image_height;
   fs << "camera_matrix" << cam.camera_matrix_cv();
   fs << "distortion_coefficients" << (cam.distortion.empty() ? cv::Mat(1, 0, CV_64F) : cam.distortion_cv());
+  WriteResponse(fs, cam.response);
 }
 
 void WriteStereoRig(cv::FileStorage& fs, const StereoRig& rig) {
+  GV_CHECK_ARG(rig.left.response.ToString() == rig.right.response.ToString(),
+               "a stereo rig file holds one response for both cameras, got ", rig.left.response.ToString(), " and ",
+               rig.right.response.ToString());
   fs << "image_width" << rig.left.image_width << "image_height" << rig.left.image_height;
   fs << "K1" << rig.left.camera_matrix_cv() << "D1" << rig.left.distortion_cv();
   fs << "K2" << rig.right.camera_matrix_cv() << "D2" << rig.right.distortion_cv();
   fs << "R" << ToCv(rig.right_from_left.rotation_matrix());
   const Eigen::Vector3d t = rig.right_from_left.translation_mm();
   fs << "T" << (cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z());
+  WriteResponse(fs, rig.left.response);  // one response per rig file (the left camera's)
 }
 
 void WriteFileStorageAtomic(const std::string& path, const std::function<void(cv::FileStorage&)>& fill) {

@@ -102,6 +102,65 @@ TEST(CameraModel, LoadRejectsMissingWrongShapeAndNaN) {
   ExpectDataError([&] { LoadCameraModel(TmpPath("does_not_exist.yaml")); }, {"does_not_exist.yaml", "no such file"});
 }
 
+// The response keys: absent = linear (old files load as before), round trips, the decoding
+// inverts the simulator's encoding (sim/render.cc: v = 255 L^(1/2.2)), bad values are DataErrors.
+TEST(CameraResponse, YamlKeysRoundTripAndDecoding) {
+  const std::string path = TmpPath("cam_response.yaml");
+  CameraModel cam = SampleCamera();
+  SaveCameraModel(path, cam);
+  EXPECT_TRUE(LoadCameraModel(path).response.is_linear());
+  EXPECT_EQ(ReadFile(path).find("response"), std::string::npos);  // linear writes no key
+
+  cam.response = MakeCameraResponse("gamma", 1.8);
+  SaveCameraModel(path, cam);
+  CameraModel back = LoadCameraModel(path);
+  EXPECT_EQ(back.response.curve, ResponseCurve::kGamma);
+  EXPECT_DOUBLE_EQ(back.response.gamma, 1.8);
+  cam.response = MakeCameraResponse("srgb");
+  SaveCameraModel(path, cam);
+  EXPECT_EQ(LoadCameraModel(path).response.curve, ResponseCurve::kSrgb);
+
+  // The shipped camera says what the simulator does.
+  const CameraModel mono = LoadCameraModel(std::string(GV_DATA_DIR) + "/cameras/mono_640x480.yaml");
+  EXPECT_EQ(mono.response.curve, ResponseCurve::kGamma);
+  EXPECT_DOUBLE_EQ(mono.response.gamma, 2.2);
+  EXPECT_EQ(mono.response.ToString(), "gamma 2.2");
+
+  // LUT: identity for linear; the exact inverse of the simulator's curve for gamma 2.2 (to the
+  // 8-bit rounding of the encoded value: half a level times dL/dv = 2.2 (v / 255)^1.2);
+  // sRGB's piecewise curve at its knee and mid-grey.
+  const cv::Mat id = CameraResponse{}.LinearizationLut();
+  for (int i = 0; i < 256; ++i) EXPECT_FLOAT_EQ(id.at<float>(i), static_cast<float>(i));
+  const cv::Mat g = mono.response.LinearizationLut();
+  for (double light = 0.02; light <= 1.0; light += 0.02) {
+    const double v = 255.0 * std::pow(light, 1 / 2.2);
+    const int level = static_cast<int>(std::lround(v));
+    EXPECT_NEAR(g.at<float>(level), 255.0 * light, 0.5 * 2.2 * std::pow(v / 255.0, 1.2) + 1e-3) << light;
+  }
+  EXPECT_NEAR(g.at<float>(128), 255.0 * std::pow(128 / 255.0, 2.2), 1e-4);
+  const CameraResponse srgb = MakeCameraResponse("srgb");
+  EXPECT_NEAR(srgb.Decode(0.04045), 0.04045 / 12.92, 1e-12);
+  EXPECT_NEAR(srgb.Decode(0.5), 0.214041, 1e-6);  // IEC 61966-2-1
+  EXPECT_NEAR(srgb.Decode(1.0), 1.0, 1e-12);
+
+  // `gamma: G` alone means response gamma; errors name the file and the field.
+  const std::string base = ReadFile(TmpPath("cam_response.yaml"));
+  const std::string plain = base.substr(0, base.find("response"));
+  const std::string only_gamma = TmpPath("cam_only_gamma.yaml");
+  WriteText(only_gamma, plain + "gamma: 2.4\n");
+  back = LoadCameraModel(only_gamma);
+  EXPECT_EQ(back.response.curve, ResponseCurve::kGamma);
+  EXPECT_DOUBLE_EQ(back.response.gamma, 2.4);
+  const std::string bad = TmpPath("cam_bad_response.yaml");
+  WriteText(bad, plain + "response: log\n");
+  ExpectDataError([&] { LoadCameraModel(bad); }, {"cam_bad_response.yaml", "response", "'log'"});
+  WriteText(bad, plain + "response: srgb\ngamma: 2.2\n");
+  ExpectDataError([&] { LoadCameraModel(bad); }, {"cam_bad_response.yaml", "needs response gamma"});
+  WriteText(bad, plain + "response: gamma\ngamma: 0\n");
+  ExpectDataError([&] { LoadCameraModel(bad); }, {"cam_bad_response.yaml", "gamma must be in"});
+  EXPECT_THROW(MakeCameraResponse("Gamma"), InvalidArgument);
+}
+
 StereoRig SampleRig() {
   StereoRig rig;
   rig.left = SampleCamera();
@@ -119,6 +178,7 @@ TEST(StereoRig, YamlRoundTripAndEpipolarGeometry) {
   EXPECT_LT((back.right_from_left.matrix() - rig.right_from_left.matrix()).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_NEAR(back.baseline_mm(), rig.baseline_mm(), 1e-12);
   EXPECT_DOUBLE_EQ(back.right.camera_matrix(0, 2), 395.0);
+  EXPECT_TRUE(back.left.response.is_linear() && back.right.response.is_linear());
   // A 3D point projected by both projection matrices satisfies x_r^T F x_l = 0.
   const Eigen::Vector4d X(30, -20, 600, 1);
   const Eigen::Vector3d xl = back.left_projection() * X, xr = back.right_projection() * X;
@@ -129,6 +189,22 @@ TEST(StereoRig, YamlRoundTripAndEpipolarGeometry) {
   fs["T"] >> t;
   EXPECT_EQ(t.rows, 3);
   EXPECT_DOUBLE_EQ(t.at<double>(0), -120.0);
+}
+
+// One response for both cameras of a rig file; the shipped rig says what the simulator does.
+TEST(StereoRig, ResponseRoundTrip) {
+  const std::string path = TmpPath("rig_response.yaml");
+  StereoRig rig = SampleRig();
+  rig.left.response = rig.right.response = MakeCameraResponse("gamma", 2.0);
+  SaveStereoRig(path, rig);
+  const StereoRig back = LoadStereoRig(path);
+  EXPECT_DOUBLE_EQ(back.left.response.gamma, 2.0);
+  EXPECT_EQ(back.right.response.curve, ResponseCurve::kGamma);
+  rig.right.response = CameraResponse{};
+  EXPECT_THROW(SaveStereoRig(path, rig), InvalidArgument);
+  const StereoRig shipped = LoadStereoRig(std::string(GV_DATA_DIR) + "/rigs/stereo_800x600.yaml");
+  EXPECT_EQ(shipped.left.response.ToString(), "gamma 2.2");
+  EXPECT_EQ(shipped.right.response.ToString(), "gamma 2.2");
 }
 
 TEST(StereoRig, LoadRejectsBadRotationAndT) {

@@ -236,6 +236,11 @@ Report RunTagBench(const BenchOptions& options, const TagBenchOptions& tag_optio
   const int repeats = tag.repeats > 0 ? tag.repeats : (options.quick ? 1 : 3);
   const std::string camera_path = tag.camera_path.empty() ? DataDir() + "/cameras/mono_640x480.yaml" : tag.camera_path;
   const CameraModel camera = LoadCameraModel(camera_path);
+  // The methods get frames this bench has already linearised (or, in the sRGB rows, frames it
+  // deliberately leaves encoded): the estimator must not decode them again with the response of
+  // the camera file (core/camera.h; mono_640x480.yaml says gamma 2.2).
+  CameraModel camera_as_fed = camera;
+  camera_as_fed.response = CameraResponse{};
   const std::shared_ptr<const sim::PlanarObject> target = sim::MakeTagTarget("tag36h11", 0, tag.tag_size_mm);
 
   // The frame plan, one random pose per frame.
@@ -308,7 +313,7 @@ Report RunTagBench(const BenchOptions& options, const TagBenchOptions& tag_optio
       const auto t0 = Clock::now();
       if (methods[m].kind == Method::kEstimator) {
         const fiducial::TagEstimate e =
-            methods[m].estimator->Estimate(methods[m].srgb_input ? srgb : gray, camera, tag.tag_size_mm);
+            methods[m].estimator->Estimate(methods[m].srgb_input ? srgb : gray, camera_as_fed, tag.tag_size_mm);
         o.ms = MsSince(t0);
         for (const auto& obs : e.tags)
           if (obs.detection.id == 0 && obs.pose.valid) {

@@ -54,7 +54,10 @@ struct TagBenchOptions {
   // looks ~2.5 % farther away for every method). true: all methods get the frame linearised with
   // the known response (a camera with a known response curve, or a linear machine-vision camera),
   // and two extra rows run graspvision (L-M) and the floor on the sRGB frame to show the bias.
-  // false: every method on the sRGB frame.
+  // false: every method on the sRGB frame. Either way the bench decodes (or not) the whole frame
+  // itself, for every method, and runs the estimators with a linear camera response; outside the
+  // bench, TagEstimator decodes with the camera file's response (core/camera.h), for the corner
+  // refinement only.
   bool linearize = true;
   bool write_sample = true;  // an annotated close-up of one frame into out_dir
   void Check() const;        // InvalidArgument naming the field

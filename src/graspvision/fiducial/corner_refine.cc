@@ -44,7 +44,8 @@ CornerRefineResult RefineTagCorners(const cv::Mat& gray, const std::array<Eigen:
                                     const CameraModel& camera, int border_cells, bool dark_inside,
                                     const CornerRefineOptions& options) {
   options.Check();
-  GV_CHECK_ARG(!gray.empty() && gray.type() == CV_8UC1, "RefineTagCorners needs an 8-bit gray image");
+  GV_CHECK_ARG(!gray.empty() && (gray.type() == CV_8UC1 || gray.type() == CV_32FC1),
+               "RefineTagCorners needs an 8-bit or float one-channel gray image");
   GV_CHECK_ARG(border_cells >= 1, "RefineTagCorners: border_cells must be >= 1");
   CornerRefineResult out;
   out.corners_px = corners_px;

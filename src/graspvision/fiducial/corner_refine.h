@@ -46,8 +46,10 @@ struct CornerRefineResult {
   std::array<double, 4> edge_rms_px{};        // TLS line residual RMS per edge (undistorted px)
 };
 
-// gray: the 8-bit gray image the tag was detected in, *before* CLAHE (a local tone curve moves the
-// gradient peak of a blurred edge). border_cells: TagFamily::width_at_border_cells().
+// gray: the gray image the tag was detected in, *before* CLAHE (a local tone curve moves the
+// gradient peak of a blurred edge, and so does a camera's gamma encoding: pass the image in linear
+// light, CV_32FC1 from cv::LUT with CameraResponse::LinearizationLut(), or CV_8UC1 when the camera
+// is linear). Any positive scale of the values gives the same result. border_cells: TagFamily::width_at_border_cells().
 // dark_inside: true when the quad's border is dark inside, light outside (all but the reversed-border
 // families tagStandard*/tagCircle*/tagCustom*, whose detected quad has light inside).
 CornerRefineResult RefineTagCorners(const cv::Mat& gray, const std::array<Eigen::Vector2d, 4>& corners_px,

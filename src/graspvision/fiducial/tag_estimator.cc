@@ -54,6 +54,14 @@ TagEstimate TagEstimator::Estimate(const cv::Mat& image, const CameraModel& came
     denoise_only.clahe = false;
     refine_input = Preprocess(gray, denoise_only);
   }
+  // ... and in linear light: optics blur linearly, so only there does a blurred edge's gradient
+  // peak sit on the edge; on a gamma-encoded image it moves towards the dark side and the tag
+  // shrinks (core/camera.h, CameraResponse). Detection keeps the encoded image.
+  if (!camera.response.is_linear() && !dets.empty()) {
+    cv::Mat linear;  // CV_32F, 0..255 scale
+    cv::LUT(refine_input, camera.response.LinearizationLut(), linear);
+    refine_input = linear;
+  }
   for (auto& d : dets) {
     TagObservation o;
     const TagFamily& fam = detector_.family(d.family);

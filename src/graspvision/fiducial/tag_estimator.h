@@ -1,5 +1,6 @@
 // The whole monocular tag chain of paper B steps 3-4: preprocess (CLAHE, denoise) -> libapriltag
-// detection -> sub-pixel corner refinement (graspvision's addition, corner_refine.h) -> pose from
+// detection -> sub-pixel corner refinement (graspvision's addition, corner_refine.h; on the image
+// linearised with the camera's response, core/camera.h) -> pose from
 // IPPE-square with both flips, each L-M refined (tag_pose.h).
 #pragma once
 
@@ -44,7 +45,9 @@ class TagEstimator {
   // families: libapriltag names (TagFamilyNames()); throws InvalidArgument for bad options.
   TagEstimator(const std::vector<std::string>& families, const TagEstimatorOptions& options = {});
 
-  // image: 8-bit gray or BGR, distorted (as the camera took it). tag_size_mm: the edge of the
+  // image: 8-bit gray or BGR, distorted (as the camera took it), encoded with camera.response:
+  // detection reads it as it is, corner refinement reads it linearised with
+  // camera.response.LinearizationLut() (a linear camera: unchanged). tag_size_mm: the edge of the
   // detected quad (apriltag.h), the same for every tag of the image.
   TagEstimate Estimate(const cv::Mat& image, const CameraModel& camera, double tag_size_mm);
 

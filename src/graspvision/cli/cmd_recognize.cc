@@ -16,9 +16,11 @@ namespace rec = graspvision::recognition;
 
 int RunRecognize(int argc, char** argv) {
   CLI::App app("Recognize tools in a scene image: ASIFT + RANSAC against a tool library");
-  std::string dir, tool, reference, image, method = "asift-ransac", model = "affine", side = "one-sided", draw;
+  std::string dir, tool, reference, image, method = "asift-ransac", model = "affine", side = "one-sided",
+                                           direction = "reference-to-scene", draw;
   double threshold_px = 4.0, ratio = 0.8;
-  int iterations = 1000;
+  int iterations = 1000, scene_tilts = 0;
+  bool half_scene = false;
   uint64_t seed = 1;
   bool json = false;
   auto* lib_opt = app.add_option("--library", dir, "tool library folder");
@@ -29,6 +31,13 @@ int RunRecognize(int argc, char** argv) {
   app.add_option("--method", method, "asift-ransac | asift | sift-ransac | opencv-affinefeature");
   app.add_option("--model", model, "affine | homography");
   app.add_option("--query", side, "one-sided (plain SIFT on the scene) | two-sided (ASIFT on the scene too)");
+  app.add_option("--scene-tilts", scene_tilts,
+                 "one-sided query: simulate scene tilts up to sqrt(2)^N (0 = plain SIFT, 5 = all 43 views)")
+      ->check(CLI::Range(0, 5));
+  app.add_flag("--half-scene", half_scene,
+               "skip SIFT's doubled-image octave on the scene (faster, fewer fine features)");
+  app.add_option("--match", direction,
+                 "reference-to-scene (each reference descriptor searched among the scene's) | scene-to-reference");
   app.add_option("--threshold-px", threshold_px, "RANSAC inlier threshold th (paper: 4 px)");
   app.add_option("--iterations", iterations, "RANSAC iterations K (paper: 1000)");
   app.add_option("--ratio", ratio, "Lowe ratio");
@@ -42,6 +51,9 @@ int RunRecognize(int argc, char** argv) {
   o.method = rec::MethodFromString(method);
   o.model = geometry::Model2dFromString(model);
   o.query_side = rec::QuerySideFromString(side);
+  o.match_direction = rec::MatchDirectionFromString(direction);
+  o.scene_asift.max_tilt_level = scene_tilts;
+  o.scene_asift.sift.upsample = !half_scene;
   o.ransac.threshold_px = threshold_px;
   o.ransac.iterations = iterations;
   o.ransac.seed = seed;
@@ -91,6 +103,7 @@ int RunRecognize(int argc, char** argv) {
     doc["image"] = image;
     doc["method"] = method;
     doc["query_side"] = side;
+    doc["match_direction"] = direction;
     doc["scene_features"] = sf.features.size();
     doc["tools"] = Json::array();
     for (const auto& r : results) doc["tools"].push_back(rec::ToJson(r));

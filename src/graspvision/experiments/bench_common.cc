@@ -57,12 +57,12 @@ Subject MakeSubject(const std::string& spec) {
   s.name = obj->name.empty() ? spec : obj->name;
   s.object = obj;
   // The reference capture: a pinhole camera looking straight at the tool, scaled to
-  // kReferencePxPerMm, with a margin of 12 mm all round.
-  const double margin_mm = 12.0, f_px = 1000.0;
-  const double distance_mm = f_px / kReferencePxPerMm;
+  // ReferencePxPerMm, with a margin of 12 mm all round.
+  const double margin_mm = 12.0, f_px = 1000.0, px_per_mm = ReferencePxPerMm(*obj);
+  const double distance_mm = f_px / px_per_mm;
   CameraModel cam;
-  cam.image_width = static_cast<int>(std::ceil((obj->width_mm + 2 * margin_mm) * kReferencePxPerMm));
-  cam.image_height = static_cast<int>(std::ceil((obj->height_mm + 2 * margin_mm) * kReferencePxPerMm));
+  cam.image_width = static_cast<int>(std::ceil((obj->width_mm + 2 * margin_mm) * px_per_mm));
+  cam.image_height = static_cast<int>(std::ceil((obj->height_mm + 2 * margin_mm) * px_per_mm));
   cam.camera_matrix << f_px, 0, (cam.image_width - 1) / 2.0, 0, f_px, (cam.image_height - 1) / 2.0, 0, 0, 1;
   sim::Scene scene;
   scene.objects.push_back({obj, Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, distance_mm))});
@@ -89,14 +89,18 @@ std::array<Eigen::Vector3d, 2> KeypointsInCam(const Subject& subject, const Rigi
 
 const char* ViewAxisName(ViewAxis axis) {
   switch (axis) {
-    case ViewAxis::kLongitude: return "longitude";
-    case ViewAxis::kLatitude: return "latitude";
-    case ViewAxis::kBoth: return "longitude & latitude";
+    case ViewAxis::kLongitude:
+      return "longitude";
+    case ViewAxis::kLatitude:
+      return "latitude";
+    case ViewAxis::kBoth:
+      return "longitude & latitude";
   }
   return "?";
 }
 
-Rigid3d ToolPose(double distance_mm, double roll_deg, double view_deg, ViewAxis axis, const Eigen::Vector2d& offset_mm) {
+Rigid3d ToolPose(double distance_mm, double roll_deg, double view_deg, ViewAxis axis,
+                 const Eigen::Vector2d& offset_mm) {
   Eigen::Vector3d tilt_axis = Eigen::Vector3d::UnitY();
   if (axis == ViewAxis::kLatitude) tilt_axis = Eigen::Vector3d::UnitX();
   if (axis == ViewAxis::kBoth) tilt_axis = Eigen::Vector3d(1, 1, 0).normalized();
@@ -114,9 +118,12 @@ CameraModel RecognitionCamera() {
   return cam;
 }
 
+double ReferencePxPerMm(const sim::PlanarObject& object) {
+  return kReferenceLongestPx / std::max(object.width_mm, object.height_mm);
+}
+
 double NominalDistanceMm(const Subject& subject) {
-  const double longest = std::max(subject.object->width_mm, subject.object->height_mm);
-  return 2400.0 * longest / 380.0;
+  return RecognitionCamera().camera_matrix(0, 0) / ReferencePxPerMm(*subject.object);
 }
 
 sim::Scene ToolScene(const Subject& subject, const Rigid3d& cam_from_object, int illumination_level, uint64_t seed,

@@ -41,11 +41,13 @@ struct Subject {
 };
 
 // Reference images are captured as in paper A (section 3.2): the tool frontal under the third
-// illumination level (strong lamp, no sunlight) on a plain backdrop, at this resolution (the
-// paper's 800x600 references of tools filling the frame: about 2-3 px/mm for a 270 mm wrench),
-// rendered by the simulator and cropped to the tool. Its key points are the exact projections of
-// the marker centres.
-constexpr double kReferencePxPerMm = 2.0;
+// illumination level (strong lamp, no sunlight) on a plain backdrop, rendered by the simulator and
+// cropped to the tool. Its key points are the exact projections of the marker centres. The
+// resolution puts the tool's longest side at kReferenceLongestPx: the paper's scale is "times the
+// initial reference image" (0.3-2x work, and at 2x the tool leaves the 800x600 frame), so scale 1
+// in the experiments is the reference's own resolution, and 2x (760 px) still fits the frame.
+constexpr double kReferenceLongestPx = 560.0;
+double ReferencePxPerMm(const sim::PlanarObject& object);
 
 Subject MakeSubject(const std::string& spec);
 // Texture px (the simulator's object) from reference px (the library entry).
@@ -71,7 +73,8 @@ Rigid3d ToolPose(double distance_mm, double roll_deg, double view_deg, ViewAxis 
 // viewpoint sweep's 75-80 deg and the affine model is a fair description of the tool's image, as
 // in the paper's set-up where the ground truth was an affine matrix.
 CameraModel RecognitionCamera();
-// Distance at which scale = 1 (the tool's longest side about 380 px in RecognitionCamera()).
+// Distance at which scale = 1: the tool's longest side kReferenceLongestPx in RecognitionCamera(),
+// the reference's resolution.
 double NominalDistanceMm(const Subject& subject);
 
 // The scene of one experiment frame: the tool at cam_from_object on the procedural table, sensor

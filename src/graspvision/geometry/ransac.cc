@@ -1,5 +1,6 @@
 #include "graspvision/geometry/ransac.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -53,6 +54,26 @@ bool OrientationConsistent(const Eigen::Matrix3d& h, const std::vector<Eigen::Ve
   return true;
 }
 
+// Twice the triangle's area over its longest edge squared: 0 for collinear or coincident points,
+// sqrt(3)/2 for an equilateral triangle.
+double TriangleShape(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+  const Eigen::Vector2d u = b - a, v = c - a;
+  const double longest = std::max({u.squaredNorm(), v.squaredNorm(), (c - b).squaredNorm()});
+  return longest > 0 ? std::abs(u.x() * v.y() - u.y() * v.x()) / longest : 0.0;
+}
+
+// The target side of a sample must not be degenerate either: when several source points match
+// one target point (a strong scene feature taking many reference views' matches), a sample of
+// them fits a transform that collapses the source onto a point or a line, and such a model then
+// "explains" every match of that cluster exactly (RMSE 0) while being meaningless.
+bool TargetWellShaped(const std::vector<Eigen::Vector2d>& d) {
+  constexpr double kMinShape = 1e-3;  // ~ a 0.1 px high triangle on a 100 px edge
+  if (d.size() == 3) return TriangleShape(d[0], d[1], d[2]) >= kMinShape;
+  for (size_t i = 0; i < d.size(); ++i)  // homography: every three of the four
+    if (TriangleShape(d[(i + 1) % 4], d[(i + 2) % 4], d[(i + 3) % 4]) < kMinShape) return false;
+  return true;
+}
+
 }  // namespace
 
 RansacResult EstimateTransform2dRansac(Model2d model, const std::vector<Eigen::Vector2d>& src,
@@ -86,6 +107,7 @@ RansacResult EstimateTransform2dRansac(Model2d model, const std::vector<Eigen::V
       d[k] = dst[idx[k]];
     }
     ++result.iterations;
+    if (!TargetWellShaped(d)) continue;
     Eigen::Matrix3d t;
     // min_condition 1e-3 rejects nearly collinear triples whose fit is dominated by noise.
     const bool ok = model == Model2d::kAffine ? FitAffine(s, d, &t, 1e-3) : FitHomography(s, d, &t);

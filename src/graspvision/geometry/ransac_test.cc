@@ -106,6 +106,29 @@ TEST(Ransac, HomographyWithOutliers) {
   EXPECT_LT(RmsTransformDifference(r.dst_from_src, TrueHomography(), 800, 640), 0.3);
 }
 
+// Many source points matched to one target point (a strong scene feature that took the matches
+// of many reference points): a sample of three of them fits a transform collapsing everything
+// onto that point, which "explains" the whole cluster with zero error. It must not win over the
+// genuine (smaller) consensus.
+TEST(Ransac, CollapsedTargetClusterDoesNotWin) {
+  for (Model2d model : {Model2d::kAffine, Model2d::kHomography}) {
+    std::vector<Eigen::Vector2d> s, d;
+    MakePairs(TrueAffine(), 30, 0, 0.3, 11, &s, &d);
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(0, 600);
+    for (int i = 0; i < 60; ++i) {
+      s.emplace_back(u(rng), u(rng));
+      d.emplace_back(311.0, 207.0);
+    }
+    RansacOptions o;
+    o.seed = 3;
+    const RansacResult r = EstimateTransform2dRansac(model, s, d, o);
+    ASSERT_TRUE(r.success) << ToString(model);
+    EXPECT_EQ(r.num_inliers, 30) << ToString(model);
+    EXPECT_LT(RmsTransformDifference(r.dst_from_src, TrueAffine(), 600, 600), 0.5) << ToString(model);
+  }
+}
+
 TEST(Ransac, TooFewPairsIsAResultNotAnError) {
   std::vector<Eigen::Vector2d> s{{0, 0}, {1, 0}}, d{{0, 0}, {1, 0}};
   const RansacResult r = EstimateTransform2dRansac(Model2d::kAffine, s, d, RansacOptions());

@@ -60,6 +60,16 @@ QuerySide QuerySideFromString(const std::string& s) {
   throw InvalidArgument("query side must be one-sided or two-sided, got '" + s + "'");
 }
 
+const char* ToString(MatchDirection d) {
+  return d == MatchDirection::kReferenceToScene ? "reference-to-scene" : "scene-to-reference";
+}
+
+MatchDirection MatchDirectionFromString(const std::string& s) {
+  if (s == "reference-to-scene") return MatchDirection::kReferenceToScene;
+  if (s == "scene-to-reference") return MatchDirection::kSceneToReference;
+  throw InvalidArgument("match direction must be reference-to-scene or scene-to-reference, got '" + s + "'");
+}
+
 void DecisionOptions::Check() const {
   GV_CHECK_ARG(min_inliers >= 3, "decision.min_inliers must be >= 3, got ", min_inliers);
   GV_CHECK_ARG(min_inlier_ratio >= 0 && min_inlier_ratio <= 1, "decision.min_inlier_ratio must be in [0, 1], got ",
@@ -121,63 +131,123 @@ SceneFeatures ComputeSceneFeatures(const cv::Mat& scene, const RecognitionOption
 
 namespace {
 
-struct Match {
-  Eigen::Vector2d ref, scene;
+// Nearest neighbours of every `query` descriptor among `train`'s over the kd-tree (Best-Bin-First
+// with `checks` leaves), then Lowe's ratio test against the nearest descriptor of a *different*
+// train point (one farther than distinct_radius_px in the train image): several ASIFT views
+// describe one physical point almost alike, and comparing them with each other would reject
+// exactly the points seen in many views. Returns (query index, train index, distance).
+struct RawMatch {
+  int query, train;
   float distance;
 };
 
-// Lowe's ratio test against the nearest descriptor of a *different* reference point, over the
-// kd-tree (Best-Bin-First with `checks` leaves).
-std::vector<Match> MatchFlann(const features::Features& ref, const DescriptorIndex& index,
-                              const features::Features& scene, const RecognitionOptions& o) {
-  std::vector<Match> out;
-  if (ref.size() < 2 || scene.size() == 0) return out;
-  const int k = std::min<int>(o.knn, int(ref.size()));
-  cv::Mat idx(scene.descriptors.rows, k, CV_32S), dist(scene.descriptors.rows, k, CV_32F);
+void KnnSearch(cv::flann::Index& flann, const cv::Mat& queries, cv::Mat* idx, cv::Mat* dist, int k, int checks) {
   // Queries are independent: search row blocks in parallel. cv::flann::Index::knnSearch is not
   // const in OpenCV's wrapper, but a kd-tree search only reads the tree (its heaps and visited
   // sets are per call), so concurrent searches are safe.
-  auto& flann = const_cast<cv::flann::Index&>(index.index);
-  const int rows = scene.descriptors.rows;
+  const int rows = queries.rows;
+  *idx = cv::Mat(rows, k, CV_32S);
+  *dist = cv::Mat(rows, k, CV_32F);
   const int blocks = std::max(1, std::min(cv::getNumThreads(), rows / 256));
   cv::parallel_for_(cv::Range(0, blocks), [&](const cv::Range& range) {
     for (int b = range.start; b < range.end; ++b) {
       const int r0 = rows * b / blocks, r1 = rows * (b + 1) / blocks;
       if (r1 <= r0) continue;
-      cv::Mat bi = idx.rowRange(r0, r1), bd = dist.rowRange(r0, r1);
+      cv::Mat bi = idx->rowRange(r0, r1), bd = dist->rowRange(r0, r1);
       try {
-        flann.knnSearch(scene.descriptors.rowRange(r0, r1), bi, bd, k, cv::flann::SearchParams(o.flann_checks));
+        flann.knnSearch(queries.rowRange(r0, r1), bi, bd, k, cv::flann::SearchParams(checks));
       } catch (const cv::Exception&) {
         // FLANN asserts (kdtree_index.h getNeighbors: result.full()) when the approximate search
         // ends with fewer than k neighbours for a query, which happens with many near-identical
         // ASIFT descriptors (flann-lib/flann#8). Those rows are searched exactly instead.
         for (int r = r0; r < r1; ++r) {
-          cv::Mat ri = idx.row(r), rd = dist.row(r);
-          flann.knnSearch(scene.descriptors.row(r), ri, rd, k, cv::flann::SearchParams(cvflann::FLANN_CHECKS_UNLIMITED));
+          cv::Mat ri = idx->row(r), rd = dist->row(r);
+          flann.knnSearch(queries.row(r), ri, rd, k, cv::flann::SearchParams(cvflann::FLANN_CHECKS_UNLIMITED));
         }
       }
     }
   });
+}
+
+std::vector<RawMatch> RatioMatch(const features::Features& query, cv::flann::Index& flann,
+                                 const features::Features& train, const RecognitionOptions& o) {
+  std::vector<RawMatch> out;
+  if (train.size() < 2 || query.size() == 0) return out;
   const double r2 = o.distinct_radius_px * o.distinct_radius_px;
+  // Index of the first of the k neighbours that is a different train point, -1 when none is.
+  auto first_distinct = [&](const int* ii, int k) {
+    const cv::Point2f p0 = train.keypoints[ii[0]].pt;
+    for (int j = 1; j < k && ii[j] >= 0; ++j) {
+      const cv::Point2f pj = train.keypoints[ii[j]].pt;
+      const double dx = pj.x - p0.x, dy = pj.y - p0.y;
+      if (dx * dx + dy * dy > r2) return j;
+    }
+    return -1;
+  };
+  const int k = std::min<int>(o.knn, int(train.size()));
+  cv::Mat idx, dist;
+  KnnSearch(flann, query.descriptors, &idx, &dist, k, o.flann_checks);
+  std::vector<int> unresolved;                                      // all k neighbours are views of one train point
+  auto judge = [&](int q, const int* ii, const float* dd, int j) {  // squared L2 distances
+    if (std::sqrt(double(dd[0])) < o.ratio * std::sqrt(double(dd[j]))) out.push_back({q, ii[0], std::sqrt(dd[0])});
+  };
   for (int q = 0; q < idx.rows; ++q) {
     const int* ii = idx.ptr<int>(q);
-    const float* dd = dist.ptr<float>(q);  // squared L2
+    const float* dd = dist.ptr<float>(q);
     if (ii[0] < 0) continue;
-    const cv::Point2f p0 = ref.keypoints[ii[0]].pt;
-    double second = -1;
-    for (int j = 1; j < k; ++j) {
-      if (ii[j] < 0) break;
-      const cv::Point2f pj = ref.keypoints[ii[j]].pt;
-      const double dx = pj.x - p0.x, dy = pj.y - p0.y;
-      if (dx * dx + dy * dy > r2) {
-        second = dd[j];
-        break;
-      }
+    const int j = first_distinct(ii, k);
+    if (j > 0)
+      judge(q, ii, dd, j);
+    else if (k < int(train.size()))
+      unresolved.push_back(q);
+    else
+      out.push_back({q, ii[0], std::sqrt(dd[0])});  // no other train point exists at all
+  }
+  if (!unresolved.empty()) {
+    // A point seen in more than k views: search those rows again, deeper, so that the ratio test
+    // still compares against a different point (accepting them untested lets clutter through).
+    const int k2 = std::min<int>(64, int(train.size()));
+    cv::Mat qd(int(unresolved.size()), query.descriptors.cols, CV_32F);
+    for (size_t i = 0; i < unresolved.size(); ++i) query.descriptors.row(unresolved[i]).copyTo(qd.row(int(i)));
+    cv::Mat idx2, dist2;
+    KnnSearch(flann, qd, &idx2, &dist2, k2, o.flann_checks);
+    for (size_t i = 0; i < unresolved.size(); ++i) {
+      const int* ii = idx2.ptr<int>(int(i));
+      const float* dd = dist2.ptr<float>(int(i));
+      if (ii[0] < 0) continue;
+      const int j = first_distinct(ii, k2);
+      if (j > 0) judge(unresolved[i], ii, dd, j);
+      // else: more than 64 views of one point and nothing else near it: too ambiguous to judge.
     }
-    // All k neighbours are views of the same point: unambiguous, accept.
-    if (second >= 0 && std::sqrt(double(dd[0])) >= o.ratio * std::sqrt(second)) continue;
-    const cv::Point2f ps = scene.keypoints[q].pt;
-    out.push_back({Eigen::Vector2d(p0.x, p0.y), Eigen::Vector2d(ps.x, ps.y), std::sqrt(dd[0])});
+  }
+  return out;
+}
+
+struct Match {
+  Eigen::Vector2d ref, scene;
+  float distance;
+};
+
+// Matching in the direction the options ask for (see MatchDirection in recognize.h).
+std::vector<Match> MatchFlann(const features::Features& ref, const DescriptorIndex& ref_index,
+                              const features::Features& scene, const RecognitionOptions& o) {
+  std::vector<Match> out;
+  if (ref.size() < 2 || scene.size() < 2) return out;
+  auto pt = [](const cv::KeyPoint& k) { return Eigen::Vector2d(k.pt.x, k.pt.y); };
+  if (o.match_direction == MatchDirection::kSceneToReference) {
+    for (const RawMatch& m : RatioMatch(scene, const_cast<cv::flann::Index&>(ref_index.index), ref, o))
+      out.push_back({pt(ref.keypoints[m.train]), pt(scene.keypoints[m.query]), m.distance});
+  } else {
+    cv::flann::Index scene_index(scene.descriptors, cv::flann::KDTreeIndexParams(o.flann_trees));
+    // One scene keypoint is one physical point: of the reference descriptors that chose it, only
+    // the closest keeps it. Without this a strong scene feature collects matches from many
+    // reference points, and RANSAC samples of them fit degenerate transforms.
+    std::vector<RawMatch> raw = RatioMatch(ref, scene_index, scene, o);
+    std::vector<int> best(scene.size(), -1);
+    for (int i = 0; i < int(raw.size()); ++i)
+      if (best[raw[i].train] < 0 || raw[i].distance < raw[best[raw[i].train]].distance) best[raw[i].train] = i;
+    for (int i : best)
+      if (i >= 0) out.push_back({pt(ref.keypoints[raw[i].query]), pt(scene.keypoints[raw[i].train]), raw[i].distance});
   }
   return out;
 }

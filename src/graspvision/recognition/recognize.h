@@ -43,6 +43,20 @@ enum class QuerySide { kOneSided, kTwoSided };
 const char* ToString(QuerySide side);  // "one-sided" | "two-sided"
 QuerySide QuerySideFromString(const std::string& s);
 
+// Which side's descriptors are searched among the other's (asift, asift-ransac, sift-ransac).
+//   reference-to-scene (default): every reference descriptor looks for its nearest scene
+//     descriptor, and the ratio test compares against the nearest *scene* point elsewhere. A
+//     cluttered scene has many features, so a reference feature passes only when it is
+//     distinctive among them; this is the direction of OpenCV's matcher samples (query = object).
+//     The scene's kd-tree is built per frame (~2-5 ms for 2,000 features).
+//   scene-to-reference: every scene descriptor searches the library's precomputed kd-tree. The
+//     reference has few distinct points (a tool: 50-300 per view), so clutter features often
+//     find a "distinctive" nearest one by chance: measured on the demo's stereo wrench frame,
+//     152 matches with 6 inliers, against 79 with 25 for reference-to-scene.
+enum class MatchDirection { kReferenceToScene, kSceneToReference };
+const char* ToString(MatchDirection d);  // "reference-to-scene" | "scene-to-reference"
+MatchDirection MatchDirectionFromString(const std::string& s);
+
 struct DecisionOptions {
   int min_inliers = 12;
   double min_inlier_ratio = 0.05;  // inliers / merged matches
@@ -69,16 +83,19 @@ struct RecognitionOptions {
     o.max_tilt_level = 0;
     return o;
   }();
+  MatchDirection match_direction = MatchDirection::kReferenceToScene;
   int flann_trees = 4;    // randomized kd-trees
   int flann_checks = 64;  // leaves visited per query (Best-Bin-First budget)
   // Two matches are the same when both their reference and their scene points lie within this
   // radius (several ASIFT views of one physical point); only the closest descriptor pair is kept.
   double merge_radius_px = 1.5;
-  // The ratio test's second neighbour is the nearest descriptor of a *different* reference point
-  // (farther than this in reference px): several ASIFT views describe one point almost alike, and
-  // comparing them with each other would reject exactly the points seen in many views.
+  // The ratio test's second neighbour is the nearest descriptor of a *different* point of the
+  // searched side (farther than this in its px): several ASIFT views describe one point almost
+  // alike, and comparing them with each other would reject exactly the points seen in many views.
   double distinct_radius_px = 4.0;
-  int knn = 8;  // neighbours searched per scene descriptor to find that second point
+  // Neighbours searched per descriptor to find that second point; descriptors whose k neighbours
+  // are all one point are searched again with 64 (never accepted untested).
+  int knn = 8;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field
 };

@@ -3,10 +3,10 @@
 // the exact plane-induced homography texture px -> image px, so these cases use the homography
 // model; the exact-affine sweep (scale 0.3-2x, latitude to 75 deg) is in recognize_test.cc.
 //
-// The target is OpenCV's box.png photo mounted as a sim::PlanarObject (0.25 mm/px). The embedded
-// wrench (sim::MakeWrench) is not used here: its rendered texture gives too few stable SIFT
-// features (at a frontal 0.6x view 5-16 inliers of 40-130 matches, measured), a limitation of the
-// procedural texture reported in docs/recognition.md, not something a tolerance should hide.
+// The sweeps use OpenCV's box.png photo mounted as a sim::PlanarObject (0.25 mm/px): a texture
+// rich in features, so that a failure points at the geometry. The embedded wrench (few, small
+// features on brushed metal, measured in bench/ and docs/recognition.md) has its own cases below,
+// on the cluttered procedural table, where the matching direction decides.
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -15,6 +15,7 @@
 #include "graspvision/core/io.h"
 #include "graspvision/recognition/recognize.h"
 #include "graspvision/sim/scene.h"
+#include "graspvision/sim/tools.h"
 
 namespace graspvision::recognition {
 namespace {
@@ -134,6 +135,72 @@ TEST(SimRecognition, SceneWithoutTheToolIsNotFound) {
     EXPECT_FALSE(r.reason.empty());
   }
 }
+
+// The embedded wrench: reference captured frontal at level 3 on a plain backdrop (as `library
+// add` of a `graspvision sim` capture), then found on the cluttered table at the reference's
+// resolution, tilted 25 deg, at the lamp-only levels. Truth: the exact homography reference px ->
+// scene px (texture -> scene composed with reference -> texture).
+struct WrenchFixture {
+  std::shared_ptr<sim::PlanarObject> object = sim::MakeEmbeddedObject("wrench");
+  double px_per_mm = 1.8;
+  Eigen::Matrix3d reference_from_texture;
+  ToolEntry entry;
+  WrenchFixture() {
+    CameraModel cam;
+    const double f = 1000, margin = 12;
+    cam.image_width = int(std::ceil((object->width_mm + 2 * margin) * px_per_mm));
+    cam.image_height = int(std::ceil((object->height_mm + 2 * margin) * px_per_mm));
+    cam.camera_matrix << f, 0, (cam.image_width - 1) / 2.0, 0, f, (cam.image_height - 1) / 2.0, 0, 0, 1;
+    sim::Scene scene;
+    scene.objects.push_back({object, Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, f / px_per_mm))});
+    scene.background_bgr = cv::Mat(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(205, 205, 205));
+    scene.conditions.illumination_level = 3;
+    scene.conditions.seed = 7;
+    const sim::Frame frame = sim::RenderMono(scene, cam);
+    reference_from_texture = frame.truth.at(0).image_from_reference;
+    std::array<Eigen::Vector2d, 2> k;
+    for (int i = 0; i < 2; ++i) k[i] = geometry::Apply(reference_from_texture, object->keypoints_px[i]);
+    entry = MakeToolEntry("wrench", frame.image_bgr, k, {object->width_mm, object->height_mm});
+  }
+};
+
+const WrenchFixture& Wrench() {
+  static const WrenchFixture w;
+  return w;
+}
+
+class WrenchOnTableTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
+  const WrenchFixture& w = Wrench();
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d rot = (Eigen::AngleAxisd(25 * d, Eigen::Vector3d(1, 1, 0).normalized()) *
+                               Eigen::AngleAxisd(35 * d, Eigen::Vector3d::UnitZ()))
+                                  .toRotationMatrix();
+  sim::Scene scene;
+  // A long focal length (as the bench's recognition camera) keeps the image of the tilted tool
+  // close to affine: the paper's model.
+  CameraModel cam = Camera();
+  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
+  scene.objects.push_back({w.object, Rigid3d(rot, Eigen::Vector3d(5, 10, 2400 / w.px_per_mm))});
+  scene.conditions.illumination_level = GetParam();
+  scene.conditions.noise_sigma = 2;
+  scene.conditions.seed = 11;
+  const sim::Frame f = sim::RenderMono(scene, cam);
+  const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
+  RecognitionOptions o;  // affine, th = 4 px, K = 1000
+  const Recognition r = Recognize(w.entry, f.image_bgr, o);
+  ASSERT_TRUE(r.found) << r.reason << " matches " << r.matches << " inliers " << r.inliers;
+  for (int k = 0; k < 2; ++k)
+    EXPECT_LT((r.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm(), 1.5) << "k" << k + 1;
+  // The other direction on the same frame: the library's kd-tree searched with the scene's
+  // descriptors keeps fewer correct matches in clutter (the reason for the default).
+  o.match_direction = MatchDirection::kSceneToReference;
+  const Recognition back = Recognize(w.entry, f.image_bgr, o);
+  EXPECT_LT(back.inliers, r.inliers);
+}
+
+INSTANTIATE_TEST_SUITE_P(LampLevels, WrenchOnTableTest, ::testing::Values(1, 2, 3));
 
 }  // namespace
 }  // namespace graspvision::recognition

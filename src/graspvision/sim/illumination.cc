@@ -62,11 +62,15 @@ Lighting MakeLighting(int level, uint64_t seed, const Rigid3d& cam_from_target) 
   out.lamp_specular = 1.2 * lv.lamp_lux;
 
   if (lv.sunlight) {
-    // Sun: the mirror direction of another point, tilted by a few degrees, so its sharp, saturated
-    // reflection appears on the metal in some frames and beside it in others.
+    // Sun: the mirror direction of another point, tilted by up to ~17 deg (0.3 rad) in each axis,
+    // so its sharp, saturated reflection lies on part of the metal (the rounded handles' slopes
+    // spread it into streaks) in some frames and beside the tool in the others. A sun kept within
+    // ~3 deg of the mirror direction (an earlier choice) turned a flat tool's whole surface into
+    // one saturated patch in most sunlit frames, a harder case than the paper's photographs show
+    // (its sunlit levels keep 94 % recognition).
     const Eigen::Vector3d ps = p0 + rng.uniform(-80.0, 80.0) * ex + rng.uniform(-30.0, 30.0) * ey;
     Eigen::Vector3d s = Reflect(ps.normalized(), n0);
-    s += rng.uniform(-0.06, 0.06) * ex + rng.uniform(-0.06, 0.06) * ey;
+    s += rng.uniform(-0.3, 0.3) * ex + rng.uniform(-0.3, 0.3) * ey;
     out.sun_direction = s.normalized();
     out.sun_reference_cos = std::max(0.2, n0.dot(out.sun_direction));
     out.sun_bgr = lv.sun_lux * Eigen::Vector3d(1.06, 1.0, 0.94);

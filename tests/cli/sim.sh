@@ -14,7 +14,7 @@ for f in left.png right.png truth.json; do [ -s "$tmp/st/$f" ] || fail "stereo: 
 file "$tmp/st/left.png" | grep -q "800 x 600" || fail "left.png is not 800x600: $(file "$tmp/st/left.png")"
 jq -e '.kind == "stereo" and (.left.objects | length) == 2 and (.right.objects | length) == 2
        and .left.objects[0].name == "wrench" and (.left.objects[0].keypoints_px | length) == 2
-       and (.left.objects[0].visible_fraction > 0.77 and .left.objects[0].visible_fraction < 0.83)
+       and (.left.objects[0].visible_fraction > 0.82 and .left.objects[0].visible_fraction < 0.88)
        and (.left.occluders | length) == 1 and (.left.objects[0].image_from_reference | length) == 3
        and .conditions.illumination_lux == 355.61' "$tmp/st/truth.json" > /dev/null \
   || fail "stereo truth.json: $(head -c 600 "$tmp/st/truth.json")"

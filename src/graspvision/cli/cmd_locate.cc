@@ -36,10 +36,21 @@ int RunLocate(int argc, char** argv) {
   app.add_option("--scope-radius-mm", options.scope.radius_mm, "grasp cylinder radius, mm")->capture_default_str();
   app.add_option("--scope-height-factor", options.scope.height_factor, "grasp cylinder height / |K2K1|")
       ->capture_default_str();
+  app.add_option("--scene-tilts", options.recognition.scene_asift.max_tilt_level,
+                 "simulate scene tilts up to sqrt(2)^N before matching (0 = plain SIFT; 1-2 find tilted, "
+                 "occluded tools more often at 2-3x the time)")
+      ->check(CLI::Range(0, 5))
+      ->capture_default_str();
+  std::string direction = "scene-to-reference";
+  app.add_option("--match", direction,
+                 "scene-to-reference | reference-to-scene (better for small tools in clutter) | mutual; see "
+                 "docs/recognition.md")
+      ->capture_default_str();
   app.add_option("--draw", draw_path, "write both images with key points, epipolar lines and the grasp cylinder");
   app.add_flag("--json", json, "print one JSON document on stdout");
   if (!Parse(app, argc, argv)) return kExitOk;
   options.transfer_model = geometry::Model2dFromString(model);
+  options.recognition.match_direction = recognition::MatchDirectionFromString(direction);
   options.Check();
 
   const StereoRig rig = LoadStereoRig(rig_path);

@@ -17,7 +17,7 @@ namespace rec = graspvision::recognition;
 int RunRecognize(int argc, char** argv) {
   CLI::App app("Recognize tools in a scene image: ASIFT + RANSAC against a tool library");
   std::string dir, tool, reference, image, method = "asift-ransac", model = "affine", side = "one-sided",
-                                           direction = "reference-to-scene", draw;
+                                           direction = "scene-to-reference", draw;
   double threshold_px = 4.0, ratio = 0.8;
   int iterations = 1000, scene_tilts = 0;
   bool half_scene = false;
@@ -37,7 +37,8 @@ int RunRecognize(int argc, char** argv) {
   app.add_flag("--half-scene", half_scene,
                "skip SIFT's doubled-image octave on the scene (faster, fewer fine features)");
   app.add_option("--match", direction,
-                 "reference-to-scene (each reference descriptor searched among the scene's) | scene-to-reference");
+                 "scene-to-reference | reference-to-scene (better for small tools in clutter) | mutual; see "
+                 "docs/recognition.md");
   app.add_option("--threshold-px", threshold_px, "RANSAC inlier threshold th (paper: 4 px)");
   app.add_option("--iterations", iterations, "RANSAC iterations K (paper: 1000)");
   app.add_option("--ratio", ratio, "Lowe ratio");

@@ -61,13 +61,22 @@ QuerySide QuerySideFromString(const std::string& s) {
 }
 
 const char* ToString(MatchDirection d) {
-  return d == MatchDirection::kReferenceToScene ? "reference-to-scene" : "scene-to-reference";
+  switch (d) {
+    case MatchDirection::kMutual:
+      return "mutual";
+    case MatchDirection::kReferenceToScene:
+      return "reference-to-scene";
+    case MatchDirection::kSceneToReference:
+      return "scene-to-reference";
+  }
+  return "?";
 }
 
 MatchDirection MatchDirectionFromString(const std::string& s) {
+  if (s == "mutual") return MatchDirection::kMutual;
   if (s == "reference-to-scene") return MatchDirection::kReferenceToScene;
   if (s == "scene-to-reference") return MatchDirection::kSceneToReference;
-  throw InvalidArgument("match direction must be reference-to-scene or scene-to-reference, got '" + s + "'");
+  throw InvalidArgument("match direction must be mutual, reference-to-scene or scene-to-reference, got '" + s + "'");
 }
 
 void DecisionOptions::Check() const {
@@ -239,15 +248,38 @@ std::vector<Match> MatchFlann(const features::Features& ref, const DescriptorInd
       out.push_back({pt(ref.keypoints[m.train]), pt(scene.keypoints[m.query]), m.distance});
   } else {
     cv::flann::Index scene_index(scene.descriptors, cv::flann::KDTreeIndexParams(o.flann_trees));
-    // One scene keypoint is one physical point: of the reference descriptors that chose it, only
-    // the closest keeps it. Without this a strong scene feature collects matches from many
-    // reference points, and RANSAC samples of them fit degenerate transforms.
-    std::vector<RawMatch> raw = RatioMatch(ref, scene_index, scene, o);
-    std::vector<int> best(scene.size(), -1);
-    for (int i = 0; i < int(raw.size()); ++i)
-      if (best[raw[i].train] < 0 || raw[i].distance < raw[best[raw[i].train]].distance) best[raw[i].train] = i;
-    for (int i : best)
-      if (i >= 0) out.push_back({pt(ref.keypoints[raw[i].query]), pt(scene.keypoints[raw[i].train]), raw[i].distance});
+    const std::vector<RawMatch> raw = RatioMatch(ref, scene_index, scene, o);
+    if (o.match_direction == MatchDirection::kReferenceToScene) {
+      for (const RawMatch& m : raw)
+        out.push_back({pt(ref.keypoints[m.query]), pt(scene.keypoints[m.train]), m.distance});
+      return out;
+    }
+    // Mutual: the scene keypoints some reference descriptor chose (and passed the ratio test
+    // against the scene's clutter), each confirmed by its own nearest reference descriptor being
+    // a view of the same reference point (within distinct_radius_px of one that chose it); the
+    // match then takes that nearest descriptor's reference position, the view that looks most
+    // like the scene and so the most precise one.
+    std::vector<std::vector<int>> chosen_by(scene.size());
+    for (const RawMatch& m : raw) chosen_by[m.train].push_back(m.query);
+    std::vector<int> rows;
+    for (int j = 0; j < int(scene.size()); ++j)
+      if (!chosen_by[j].empty()) rows.push_back(j);
+    if (rows.empty()) return out;
+    cv::Mat qd(int(rows.size()), scene.descriptors.cols, CV_32F);
+    for (size_t i = 0; i < rows.size(); ++i) scene.descriptors.row(rows[i]).copyTo(qd.row(int(i)));
+    cv::Mat idx, dist;
+    KnnSearch(const_cast<cv::flann::Index&>(ref_index.index), qd, &idx, &dist, 1, o.flann_checks);
+    const double r2 = o.distinct_radius_px * o.distinct_radius_px;
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const int nn = idx.at<int>(int(i), 0);
+      if (nn < 0) continue;
+      const Eigen::Vector2d p = pt(ref.keypoints[nn]);
+      for (int q : chosen_by[rows[i]])
+        if ((pt(ref.keypoints[q]) - p).squaredNorm() <= r2) {
+          out.push_back({p, pt(scene.keypoints[rows[i]]), std::sqrt(dist.at<float>(int(i), 0))});
+          break;
+        }
+    }
   }
   return out;
 }

@@ -188,13 +188,14 @@ TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
   scene.conditions.seed = 11;
   const sim::Frame f = sim::RenderMono(scene, cam);
   const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
-  RecognitionOptions o;  // affine, th = 4 px, K = 1000
+  RecognitionOptions o;                                   // affine, th = 4 px, K = 1000
+  o.match_direction = MatchDirection::kReferenceToScene;  // the choice for a small tool in clutter
   const Recognition r = Recognize(w.entry, f.image_bgr, o);
   ASSERT_TRUE(r.found) << r.reason << " matches " << r.matches << " inliers " << r.inliers;
   for (int k = 0; k < 2; ++k)
     EXPECT_LT((r.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm(), 1.5) << "k" << k + 1;
-  // The other direction on the same frame: the library's kd-tree searched with the scene's
-  // descriptors keeps fewer correct matches in clutter (the reason for the default).
+  // The default direction on the same frame: the library's kd-tree searched with the scene's
+  // descriptors keeps fewer correct matches in clutter (measured 4-5 against 13-18).
   o.match_direction = MatchDirection::kSceneToReference;
   const Recognition back = Recognize(w.entry, f.image_bgr, o);
   EXPECT_LT(back.inliers, r.inliers);

@@ -9,15 +9,15 @@ tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 "$GV" sim --scene "$D/scenes/mono_tag.yaml" --out "$tmp/sim" > /dev/null 2>&1 || fail "sim exit $?"
 "$GV" tag --image "$tmp/sim/image.png" --camera "$D/cameras/mono_640x480.yaml" --family tag36h11 --size-mm 25 \
   --clahe --draw "$tmp/draw.png" --json > "$tmp/tag.json" 2> "$tmp/err" || fail "tag exit $?: $(cat "$tmp/err")"
-# The scene puts the tag at (12, -8, 300) mm. Rotation and x, y are tight; z allows 2.5 %: the sim's
-# tag render is ~0.5 px per side smaller than its own ground truth (measured: both libapriltag's and
-# the refined corners sit 0.45-0.65 px inside the projected true corners), which reads as +1.8 % depth.
+# The scene puts the tag at (12, -8, 300) mm. The camera file declares the simulator's gamma 2.2
+# response, so the corners are refined in linear light (without that the blurred, gamma-encoded
+# edges sit ~0.5 px inside the true corners and the tag reads ~5.5 mm farther); measured z 299.95.
 jq -e --slurpfile truth "$tmp/sim/truth.json" '
   (.tags | length) == 1 and .tags[0].id == 0 and .tags[0].family == "tag36h11" and .tags[0].hamming == 0
   and (.tags[0].corners_px | length) == 4 and .tags[0].reprojection_rmse_px < 0.2
   and .tags[0].ambiguity_ratio < 0.5 and .tags[0].alternative.reprojection_rmse_px > .tags[0].reprojection_rmse_px
   and ((.tags[0].cam_from_tag.t_mm[0] - 12) | fabs) < 1 and ((.tags[0].cam_from_tag.t_mm[1] + 8) | fabs) < 1
-  and ((.tags[0].cam_from_tag.t_mm[2] - 300) | fabs) < 7.5
+  and ((.tags[0].cam_from_tag.t_mm[2] - 300) | fabs) < 1
   and ((.tags[0].cam_from_tag.R[0][0] - $truth[0].image.objects[0].cam_from_object.R[0][0]) | fabs) < 0.01
   and ((.tags[0].cam_from_tag.R[2][2] - $truth[0].image.objects[0].cam_from_object.R[2][2]) | fabs) < 0.01
   and (.tags[0].cam_from_tag.quaternion_xyzw | length) == 4 and .time_ms > 0' "$tmp/tag.json" > /dev/null \

@@ -43,9 +43,10 @@ struct Subject {
 // Reference images are captured as in paper A (section 3.2): the tool frontal under the third
 // illumination level (strong lamp, no sunlight) on a plain backdrop, rendered by the simulator and
 // cropped to the tool. Its key points are the exact projections of the marker centres. The
-// resolution puts the tool's longest side at kReferenceLongestPx: the paper's scale is "times the
-// initial reference image" (0.3-2x work, and at 2x the tool leaves the 800x600 frame), so scale 1
-// in the experiments is the reference's own resolution, and 2x (760 px) still fits the frame.
+// resolution puts the tool's longest side at kReferenceLongestPx (the wrench: 1.87 px/mm, near the
+// paper's 800x600 references of tools filling the frame). The paper's scale is "times the initial
+// reference image" (0.3-2x work; at 2x the tool leaves the frame), so scale 1 in the experiments
+// is the reference's own resolution, and at 2x (1120 px) the tool leaves the 800x600 frame too.
 constexpr double kReferenceLongestPx = 560.0;
 double ReferencePxPerMm(const sim::PlanarObject& object);
 

@@ -49,8 +49,7 @@ struct Outcome {
 
 Rendered Render(const FrameSpec& f, const std::vector<Subject>& subjects, const CameraModel& camera) {
   const Subject& s = subjects.at(f.subject);
-  const Rigid3d cam_from_object =
-      ToolPose(NominalDistanceMm(s) / f.scale, f.roll_deg, f.view_deg, f.axis, f.offset_mm);
+  const Rigid3d cam_from_object = ToolPose(NominalDistanceMm(s) / f.scale, f.roll_deg, f.view_deg, f.axis, f.offset_mm);
   const sim::Scene scene = ToolScene(s, cam_from_object, f.illumination, f.seed, f.occluder, f.occluded_fraction);
   const sim::Frame frame = sim::RenderMono(scene, camera);
   Rendered r;
@@ -420,7 +419,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
              [](const FrameSpec&) { return std::string("scale"); }))
       e.series.push_back(s);
     e.caption =
-        "Scale 1 puts the tool's longest side at about 380 px. The paper found 0.3-2x to work and 0.2x to fail.";
+        "Scale 1 is the reference's own resolution (the tool's longest side 560 px); at 2x the tool leaves the "
+        "frame. The paper found 0.3-2x to work and 0.2x to fail.";
     report.figures.push_back(e);
     Figure v{"fig18_viewpoint",
              "Fig. 18: RMSE vs viewpoint angle",

@@ -35,7 +35,9 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> GeometricJacobian(const ArmModel& arm, 
 // joint angle) a two-part Cody-Waite reduction by pi/2 and fdlibm's minimax kernels on
 // [-pi/4, pi/4]: ~4x faster than std::sin + std::cos, whose argument reduction serves any double
 // (and GCC does not merge the two calls without -ffast-math). Larger or non-finite angles go to
-// std::sin / std::cos. fk_test compares it with them on a million angles.
+// std::sin / std::cos. fk_test compares it with them on a million angles. Written by hand because
+// the library's one-call version is slower here: with glibc's sincos the closed-form IK solve
+// (bench/ik_bench BM_ClosedFormIk) measured 949 ns against 766 ns with this.
 void SinCos(double angle_rad, double* sin_out, double* cos_out);
 
 // The same chain product as ForwardKinematics with every fixed transform stored as a fixed-size

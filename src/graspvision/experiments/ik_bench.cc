@@ -251,11 +251,17 @@ Report RunIkBench(const BenchOptions& options, const IkBenchOptions& ik) {
       if (++done % 250 == 0 && options.progress) options.progress(done, total, arm.name + ": " + spec.solver);
     }
     // Second pass, back to back without clocks or checks in between: thread CPU time per solve,
-    // which other processes on a shared machine do not inflate (wall time does).
+    // which other processes on a shared machine do not inflate (wall time does). Repeated until
+    // it has run for 100 ms (the closed form's single pass is ~10 ms, short enough for one
+    // interrupt or cache refill to move it by 20 %); every row is measured the same way.
     const double cpu0 = ThreadCpuUs();
     size_t sink = 0;
-    for (const auto& c : cases[spec.arm]) sink += static_cast<size_t>(solve(c).size());
-    row.cpu_us_per_solve = (ThreadCpuUs() - cpu0) / n;
+    int passes = 0;
+    do {
+      for (const auto& c : cases[spec.arm]) sink += static_cast<size_t>(solve(c).size());
+      ++passes;
+    } while (ThreadCpuUs() - cpu0 < 1e5);
+    row.cpu_us_per_solve = (ThreadCpuUs() - cpu0) / (n * passes);
     if (sink == static_cast<size_t>(-1)) row.cpu_us_per_solve = 0;  // keeps `sink` alive
     if (spec.solver == "closed form") {
       row.truth_found_fraction = truth_found / n;

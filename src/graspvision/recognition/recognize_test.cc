@@ -82,6 +82,19 @@ struct ViewCase {
 
 class ViewpointTest : public ::testing::TestWithParam<ViewCase> {};
 
+TEST(RecognitionNames, RoundTripAndUnknownNamesAreInvalidArguments) {
+  for (Method m : {Method::kAsiftRansac, Method::kAsift, Method::kSiftRansac, Method::kOpenCvAffineFeature})
+    EXPECT_EQ(MethodFromString(ToString(m)), m);
+  for (QuerySide q : {QuerySide::kOneSided, QuerySide::kTwoSided}) EXPECT_EQ(QuerySideFromString(ToString(q)), q);
+  for (MatchDirection d :
+       {MatchDirection::kMutual, MatchDirection::kReferenceToScene, MatchDirection::kSceneToReference})
+    EXPECT_EQ(MatchDirectionFromString(ToString(d)), d);
+  EXPECT_EQ(RecognitionOptions().match_direction, MatchDirection::kSceneToReference);
+  EXPECT_THROW(MethodFromString("asift+ransac"), InvalidArgument);
+  EXPECT_THROW(QuerySideFromString("both"), InvalidArgument);
+  EXPECT_THROW(MatchDirectionFromString("scene-to-scene"), InvalidArgument);
+}
+
 TEST_P(ViewpointTest, RecoversTransformWithinOnePixel) {
   const ViewCase c = GetParam();
   const ToolEntry& box = BoxEntry();

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "graspvision/cli/command.h"
+#include "graspvision/cli/response_args.h"
 #include "graspvision/core/camera.h"
 #include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
@@ -31,7 +32,8 @@ struct ArmArgs {
 };
 
 void AddArmOptions(CLI::App& app, ArmArgs* a) {
-  app.add_option("--arm", a->arm, "arm file (.yaml DH, .urdf) or embedded name (paper_5dof, ur5)")->capture_default_str();
+  app.add_option("--arm", a->arm, "arm file (.yaml DH, .urdf) or embedded name (paper_5dof, ur5)")
+      ->capture_default_str();
   app.add_option("--handeye", a->handeye, "hand-eye file (graspvision calibrate handeye)")->required();
   app.add_option("--current-deg", a->current_deg,
                  "joint angles now (sort IK solutions; eye-in-hand: the pose the image was taken from)")
@@ -70,9 +72,9 @@ ArmContext SetUpArm(const ArmArgs& a) {
   const pipeline::HandEye he = pipeline::LoadHandEye(a.handeye);
   std::optional<Rigid3d> base_from_gripper;
   if (a.robot_pose.size() == 7) {
-    base_from_gripper = Rigid3d::FromQuaternionXYZW(
-        Eigen::Vector4d(a.robot_pose[3], a.robot_pose[4], a.robot_pose[5], a.robot_pose[6]),
-        Eigen::Vector3d(a.robot_pose[0], a.robot_pose[1], a.robot_pose[2]));
+    base_from_gripper =
+        Rigid3d::FromQuaternionXYZW(Eigen::Vector4d(a.robot_pose[3], a.robot_pose[4], a.robot_pose[5], a.robot_pose[6]),
+                                    Eigen::Vector3d(a.robot_pose[0], a.robot_pose[1], a.robot_pose[2]));
   } else if (he.setup == calib::HandEyeSetup::kEyeInHand) {
     GV_CHECK_ARG(!a.current_deg.empty(), "eye-in-hand: give --robot-pose or --current-deg (the pose at capture)");
     base_from_gripper = ForwardKinematics(c.arm, c.current_rad);
@@ -118,19 +120,14 @@ int RunGraspTag(int argc, char** argv) {
   app.add_option("--size-mm", size_mm, "tag size: edge of the detected square (black border), mm")->required();
   app.add_option("--tag-id", tag_id, "the tag to grasp (default: the first detected)");
   app.add_flag("--clahe", clahe, "CLAHE contrast enhancement before detection (paper B.3)");
-  std::string response;
-  std::optional<double> gamma;
-  app.add_option("--response", response,
-                 "camera response: linear, gamma or srgb (default: the camera file's, linear when it has none); "
-                 "corner refinement reads the image decoded with it")
-      ->check(CLI::IsMember({"linear", "gamma", "srgb"}));
-  app.add_option("--gamma", gamma, "exponent of --response gamma (default 2.2; alone it means --response gamma)");
+  ResponseArgs response;
+  AddResponseOptions(app, &response);
   AddArmOptions(app, &a);
   if (!Parse(app, argc, argv)) return kExitOk;
   GV_CHECK_ARG(size_mm > 0, "--size-mm must be positive");
 
   CameraModel camera = LoadCameraModel(camera_path);
-  if (!response.empty() || gamma) camera.response = MakeCameraResponse(response.empty() ? "gamma" : response, gamma);
+  ApplyResponse(response, &camera);
   const cv::Mat image = LoadImage(image_path, ImageMode::kGray);
   GV_CHECK_DATA(image.cols == camera.image_width && image.rows == camera.image_height, image_path, ": image is ",
                 image.cols, "x", image.rows, " but ", camera_path, " is calibrated for ", camera.image_width, "x",
@@ -147,13 +144,16 @@ int RunGraspTag(int argc, char** argv) {
       break;
     }
   if (!chosen) {
-    const std::string what = tag_id < 0 ? "no " + family + " tag found" : "tag " + std::to_string(tag_id) + " not found";
-    if (a.json) PrintJson({{"found", false}, {"reason", what}});
-    else std::cout << what << " in " << image_path << "\n";
+    const std::string what =
+        tag_id < 0 ? "no " + family + " tag found" : "tag " + std::to_string(tag_id) + " not found";
+    if (a.json)
+      PrintJson({{"found", false}, {"reason", what}});
+    else
+      std::cout << what << " in " << image_path << "\n";
     return kExitNegative;
   }
-  const pipeline::GraspPlan plan = pipeline::PlanGrasp(chosen->pose.best.cam_from_tag, c.base_from_cam, *c.solver,
-                                                       c.current_rad, c.grasp);
+  const pipeline::GraspPlan plan =
+      pipeline::PlanGrasp(chosen->pose.best.cam_from_tag, c.base_from_cam, *c.solver, c.current_rad, c.grasp);
   Json doc;
   doc["found"] = true;
   doc["tag"] = {{"id", chosen->detection.id},
@@ -193,16 +193,19 @@ int RunGraspTool(int argc, char** argv) {
   ArmContext c = SetUpArm(a);
   const localization::StereoLocalization loc = localization::Locate(entry, rig, left, right, {});
   if (!loc.found) {
-    if (a.json) PrintJson({{"found", false}, {"tool", tool}, {"reason", loc.reason}});
-    else std::cout << tool << " not located: " << loc.reason << "\n";
+    if (a.json)
+      PrintJson({{"found", false}, {"tool", tool}, {"reason", loc.reason}});
+    else
+      std::cout << tool << " not located: " << loc.reason << "\n";
     return kExitNegative;
   }
   // The target frame: the tool's orientation (6-DoF when the plane fit succeeded, else the
   // paper's rotation from the reference vector) at the grasp point O'.
-  const Eigen::Matrix3d r = loc.has_full_pose ? loc.cam_from_tool.rotation_matrix()
-                                              : loc.rotation_from_reference.toRotationMatrix();
+  const Eigen::Matrix3d r =
+      loc.has_full_pose ? loc.cam_from_tool.rotation_matrix() : loc.rotation_from_reference.toRotationMatrix();
   const Rigid3d cam_from_grasp_target(r, loc.grasp_point_mm);
-  pipeline::GraspPlan plan = pipeline::PlanGrasp(cam_from_grasp_target, c.base_from_cam, *c.solver, c.current_rad, c.grasp);
+  pipeline::GraspPlan plan =
+      pipeline::PlanGrasp(cam_from_grasp_target, c.base_from_cam, *c.solver, c.current_rad, c.grasp);
   if (plan.reachable && !a.roll_deg && c.solver->closed_form_available()) {
     // Jaws across the handle: roll the gripper so that its x axis (the closing direction) is
     // perpendicular to both the approach and the tool's axis K2'K1', at the pitch IK chose.

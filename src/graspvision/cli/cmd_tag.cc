@@ -1,11 +1,11 @@
 // graspvision tag: detect AprilTags in one image and estimate each tag's pose (paper B steps 3-4).
 #include <iomanip>
 #include <iostream>
-#include <optional>
 
 #include <opencv2/imgproc.hpp>
 
 #include "graspvision/cli/command.h"
+#include "graspvision/cli/response_args.h"
 #include "graspvision/core/camera.h"
 #include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
@@ -84,13 +84,8 @@ int RunTag(int argc, char** argv) {
   app.add_option("--max-hamming", opt.detector.max_hamming, "bit errors corrected (0..3)")->capture_default_str();
   app.add_flag("--no-lm", no_lm, "skip the L-M refinement (IPPE only)");
   app.add_flag("--no-corner-refine", no_corner_refine, "use libapriltag's corners as they are");
-  std::string response;
-  std::optional<double> gamma;
-  app.add_option("--response", response,
-                 "camera response: linear, gamma or srgb (default: the camera file's, linear when it has none); "
-                 "corner refinement reads the image decoded with it")
-      ->check(CLI::IsMember({"linear", "gamma", "srgb"}));
-  app.add_option("--gamma", gamma, "exponent of --response gamma (default 2.2; alone it means --response gamma)");
+  ResponseArgs response;
+  AddResponseOptions(app, &response);
   app.add_option("--draw", draw_path, "write an image with corners, ids and the tags' axes");
   app.add_flag("--json", json, "print one JSON document on stdout");
   if (!Parse(app, argc, argv)) return kExitOk;
@@ -103,7 +98,7 @@ int RunTag(int argc, char** argv) {
   opt.pose.refine_lm = !no_lm;
   opt.corners.enabled = !no_corner_refine;
   CameraModel cam = LoadCameraModel(camera_path);
-  if (!response.empty() || gamma) cam.response = MakeCameraResponse(response.empty() ? "gamma" : response, gamma);
+  ApplyResponse(response, &cam);
   const cv::Mat image = LoadImage(image_path, ImageMode::kGray);
   GV_CHECK_DATA(image.cols == cam.image_width && image.rows == cam.image_height, image_path, ": image is ", image.cols,
                 "x", image.rows, " but ", camera_path, " is for ", cam.image_width, "x", cam.image_height);

@@ -15,6 +15,7 @@ report="$OUT/report.md"
 echo "# graspvision demo" > "$report"
 
 echo "== A. stereo tool localization (paper A)"
+"$GV" sim --export-tools "$OUT/tools" > /dev/null  # the embedded tools' sizes and key points (tools.json)
 "$GV" sim --scene data/scenes/reference_wrench.yaml --camera data/cameras/reference_600x160.yaml --out "$OUT/reference"
 "$GV" library add --library "$OUT/library" --name wrench --image "$OUT/reference/image.png" --size-mm 300,80
 "$GV" sim --scene data/scenes/stereo_wrench.yaml --stereo data/rigs/stereo_800x600.yaml --out "$OUT/stereo"
@@ -23,7 +24,7 @@ set +e
   --left "$OUT/stereo/left.png" --right "$OUT/stereo/right.png" --match reference-to-scene --scene-tilts 1 --draw "$OUT/locate.png" --json > "$OUT/locate.json"
 rc=$?
 set -e
-python3 - "$OUT/locate.json" "$OUT/stereo/truth.json" data/tools/tools.json "$rc" <<'PY' | tee -a "$report"
+python3 - "$OUT/locate.json" "$OUT/stereo/truth.json" "$OUT/tools/tools.json" "$rc" <<'PY' | tee -a "$report"
 import json, sys, math
 loc = json.load(open(sys.argv[1])); truth = json.load(open(sys.argv[2])); tools = json.load(open(sys.argv[3]))
 w = tools["wrench"]; s = w["mm_per_px"]; W, H = w["size_mm"]

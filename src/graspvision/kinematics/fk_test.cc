@@ -65,18 +65,23 @@ TEST(ForwardKinematics, Ur5StandardDhEqualsKdlOn10000Configurations) {
 // a standard table would be different files; instead each convention is also checked on a
 // random table with every parameter non-zero (offsets included), where a swapped a/alpha/d or a
 // misplaced offset cannot cancel out.
+// A random 6-joint DH table (lengths in [-300, 300] mm, angles in [-pi, pi]) and tool offset.
+ArmModel RandomDhArm(DhConvention conv, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> len(-300, 300), ang(-kPi, kPi);
+  std::vector<DhRow> rows(6);
+  for (DhRow& r : rows) {
+    r.a_mm = len(*rng);
+    r.alpha_rad = ang(*rng);
+    r.d_mm = len(*rng);
+    r.theta_offset_rad = ang(*rng);
+  }
+  return ArmFromDh("random", conv, rows, Eigen::Vector3d(len(*rng), len(*rng), len(*rng)));
+}
+
 TEST(ForwardKinematics, RandomTablesBothConventionsEqualKdl) {
   std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> len(-300, 300), ang(-kPi, kPi);
   for (DhConvention conv : {DhConvention::kStandard, DhConvention::kModified}) {
-    std::vector<DhRow> rows(6);
-    for (DhRow& r : rows) {
-      r.a_mm = len(rng);
-      r.alpha_rad = ang(rng);
-      r.d_mm = len(rng);
-      r.theta_offset_rad = ang(rng);
-    }
-    const ArmModel arm = ArmFromDh("random", conv, rows, Eigen::Vector3d(len(rng), len(rng), len(rng)));
+    const ArmModel arm = RandomDhArm(conv, &rng);
     double pos = 1, rot = 1;
     CompareWithKdl(arm, 2000, &pos, &rot);
     EXPECT_LT(pos, 1e-9);
@@ -148,15 +153,7 @@ TEST(ChainFk, EqualsForwardKinematicsOn10000Configurations) {
   std::vector<ArmModel> arms = {LoadArm(ArmPath("paper_5dof.yaml")), LoadArm(ArmPath("ur5.yaml")),
                                 LoadArm(ArmPath("paper_5dof.urdf"))};
   std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> len(-300, 300), ang(-kPi, kPi);
-  std::vector<DhRow> rows(6);
-  for (DhRow& r : rows) {
-    r.a_mm = len(rng);
-    r.alpha_rad = ang(rng);
-    r.d_mm = len(rng);
-    r.theta_offset_rad = ang(rng);
-  }
-  arms.push_back(ArmFromDh("random", DhConvention::kModified, rows, Eigen::Vector3d(len(rng), len(rng), len(rng))));
+  arms.push_back(RandomDhArm(DhConvention::kModified, &rng));
   bool any_non_z = false;
   for (const ArmModel& arm : arms) {
     SCOPED_TRACE(arm.name);

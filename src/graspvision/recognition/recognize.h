@@ -69,7 +69,10 @@ const char* ToString(MatchDirection d);  // "mutual" | "reference-to-scene" | "s
 MatchDirection MatchDirectionFromString(const std::string& s);
 
 struct DecisionOptions {
-  int min_inliers = 12;
+  // 8: on 160 rendered 800x600 table scenes holding the *other* embedded tool (levels 1-6, 0-50
+  // deg, scale 0.6-1.3) the default matcher's best wrong consensus had at most 6 inliers (3-4 in
+  // 90 %), while correct recognitions of small or steeply tilted tools often have 8-11.
+  int min_inliers = 8;
   double min_inlier_ratio = 0.05;  // inliers / merged matches
   double max_rmse_px = 4.0;        // paper A.4: a recognition counts when RMSE < th
   double min_scale = 0.05;         // sqrt|det| of the linear part, scene px per reference px

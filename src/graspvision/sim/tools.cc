@@ -193,6 +193,61 @@ void Print(PlanarObject* obj, const std::string& text, cv::Point2d at_mm, double
     }
 }
 
+// Wear of a tool in use, fixed to its surface (so, unlike reflections, it looks the same from
+// every viewpoint and under every light): `scratches` thin scratches, most along `along_deg` (the
+// way a tool slides in a drawer) and some at random, each a fine groove with a bright lip; and
+// grime, dark matte patches of dried oil and dirt a few mm across covering about
+// `grime_fraction` of the region. Real tools carry this at every scale; without it the rendered
+// chrome is smoother than any photographed tool (paper A Fig. 10 shows 300-600 matches per frame).
+void Wear(PlanarObject* obj, const cv::Mat& region, int scratches, double along_deg, double grime_fraction,
+          uint64_t seed) {
+  const double ppm = 1.0 / obj->mm_per_px();
+  cv::RNG rng(seed);
+  // Scratches, drawn supersampled (coverage) so sub-pixel widths stay faint instead of aliasing.
+  cv::Mat groove = cv::Mat::zeros(obj->texture_bgr.rows * kSuper, obj->texture_bgr.cols * kSuper, CV_8UC1);
+  std::vector<cv::Point> region_px;
+  cv::findNonZero(region > 200, region_px);
+  if (region_px.empty()) return;
+  for (int i = 0; i < scratches; ++i) {
+    const cv::Point start = region_px[rng.uniform(0, static_cast<int>(region_px.size()))];
+    const double len_mm = std::exp(rng.uniform(std::log(2.0), std::log(22.0)));
+    const double ang = DegToRad(rng.uniform(0.0, 1.0) < 0.7 ? along_deg + rng.gaussian(12.0) : rng.uniform(0.0, 180.0));
+    const double bend = rng.gaussian(0.15);  // a slight arc
+    const int width = std::max(1, static_cast<int>(std::lround(rng.uniform(0.12, 0.35) * ppm * kSuper)));
+    cv::Point2d p((start.x + 0.5) * kSuper, (start.y + 0.5) * kSuper);
+    const int steps = 8;
+    for (int k = 0; k < steps; ++k) {
+      const double a = ang + bend * (k - steps / 2.0) / steps;
+      const cv::Point2d q = p + cv::Point2d(std::cos(a), std::sin(a)) * (len_mm * ppm * kSuper / steps);
+      cv::line(groove, cv::Point(cvRound(p.x * 16), cvRound(p.y * 16)), cv::Point(cvRound(q.x * 16), cvRound(q.y * 16)),
+               cv::Scalar(rng.uniform(150, 255)), width, cv::LINE_AA, 4);
+      p = q;
+    }
+  }
+  cv::Mat g;
+  cv::resize(groove, g, obj->texture_bgr.size(), 0, 0, cv::INTER_AREA);
+  // Grime: smooth noise, thresholded to patches with soft edges.
+  const cv::Mat n = Noise(obj->texture_bgr.size(), seed + 17, 1.2 * ppm, 1.2 * ppm, 0);
+  std::vector<float> vals;
+  for (const cv::Point& q : region_px) vals.push_back(n.at<float>(q));
+  std::nth_element(vals.begin(), vals.begin() + static_cast<long>((1 - grime_fraction) * (vals.size() - 1)), vals.end());
+  const float cut = vals[static_cast<size_t>((1 - grime_fraction) * (vals.size() - 1))];
+  for (int y = 0; y < g.rows; ++y)
+    for (int x = 0; x < g.cols; ++x) {
+      const double a = region.at<uint8_t>(y, x) / 255.0;
+      if (a <= 0) continue;
+      const double s = g.at<uint8_t>(y, x) / 255.0 * a;
+      const double dirt = a * std::clamp((n.at<float>(y, x) - cut) / 0.35, 0.0, 1.0);
+      cv::Vec3b& t = obj->texture_bgr.at<cv::Vec3b>(y, x);
+      // Grime is brownish and matte; a scratch is a dark groove.
+      const cv::Vec3d grime(52, 58, 66);
+      for (int ch = 0; ch < 3; ++ch)
+        t[ch] = cv::saturate_cast<uint8_t>(((1 - 0.55 * dirt) * t[ch] + 0.55 * dirt * grime[ch]) * (1 - 0.45 * s));
+      obj->specular.at<uint8_t>(y, x) =
+          cv::saturate_cast<uint8_t>(obj->specular.at<uint8_t>(y, x) * (1 - 0.8 * dirt) * (1 - 0.3 * s));
+    }
+}
+
 std::shared_ptr<PlanarObject> NewObject(const std::string& name, double w_mm, double h_mm) {
   auto obj = std::make_shared<PlanarObject>();
   obj->name = name;
@@ -329,6 +384,8 @@ std::shared_ptr<PlanarObject> MakeWrench() {
   Engrave(obj.get(), "22", {ring_x - 29, cy}, 7.0);
   Engrave(obj.get(), "FORGED", {58, cy}, 3.6);
   Engrave(obj.get(), "GV", {ox + 4, cy - 14.0}, 6.5, -20);
+  Engrave(obj.get(), "12PT", {ring_x, cy + 15.5}, 3.2);
+  Wear(obj.get(), region, 160, 0.0, 0.08, 0x3e1);
 
   const Eigen::Vector2d k1 = MmToPx(80, cy), k2 = MmToPx(198, cy);
   DrawMarker(obj.get(), k1, cv::Scalar(30, 38, 215));
@@ -394,6 +451,7 @@ std::shared_ptr<PlanarObject> MakePliers() {
              cvRound(5.5 * kToolPxPerMm), cv::Scalar(95, 97, 100), 3, cv::LINE_AA);
   Engrave(obj.get(), "CR-V", {40, cy - 7.2}, 4.2, -10);
   Engrave(obj.get(), "180", {40, cy + 7.5}, 4.2, 10);
+  Wear(obj.get(), steel_region, 110, 0.0, 0.08, 0x4c2);
 
   // Dipped grips: black rubber with a yellow insert, matte, with a fine stipple texture.
   Canvas grips(w, h, kToolPxPerMm * kSuper), inserts(w, h, kToolPxPerMm * kSuper);

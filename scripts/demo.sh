@@ -21,7 +21,7 @@ echo "== A. stereo tool localization (paper A)"
 "$GV" sim --scene data/scenes/stereo_wrench.yaml --stereo data/rigs/stereo_800x600.yaml --out "$OUT/stereo"
 set +e
 "$GV" locate --library "$OUT/library" --tool wrench --stereo data/rigs/stereo_800x600.yaml \
-  --left "$OUT/stereo/left.png" --right "$OUT/stereo/right.png" --match reference-to-scene --scene-tilts 1 --draw "$OUT/locate.png" --json > "$OUT/locate.json"
+  --left "$OUT/stereo/left.png" --right "$OUT/stereo/right.png" --scene-tilts 1 --draw "$OUT/locate.png" --json > "$OUT/locate.json"
 rc=$?
 set -e
 python3 - "$OUT/locate.json" "$OUT/stereo/truth.json" "$OUT/tools/tools.json" "$rc" <<'PY' | tee -a "$report"

@@ -5,9 +5,10 @@
 // Tools (texture 4 px/mm, frontal view, mask = the tool's outline, holes included):
 //   wrench: a 22 mm combination wrench, 270 x 52 mm texture (open end left, ring end right),
 //           chrome-vanadium shading with brushed grain, a satin I-beam panel with engraved
-//           markings, bevelled edges.
+//           markings, bevelled edges, scratches and grime of use.
 //   pliers: 200 mm combination pliers, 205 x 72 mm texture (jaws left, handles right), forged
-//           head with serrated jaws, a rivet, black/yellow dipped grips.
+//           head with serrated jaws, a rivet, black/yellow dipped grips, scratches and grime on
+//           the steel.
 // Markers (METHOD.md A.1): two matte coloured circles of radius 7.5 mm stuck on each tool; their
 // centres are keypoints_px[0] = k1 (red, BGR (30, 38, 215), HSV hue ~2 on OpenCV's 0..180 scale) and keypoints_px[1] =
 // k2 (blue, BGR (205, 95, 25), HSV hue ~105 on OpenCV's 0..180 scale). Tool frame of the paper: origin K2, X axis K2 ->

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <unordered_map>
 
 #include <opencv2/calib3d.hpp>
@@ -336,6 +337,57 @@ std::vector<Match> MatchOpenCv(const cv::Mat& ref_gray, const SceneFeatures& sce
   return out;
 }
 
+// Guided matching (Hartley & Zisserman, "Multiple View Geometry", 4.7.1): with a transform from
+// a first RANSAC, every reference feature looks for its match only among the scene keypoints
+// within `radius` (th / 2) of where the transform puts it; the nearest descriptor there is kept
+// when it is no farther than the median descriptor distance of the first consensus (the data's own
+// scale of a correct match) and, with several candidates, passes the ratio test among them. A
+// correct transform gains the matches the global ratio test rejected among look-alike views and
+// clutter; a wrong one maps the reference onto unrelated texture, where few descriptors are that
+// close. Measured on 160 scenes holding the other embedded tool: no wrong consensus reached 8
+// inliers (with radius th and the consensus' largest distance instead, 12 of 160 did).
+std::vector<Match> GuidedMatches(const features::Features& ref, const features::Features& scene,
+                                 const Eigen::Matrix3d& scene_from_reference, double radius, float max_distance,
+                                 double ratio) {
+  std::vector<Match> out;
+  if (scene.size() == 0 || radius <= 0) return out;
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  auto key = [](int cx, int cy) { return (int64_t(cx) << 32) ^ int64_t(uint32_t(cy)); };
+  for (int j = 0; j < int(scene.size()); ++j)
+    grid[key(int(std::floor(scene.keypoints[j].pt.x / radius)), int(std::floor(scene.keypoints[j].pt.y / radius)))]
+        .push_back(j);
+  const double r2 = radius * radius;
+  for (int i = 0; i < int(ref.size()); ++i) {
+    const Eigen::Vector2d rp(ref.keypoints[i].pt.x, ref.keypoints[i].pt.y);
+    const Eigen::Vector2d p = geometry::Apply(scene_from_reference, rp);
+    if (!p.allFinite()) continue;
+    const int cx = int(std::floor(p.x() / radius)), cy = int(std::floor(p.y() / radius));
+    float d1 = std::numeric_limits<float>::max(), d2 = d1;
+    int best = -1;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy) {
+        auto it = grid.find(key(cx + dx, cy + dy));
+        if (it == grid.end()) continue;
+        for (int j : it->second) {
+          const cv::Point2f q = scene.keypoints[j].pt;
+          if ((Eigen::Vector2d(q.x, q.y) - p).squaredNorm() > r2) continue;
+          const float d = float(cv::norm(ref.descriptors.row(i), scene.descriptors.row(j), cv::NORM_L2));
+          if (d < d1) {
+            d2 = d1;
+            d1 = d;
+            best = j;
+          } else if (d < d2) {
+            d2 = d;
+          }
+        }
+      }
+    if (best < 0 || d1 > max_distance) continue;
+    if (d2 < std::numeric_limits<float>::max() && d1 >= ratio * d2) continue;
+    out.push_back({rp, Eigen::Vector2d(scene.keypoints[best].pt.x, scene.keypoints[best].pt.y), d1});
+  }
+  return out;
+}
+
 double SignedArea(const std::array<Eigen::Vector2d, 4>& q) {
   double a = 0;
   for (int i = 0; i < 4; ++i) {
@@ -370,6 +422,7 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
   r.time_ms.detect = scene.detect_ms;
 
   std::vector<Match> matches;
+  const features::Features* ref_features = nullptr;  // the library side, for guided matching
   if (o.method == Method::kOpenCvAffineFeature) {
     cv::Mat ref_gray;
     cv::cvtColor(tool.reference_bgr, ref_gray, cv::COLOR_BGR2GRAY);
@@ -378,6 +431,7 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
     const auto t0 = Clock::now();
     const bool sift = o.method == Method::kSiftRansac;
     const features::Features& ref = sift ? tool.SiftFeatures() : tool.features;
+    ref_features = &ref;
     const DescriptorIndex& index = sift ? tool.SiftIndex(o.flann_trees) : tool.Index(o.flann_trees);
     matches = MergeDuplicates(MatchFlann(ref, index, scene.features, o), o.merge_radius_px);
     r.time_ms.match = MsSince(t0);
@@ -442,7 +496,27 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
       ro.refit_threshold_px = o.homography_refit_fraction * ro.threshold_px;
       ro.refit_rounds = std::max(ro.refit_rounds, 3);
     }
-    const geometry::RansacResult rr = geometry::EstimateTransform2dRansac(o.model, r.reference_px, r.scene_px, ro);
+    geometry::RansacResult rr = geometry::EstimateTransform2dRansac(o.model, r.reference_px, r.scene_px, ro);
+    if (rr.success && o.guided_matching && ref_features != nullptr) {
+      std::vector<float> d;
+      for (size_t i = 0; i < matches.size(); ++i)
+        if (rr.inlier_mask[i]) d.push_back(matches[i].distance);
+      std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
+      const float median_d = d.empty() ? 0.f : d[d.size() / 2];
+      std::vector<Match> more = GuidedMatches(*ref_features, scene.features, rr.dst_from_src,
+                                              0.5 * o.ransac.threshold_px, median_d, o.ratio);
+      more.insert(more.end(), matches.begin(), matches.end());
+      matches = MergeDuplicates(std::move(more), o.merge_radius_px);
+      r.matches = int(matches.size());
+      r.reference_px.clear();
+      r.scene_px.clear();
+      for (const Match& m : matches) {
+        r.reference_px.push_back(m.ref);
+        r.scene_px.push_back(m.scene);
+      }
+      r.inlier_mask.assign(matches.size(), 0);
+      rr = geometry::EstimateTransform2dRansac(o.model, r.reference_px, r.scene_px, ro);
+    }
     estimated = rr.success;
     if (estimated) {
       r.scene_from_reference = rr.dst_from_src;

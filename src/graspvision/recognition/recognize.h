@@ -110,6 +110,15 @@ struct RecognitionOptions {
   // Neighbours searched per descriptor to find that second point; descriptors whose k neighbours
   // are all one point are searched again with 64 (never accepted untested).
   int knn = 8;
+  // asift-ransac / sift-ransac (not in the paper): after RANSAC, match again guided by its
+  // transform (reference features against the scene keypoints within th / 2 of their mapped
+  // position) and run RANSAC again on the union; see GuidedMatches in recognize.cc. On 86 hard
+  // bench frames (scale 0.3-0.5, 50-75 deg, H2/H4, occluded; wrench and pliers): 42 -> 45
+  // accurate, correct recognitions gaining 0-17 inliers, no wrong consensus of 8 inliers on 160
+  // scenes of the other tool. Off by default: it also brings back the coarse positions of strongly
+  // tilted views, and graf1 -> graf3 (--model homography) then misses H1to3p by 7.9 px at a corner
+  // (0.57 px without). false = the paper's method.
+  bool guided_matching = false;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field
 };

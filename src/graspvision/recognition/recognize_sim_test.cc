@@ -203,6 +203,36 @@ TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
 
 INSTANTIATE_TEST_SUITE_P(LampLevels, WrenchOnTableTest, ::testing::Values(1, 2, 3));
 
+// Guided matching (opt-in): the transform of a first RANSAC brings back correct matches the
+// global ratio test dropped; without it (the paper's method) the same sunlit frame of the wrench,
+// tilted 30 deg on the table, has fewer inliers.
+TEST(SimRecognition, GuidedMatchingAddsCorrectMatchesOnTheWrench) {
+  const WrenchFixture& w = Wrench();
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d rot = (Eigen::AngleAxisd(30 * d, Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(-20 * d, Eigen::Vector3d::UnitZ()))
+                                  .toRotationMatrix();
+  CameraModel cam = Camera();
+  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
+  sim::Scene scene;
+  scene.objects.push_back({w.object, Rigid3d(rot, Eigen::Vector3d(-5, 0, 2400 / w.px_per_mm))});
+  scene.conditions.illumination_level = 5;
+  scene.conditions.noise_sigma = 2;
+  scene.conditions.seed = 31;
+  const sim::Frame f = sim::RenderMono(scene, cam);
+  const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
+  RecognitionOptions o;
+  o.guided_matching = true;
+  const Recognition guided = Recognize(w.entry, f.image_bgr, o);
+  o.guided_matching = false;
+  const Recognition plain = Recognize(w.entry, f.image_bgr, o);
+  ASSERT_TRUE(guided.found) << guided.reason << " " << guided.inliers << " / plain " << plain.inliers;
+  for (int k = 0; k < 2; ++k)
+    EXPECT_LT((guided.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm(), 1.5) << "k" << k + 1;
+  // Measured 18 against 14.
+  EXPECT_GE(guided.inliers, plain.inliers + 3) << "plain: " << plain.inliers << " (" << plain.reason << ")";
+}
+
 // The other embedded tool in the wrench's place: the decision's 8 inliers must not be reached by a
 // wrong consensus (both tools are stamped "CR-V", carry the same kind of wear and lie on the same
 // cluttered table). Measured on 160 such scenes: at most 6 inliers, 3-4 in 90 %.

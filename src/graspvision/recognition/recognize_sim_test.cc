@@ -195,7 +195,8 @@ TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
   for (int k = 0; k < 2; ++k)
     EXPECT_LT((r.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm(), 1.5) << "k" << k + 1;
   // The default direction on the same frame: the library's kd-tree searched with the scene's
-  // descriptors keeps fewer correct matches in clutter (measured 4-5 against 13-18).
+  // descriptors keeps fewer correct matches in clutter (measured 4-5 against 13-18 before the
+  // tools' wear layer).
   o.match_direction = MatchDirection::kSceneToReference;
   const Recognition back = Recognize(w.entry, f.image_bgr, o);
   EXPECT_LT(back.inliers, r.inliers);

@@ -195,7 +195,7 @@ void Print(PlanarObject* obj, const std::string& text, cv::Point2d at_mm, double
 
 // Wear of a tool in use, fixed to its surface (so, unlike reflections, it looks the same from
 // every viewpoint and under every light): `scratches` thin scratches, most along `along_deg` (the
-// way a tool slides in a drawer) and some at random, each a fine groove with a bright lip; and
+// way a tool slides in a drawer) and some at random, each a fine dark groove; and
 // grime, dark matte patches of dried oil and dirt a few mm across covering about
 // `grime_fraction` of the region. Real tools carry this at every scale; without it the rendered
 // chrome is smoother than any photographed tool (paper A Fig. 10 shows 300-600 matches per frame).

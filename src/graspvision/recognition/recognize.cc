@@ -337,8 +337,9 @@ std::vector<Match> MatchOpenCv(const cv::Mat& ref_gray, const SceneFeatures& sce
   return out;
 }
 
-// Guided matching (Hartley & Zisserman, "Multiple View Geometry", 4.7.1): with a transform from
-// a first RANSAC, every reference feature looks for its match only among the scene keypoints
+// Guided matching (the last step of Hartley & Zisserman's automatic homography estimation,
+// "Multiple View Geometry" ch. 4): with a transform from a first RANSAC, every reference feature
+// looks for its match only among the scene keypoints
 // within `radius` (th / 2) of where the transform puts it; the nearest descriptor there is kept
 // when it is no farther than the median descriptor distance of the first consensus (the data's own
 // scale of a correct match) and, with several candidates, passes the ratio test among them. A

@@ -230,8 +230,10 @@ void Wear(PlanarObject* obj, const cv::Mat& region, int scratches, double along_
   const cv::Mat n = Noise(obj->texture_bgr.size(), seed + 17, 1.2 * ppm, 1.2 * ppm, 0);
   std::vector<float> vals;
   for (const cv::Point& q : region_px) vals.push_back(n.at<float>(q));
-  std::nth_element(vals.begin(), vals.begin() + static_cast<long>((1 - grime_fraction) * (vals.size() - 1)), vals.end());
-  const float cut = vals[static_cast<size_t>((1 - grime_fraction) * (vals.size() - 1))];
+  const size_t rank = static_cast<size_t>((1 - grime_fraction) * (vals.size() - 1));
+  std::nth_element(vals.begin(), vals.begin() + static_cast<long>(rank), vals.end());
+  const float cut = vals[rank];
+  const cv::Vec3d grime(52, 58, 66);  // brownish, matte
   for (int y = 0; y < g.rows; ++y)
     for (int x = 0; x < g.cols; ++x) {
       const double a = region.at<uint8_t>(y, x) / 255.0;
@@ -239,8 +241,6 @@ void Wear(PlanarObject* obj, const cv::Mat& region, int scratches, double along_
       const double s = g.at<uint8_t>(y, x) / 255.0 * a;
       const double dirt = a * std::clamp((n.at<float>(y, x) - cut) / 0.35, 0.0, 1.0);
       cv::Vec3b& t = obj->texture_bgr.at<cv::Vec3b>(y, x);
-      // Grime is brownish and matte; a scratch is a dark groove.
-      const cv::Vec3d grime(52, 58, 66);
       for (int ch = 0; ch < 3; ++ch)
         t[ch] = cv::saturate_cast<uint8_t>(((1 - 0.55 * dirt) * t[ch] + 0.55 * dirt * grime[ch]) * (1 - 0.45 * s));
       obj->specular.at<uint8_t>(y, x) =

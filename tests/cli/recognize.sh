@@ -44,7 +44,9 @@ d = json.load(open(sys.argv[1]))
 t = d["tools"][0]
 for k in ["tool", "found", "model", "transform", "matches", "inliers", "inlier_ratio", "rmse_px", "keypoints_px", "corners_px", "time_ms"]:
     assert k in t, k
-assert t["found"] and t["model"] == "affine" and len(t["transform"]) == 2 and len(t["transform"][0]) == 3
+# A real photo of a tilted box: the affine consensus shows perspective (F-test), so the transform
+# is the homography fitted to it.
+assert t["found"] and t["model"] == "homography" and len(t["transform"]) == 3 and len(t["transform"][0]) == 3
 assert t["inliers"] >= 20 and t["rmse_px"] < 4, t
 # The box sits in the lower left of box_in_scene (corners known to a few px from OpenCV's sample).
 c = t["corners_px"]
@@ -53,6 +55,19 @@ for k in ["detect", "match", "estimate", "total"]:
     assert t["time_ms"][k] >= 0
 PY
 [ -s "$tmp/fig12.png" ] || fail "--draw wrote nothing"
+# The paper's method keeps the affine transform; its corners agree with the homography's to a few px.
+"$GV" recognize --library "$lib" --image "$S/box_in_scene.png" --no-perspective-upgrade --json > "$tmp/ra.json" \
+  2> /dev/null || fail "recognize box --no-perspective-upgrade exit $?"
+python3 - "$tmp/r.json" "$tmp/ra.json" <<'PY' || fail "recognize box --no-perspective-upgrade JSON"
+import json, sys
+h = json.load(open(sys.argv[1]))["tools"][0]
+a = json.load(open(sys.argv[2]))["tools"][0]
+assert a["found"] and a["model"] == "affine" and len(a["transform"]) == 2, a
+assert h["inliers"] >= a["inliers"], (h["inliers"], a["inliers"])
+d = max(((p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2) ** 0.5 for p, q in zip(h["corners_px"], a["corners_px"]))
+assert d < 15, d
+print("box: homography", h["inliers"], "inliers, affine", a["inliers"], "; corners differ by up to %.1f px" % d)
+PY
 
 # --- graf1 -> graf3 with the homography model, against H1to3p at the image corners ---
 "$GV" recognize --reference "$S/graf1.png" --image "$S/graf3.png" --model homography --json > "$tmp/g.json" 2> /dev/null

@@ -100,6 +100,8 @@ void RecognitionOptions::Check() const {
   GV_CHECK_ARG(homography_refit_fraction > 0 && homography_refit_fraction <= 1,
                "homography_refit_fraction must be in (0, 1], got ", homography_refit_fraction);
   GV_CHECK_ARG(knn >= 2 && knn <= 64, "knn must be in [2, 64], got ", knn);
+  GV_CHECK_ARG(perspective_min_f >= 0 && std::isfinite(perspective_min_f),
+               "perspective_min_f must be finite and >= 0, got ", perspective_min_f);
 }
 
 void Recognition::InlierPairs(std::vector<Eigen::Vector2d>* ref_out, std::vector<Eigen::Vector2d>* scene_out) const {
@@ -248,7 +250,8 @@ std::vector<Match> MatchFlann(const features::Features& ref, const DescriptorInd
     for (const RawMatch& m : RatioMatch(scene, const_cast<cv::flann::Index&>(ref_index.index), ref, o))
       out.push_back({pt(ref.keypoints[m.train]), pt(scene.keypoints[m.query]), m.distance});
   } else {
-    cv::flann::Index scene_index(scene.descriptors, cv::flann::KDTreeIndexParams(o.flann_trees));
+    cv::flann::Index scene_index;
+    BuildKdTrees(&scene_index, scene.descriptors, o.flann_trees, o.flann_seed);
     const std::vector<RawMatch> raw = RatioMatch(ref, scene_index, scene, o);
     if (o.match_direction == MatchDirection::kReferenceToScene) {
       for (const RawMatch& m : raw)
@@ -389,6 +392,78 @@ std::vector<Match> GuidedMatches(const features::Features& ref, const features::
   return out;
 }
 
+// The perspective upgrade (RecognitionOptions::perspective_upgrade): replaces an affine RANSAC
+// result by the homography fitted to its consensus when the F-test of the nested models says the
+// perspective is significant, re-scoring every match at `threshold_px` and re-fitting until the
+// set is stable (at most 4 rounds). Returns false, leaving `rr` as it was, when the test fails,
+// the fit degenerates, the homography loses inliers, or it maps part of the reference's
+// rectangle (w x h) through the line at infinity.
+bool UpgradeToHomography(const std::vector<Eigen::Vector2d>& ref, const std::vector<Eigen::Vector2d>& scene,
+                         double threshold_px, double min_f, double w, double h, geometry::RansacResult* rr) {
+  auto select = [&](const std::vector<char>& mask, std::vector<Eigen::Vector2d>* a, std::vector<Eigen::Vector2d>* b) {
+    a->clear();
+    b->clear();
+    for (size_t i = 0; i < mask.size(); ++i)
+      if (mask[i]) {
+        a->push_back(ref[i]);
+        b->push_back(scene[i]);
+      }
+  };
+  std::vector<Eigen::Vector2d> a, b;
+  select(rr->inlier_mask, &a, &b);
+  const int n = int(a.size());
+  if (n < 5) return false;  // 2n - 8 residual degrees of freedom must remain
+  Eigen::Matrix3d hom;
+  if (!geometry::FitHomography(a, b, &hom)) return false;
+  double sse_affine = 0, sse_hom = 0;
+  for (int i = 0; i < n; ++i) {
+    sse_affine += (geometry::Apply(rr->dst_from_src, a[i]) - b[i]).squaredNorm();
+    sse_hom += (geometry::Apply(hom, a[i]) - b[i]).squaredNorm();
+  }
+  const double f = 0.5 * (sse_affine - sse_hom) / std::max(1e-12, sse_hom / (2 * n - 8));
+  if (!(f >= min_f)) return false;
+  const double th2 = threshold_px * threshold_px;
+  std::vector<char> mask = rr->inlier_mask;
+  int count = n;
+  for (int round = 0; round < 4; ++round) {
+    std::vector<char> next(ref.size(), 0);
+    count = 0;
+    for (size_t i = 0; i < ref.size(); ++i)
+      if ((geometry::Apply(hom, ref[i]) - scene[i]).squaredNorm() < th2) {
+        next[i] = 1;
+        ++count;
+      }
+    if (next == mask) break;
+    mask = std::move(next);
+    select(mask, &a, &b);
+    if (int(a.size()) < 5 || !geometry::FitHomography(a, b, &hom)) return false;
+  }
+  if (count < rr->num_inliers) return false;
+  // The homography's projective denominator must keep its sign over the whole reference.
+  const double w0 = hom(2, 0) * 0.5 * w + hom(2, 1) * 0.5 * h + hom(2, 2);
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h),
+                                   Eigen::Vector2d(0, h)})
+    if (!((hom(2, 0) * c.x() + hom(2, 1) * c.y() + hom(2, 2)) * w0 > 0)) return false;
+  // Reported inliers and RMSE are those within th of the final homography.
+  std::vector<char> final_mask(ref.size(), 0);
+  double sum = 0;
+  int final_count = 0;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    const double e2 = (geometry::Apply(hom, ref[i]) - scene[i]).squaredNorm();
+    if (e2 < th2) {
+      final_mask[i] = 1;
+      sum += e2;
+      ++final_count;
+    }
+  }
+  if (final_count < rr->num_inliers) return false;
+  rr->dst_from_src = hom;
+  rr->inlier_mask = std::move(final_mask);
+  rr->num_inliers = final_count;
+  rr->rmse_px = std::sqrt(sum / final_count);
+  return true;
+}
+
 double SignedArea(const std::array<Eigen::Vector2d, 4>& q) {
   double a = 0;
   for (int i = 0; i < 4; ++i) {
@@ -433,7 +508,8 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
     const bool sift = o.method == Method::kSiftRansac;
     const features::Features& ref = sift ? tool.SiftFeatures() : tool.features;
     ref_features = &ref;
-    const DescriptorIndex& index = sift ? tool.SiftIndex(o.flann_trees) : tool.Index(o.flann_trees);
+    const DescriptorIndex& index = sift ? tool.SiftIndex(o.flann_trees, o.flann_seed)
+                                         : tool.Index(o.flann_trees, o.flann_seed);
     matches = MergeDuplicates(MatchFlann(ref, index, scene.features, o), o.merge_radius_px);
     r.time_ms.match = MsSince(t0);
   }
@@ -518,6 +594,10 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
       r.inlier_mask.assign(matches.size(), 0);
       rr = geometry::EstimateTransform2dRansac(o.model, r.reference_px, r.scene_px, ro);
     }
+    if (rr.success && o.perspective_upgrade && o.model == geometry::Model2d::kAffine &&
+        UpgradeToHomography(r.reference_px, r.scene_px, o.ransac.threshold_px, o.perspective_min_f,
+                            tool.reference_bgr.cols - 1, tool.reference_bgr.rows - 1, &rr))
+      r.model = geometry::Model2d::kHomography;
     estimated = rr.success;
     if (estimated) {
       r.scene_from_reference = rr.dst_from_src;

@@ -99,7 +99,10 @@ struct RecognitionOptions {
   }();
   MatchDirection match_direction = MatchDirection::kSceneToReference;
   int flann_trees = 4;    // randomized kd-trees
-  int flann_checks = 64;  // leaves visited per query (Best-Bin-First budget)
+  int flann_checks = 128;  // leaves visited per query (Best-Bin-First budget)
+  // Seed of the kd-trees' split choices (library and scene side): the same inputs give the same
+  // matches in any process and order.
+  uint64_t flann_seed = kDefaultKdTreeSeed;
   // Two matches are the same when both their reference and their scene points lie within this
   // radius (several ASIFT views of one physical point); only the closest descriptor pair is kept.
   double merge_radius_px = 1.5;
@@ -119,6 +122,19 @@ struct RecognitionOptions {
   // tilted views, and graf1 -> graf3 (--model homography) then misses H1to3p by 7.9 px at a corner
   // (0.57 px without). false = the paper's method.
   bool guided_matching = false;
+  // asift-ransac / sift-ransac with the affine model (not in the paper): when the affine
+  // consensus shows a significant perspective, the transform becomes the homography fitted to it
+  // (re-scored at th and re-fitted until the set is stable; Recognition::model then reads
+  // homography). The test is the F-test of the nested models on the consensus set:
+  //   F = ((SSE_affine - SSE_homography) / 2) / (SSE_homography / (2n - 8)),
+  // upgraded when F >= perspective_min_f (10: above the F(2, 8) 1 % point, 8.65) and the
+  // homography keeps at least the affine inliers. The affine 3-point RANSAC stays the search,
+  // robust at 8-10 inliers; the homography only corrects its extrapolation, which on a tool tilted
+  // 50-60 deg puts the key points 5-10 px off (measured on 43 hard wrench frames: key-point error
+  // median 4.8 -> 0.4 px, accurate frames unchanged; a 0.4x frame with 8 inliers, F = 1.0, kept
+  // the affine: its homography would have put k1 17 px off). false = the paper's method.
+  bool perspective_upgrade = true;
+  double perspective_min_f = 10.0;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field
 };

@@ -90,16 +90,40 @@ bool ValidName(const std::string& name) {
 
 }  // namespace
 
-DescriptorIndex::DescriptorIndex(const cv::Mat& d, int trees) : descriptors(d) {
+void BuildKdTrees(cv::flann::Index* index, const cv::Mat& descriptors, int trees, uint64_t seed) {
+  cv::RNG& rng = cv::theRNG();
+  const cv::RNG saved = rng;
+  rng = cv::RNG(seed);
+  try {
+    index->build(descriptors, cv::flann::KDTreeIndexParams(trees), cvflann::FLANN_DIST_L2);
+  } catch (...) {
+    rng = saved;
+    throw;
+  }
+  rng = saved;
+}
+
+DescriptorIndex::DescriptorIndex(const cv::Mat& d, int t, uint64_t s) : descriptors(d), trees(t), seed(s) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (descriptors.rows > 0) index.build(descriptors, cv::flann::KDTreeIndexParams(trees), cvflann::FLANN_DIST_L2);
+  if (descriptors.rows > 0) BuildKdTrees(&index, descriptors, trees, seed);
   build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-const DescriptorIndex& ToolEntry::Index(int trees) const {
-  std::call_once(cache_->index_once,
-                 [&] { cache_->index = std::make_unique<DescriptorIndex>(features.descriptors, trees); });
-  return *cache_->index;
+namespace {
+
+const DescriptorIndex& CachedIndex(std::vector<std::unique_ptr<DescriptorIndex>>* list, std::mutex* mutex,
+                                   const cv::Mat& descriptors, int trees, uint64_t seed) {
+  std::lock_guard<std::mutex> lock(*mutex);
+  for (const auto& i : *list)
+    if (i->trees == trees && i->seed == seed) return *i;
+  list->push_back(std::make_unique<DescriptorIndex>(descriptors, trees, seed));
+  return *list->back();
+}
+
+}  // namespace
+
+const DescriptorIndex& ToolEntry::Index(int trees, uint64_t seed) const {
+  return CachedIndex(&cache_->indexes, &cache_->index_mutex, features.descriptors, trees, seed);
 }
 
 const features::Features& ToolEntry::SiftFeatures() const {
@@ -124,11 +148,8 @@ const features::Features& ToolEntry::SiftFeatures() const {
   return cache_->sift;
 }
 
-const DescriptorIndex& ToolEntry::SiftIndex(int trees) const {
-  const features::Features& s = SiftFeatures();
-  std::call_once(cache_->sift_index_once,
-                 [&] { cache_->sift_index = std::make_unique<DescriptorIndex>(s.descriptors, trees); });
-  return *cache_->sift_index;
+const DescriptorIndex& ToolEntry::SiftIndex(int trees, uint64_t seed) const {
+  return CachedIndex(&cache_->sift_indexes, &cache_->index_mutex, SiftFeatures().descriptors, trees, seed);
 }
 
 ToolEntry MakeToolEntry(const std::string& name, const cv::Mat& reference_bgr,

@@ -27,14 +27,25 @@ namespace graspvision::recognition {
 
 constexpr uint32_t kToolFormatVersion = 1;
 
+// Builds FLANN randomized kd-trees over `descriptors` (CV_32F rows, kept alive by the caller)
+// from a generator seeded with `seed`. OpenCV's FLANN draws the split dimensions from
+// cv::theRNG(), the calling thread's shared generator, so the same descriptors would otherwise get
+// different trees, and an approximate search different matches, depending on what the thread drew
+// before. The caller's generator state is restored afterwards.
+void BuildKdTrees(cv::flann::Index* index, const cv::Mat& descriptors, int trees, uint64_t seed);
+
 // A FLANN randomized kd-tree index (the paper's Best-Bin-First search) over one tool's
 // descriptors, built once per entry and shared by every recognition that uses it.
 struct DescriptorIndex {
-  explicit DescriptorIndex(const cv::Mat& descriptors, int trees);
+  DescriptorIndex(const cv::Mat& descriptors, int trees, uint64_t seed);
   cv::Mat descriptors;  // CV_32F, kept alive for the index
   cv::flann::Index index;
+  int trees = 0;
+  uint64_t seed = 0;
   double build_ms = 0;
 };
+
+constexpr uint64_t kDefaultKdTreeSeed = 0x6b64747265657331ull;  // any fixed value
 
 struct ToolEntry {
   std::string name;       // [A-Za-z0-9_.-]+, the file stem
@@ -49,16 +60,18 @@ struct ToolEntry {
   features::Features features;                                           // ASIFT keypoints (reference px) + descriptors
 
   cv::Size reference_size_px() const { return reference_bgr.size(); }
-  // The kd-tree over `features.descriptors` (built on first use, thread-safe, cached).
-  const DescriptorIndex& Index(int trees = 4) const;
+  // The kd-trees over `features.descriptors` (built on first use for each (trees, seed), cached;
+  // thread-safe).
+  const DescriptorIndex& Index(int trees = 4, uint64_t seed = kDefaultKdTreeSeed) const;
   // The subset of features from the t = 1 view (plain SIFT of the reference) for `sift-ransac`.
   const features::Features& SiftFeatures() const;
-  const DescriptorIndex& SiftIndex(int trees = 4) const;
+  const DescriptorIndex& SiftIndex(int trees = 4, uint64_t seed = kDefaultKdTreeSeed) const;
 
  private:
   struct Cache {
-    std::once_flag index_once, sift_once, sift_index_once;
-    std::unique_ptr<DescriptorIndex> index, sift_index;
+    std::once_flag sift_once;
+    std::mutex index_mutex;  // guards both index lists; an index is never removed once built
+    std::vector<std::unique_ptr<DescriptorIndex>> indexes, sift_indexes;
     features::Features sift;
   };
   std::shared_ptr<Cache> cache_ = std::make_shared<Cache>();

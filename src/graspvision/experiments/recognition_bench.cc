@@ -44,6 +44,9 @@ struct Outcome {
   int matches = 0;
   int inliers = 0;
   double rmse_px = std::nan("");  // against the truth over the retained matches
+  // The larger of k1's and k2's distance from their true image positions (found frames): what
+  // stereo localization triangulates, and not seen by the RMSE over the matches.
+  double keypoint_error_px = std::nan("");
   double total_ms = 0;
 };
 
@@ -58,7 +61,8 @@ Rendered Render(const FrameSpec& f, const std::vector<Subject>& subjects, const 
   return r;
 }
 
-Outcome Evaluate(const recognition::Recognition& r, const Eigen::Matrix3d& truth, double th) {
+Outcome Evaluate(const recognition::Recognition& r, const Eigen::Matrix3d& truth, double th,
+                 const std::array<Eigen::Vector2d, 2>& reference_keypoints_px) {
   Outcome o;
   o.found = r.found;
   o.matches = r.matches;
@@ -75,6 +79,10 @@ Outcome Evaluate(const recognition::Recognition& r, const Eigen::Matrix3d& truth
     }
     o.rmse_px = n ? std::sqrt(sum / n) : std::nan("");
     o.accurate = n > 0 && o.rmse_px < th;
+    o.keypoint_error_px = 0;
+    for (int k = 0; k < 2; ++k)
+      o.keypoint_error_px = std::max(
+          o.keypoint_error_px, (r.keypoints_px[k] - geometry::Apply(truth, reference_keypoints_px[k])).norm());
   }
   return o;
 }
@@ -270,7 +278,7 @@ Report RunRecognitionBench(const BenchOptions& options) {
       for (size_t t = 0; t < thresholds.size(); ++t) {
         const auto r = recognition::Recognize(subjects[f.subject].entry, sf,
                                               OptionsFor(Method::kAsiftRansac, f.seed, thresholds[t]));
-        const Outcome o = Evaluate(r, img.truth_from_reference, thresholds[t]);
+        const Outcome o = Evaluate(r, img.truth_from_reference, thresholds[t], subjects[f.subject].entry.keypoints_px);
         before[f.illumination * 100 + static_cast<int>(t)].push_back(r.matches);
         after_by[f.illumination * 100 + static_cast<int>(t)].push_back(r.inliers);
         acc[static_cast<int>(t)].push_back(o.accurate);
@@ -333,7 +341,7 @@ Report RunRecognitionBench(const BenchOptions& options) {
       const Rendered img = Render(f, subjects, camera);
       const auto r =
           recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(Method::kAsiftRansac, f.seed));
-      out.push_back(Evaluate(r, img.truth_from_reference, 4.0));
+      out.push_back(Evaluate(r, img.truth_from_reference, 4.0, subjects[f.subject].entry.keypoints_px));
       tick(label);
     }
     return out;
@@ -529,8 +537,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
   {
     Table t{"methods",
             "Methods on the same frames: accuracy and speed",
-            {"method", "frames", "accuracy (%)", "median RMSE (px)", "mean ms / frame", "fps",
-             "speed-up vs opencv-affinefeature"},
+            {"method", "frames", "accuracy (%)", "median RMSE (px)", "median key-point error (px)", "mean ms / frame",
+             "fps", "speed-up vs opencv-affinefeature"},
             {},
             ""};
     std::map<Method, std::vector<Outcome>> by_method;
@@ -538,7 +546,7 @@ Report RunRecognitionBench(const BenchOptions& options) {
       const Rendered img = Render(f, subjects, camera);
       for (Method m : methods) {
         const auto r = recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(m, f.seed));
-        by_method[m].push_back(Evaluate(r, img.truth_from_reference, 4.0));
+        by_method[m].push_back(Evaluate(r, img.truth_from_reference, 4.0, subjects[f.subject].entry.keypoints_px));
       }
       tick("methods");
     }
@@ -547,24 +555,28 @@ Report RunRecognitionBench(const BenchOptions& options) {
     peer_ms /= std::max<size_t>(1, by_method[Method::kOpenCvAffineFeature].size());
     for (Method m : methods) {
       std::vector<bool> hits;
-      std::vector<double> rmse;
+      std::vector<double> rmse, keypoint_error;
       double ms = 0;
       for (const auto& o : by_method[m]) {
         hits.push_back(o.accurate);
         rmse.push_back(o.rmse_px);
+        if (o.accurate) keypoint_error.push_back(o.keypoint_error_px);
         ms += o.total_ms;
       }
       ms /= std::max<size_t>(1, hits.size());
       t.rows.push_back({recognition::ToString(m), std::to_string(hits.size()), Fixed(100 * Fraction(hits), 2),
-                        Fixed(Summarize(rmse).median, 2), Fixed(ms, 1), Fixed(1000.0 / ms, 2), Fixed(peer_ms / ms, 1)});
+                        Fixed(Summarize(rmse).median, 2), Fixed(Summarize(keypoint_error).median, 2), Fixed(ms, 1),
+                        Fixed(1000.0 / ms, 2), Fixed(peer_ms / ms, 1)});
       Json j;
       j["accuracy_percent"] = 100 * Fraction(hits);
+      j["median_keypoint_error_px"] = JsonNumber(Summarize(keypoint_error).median);
       j["ms_per_frame"] = ms;
       j["speedup_vs_opencv_affinefeature"] = peer_ms / ms;
       report.summary["methods"][recognition::ToString(m)] = j;
     }
     t.caption =
-        "Every 4th frame of the illumination, affine and complex sets (every 3rd with --quick); the library "
+        "Every 4th frame of the illumination, affine and complex sets (every 3rd with --quick); key-point "
+        "error = the larger of k1's and k2's distance from the truth, over the accurate frames; the library "
         "side is precomputed for asift-ransac, asift and sift-ransac, while opencv-affinefeature describes "
         "reference and scene at every call, as the OpenCV samples do. Times on this machine, same run.";
     report.tables.push_back(t);

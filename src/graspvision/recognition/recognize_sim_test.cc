@@ -8,6 +8,7 @@
 // features on brushed metal, measured in bench/ and docs/recognition.md) has its own cases below,
 // on the cluttered procedural table, where the matching direction decides.
 #include <cmath>
+#include <cstdio>
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
@@ -122,6 +123,68 @@ INSTANTIATE_TEST_SUITE_P(Illumination, SimRecognitionTest,
                          ::testing::Values(SimCase{20, 30, 10, 1.0, 1}, SimCase{20, 30, 10, 1.0, 2},
                                            SimCase{20, 30, 10, 1.0, 3}, SimCase{20, 30, 10, 1.0, 4},
                                            SimCase{20, 30, 10, 1.0, 5}, SimCase{20, 30, 10, 1.0, 6}));
+
+// The perspective upgrade: the box tilted 60 deg at f = 1000 px shows a perspective the affine
+// model cannot follow; its consensus becomes the homography, with the key points on the truth.
+// The paper's method (upgrade off) keeps the affine transform and its extrapolation error.
+TEST(SimRecognition, PerspectiveUpgradeFollowsATiltedBox) {
+  const sim::Frame f = RenderBox(30, 60, 0, 1.2, 3, 5);
+  const Eigen::Matrix3d& truth = f.truth.at(0).image_from_reference;
+  auto keypoint_error = [&](const Recognition& r) {
+    double e = 0;
+    for (int k = 0; k < 2; ++k)
+      e = std::max(e, (r.keypoints_px[k] - geometry::Apply(truth, Box().keypoints_px[k])).norm());
+    return e;
+  };
+  RecognitionOptions o;  // affine model, upgrade on (the default)
+  const Recognition up = Recognize(BoxEntry(), f.image_bgr, o);
+  o.perspective_upgrade = false;
+  const Recognition paper = Recognize(BoxEntry(), f.image_bgr, o);
+  ASSERT_TRUE(up.found) << up.reason;
+  ASSERT_TRUE(paper.found) << paper.reason;
+  EXPECT_EQ(up.model, geometry::Model2d::kHomography);
+  EXPECT_EQ(paper.model, geometry::Model2d::kAffine);
+  EXPECT_GE(up.inliers, paper.inliers);
+  std::printf("key-point error: upgraded %.2f px, affine %.2f px; inliers %d vs %d\n", keypoint_error(up),
+              keypoint_error(paper), up.inliers, paper.inliers);
+  EXPECT_LT(keypoint_error(up), 1.0);
+  EXPECT_LT(ErrorOverTool(up.scene_from_reference, truth), 1.0);
+  EXPECT_GT(keypoint_error(paper), 3 * keypoint_error(up));
+}
+
+// A frontal view has no perspective to find: the F-test keeps the affine transform.
+TEST(SimRecognition, PerspectiveUpgradeKeepsTheAffineOfAFrontalBox) {
+  const sim::Frame f = RenderBox(0, 0, 20, 1.0, 3, 5);
+  const Recognition r = Recognize(BoxEntry(), f.image_bgr, RecognitionOptions());
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_EQ(r.model, geometry::Model2d::kAffine);
+  EXPECT_LT(ErrorOverTool(r.scene_from_reference, f.truth.at(0).image_from_reference), 1.0);
+}
+
+// The kd-trees are seeded: the same scene gives the same matches whatever the thread's shared
+// generator (cv::theRNG(), which OpenCV's FLANN draws its splits from) held before, for the
+// library's trees (fresh entries) and the scene's (reference-to-scene), and the caller's generator
+// is left as it was.
+TEST(SimRecognition, SameMatchesWhateverTheThreadsGeneratorHeld) {
+  const sim::Frame f = RenderBox(20, 40, 10, 0.8, 4, 9);
+  for (MatchDirection d : {MatchDirection::kSceneToReference, MatchDirection::kReferenceToScene}) {
+    RecognitionOptions o;
+    o.match_direction = d;
+    std::vector<Recognition> runs;
+    for (uint64_t state : {1ull, 0x9e3779b97f4a7c15ull}) {
+      const ToolEntry fresh = MakeToolEntry("box", BoxEntry().reference_bgr, BoxEntry().keypoints_px,
+                                            BoxEntry().size_mm);  // its own, not yet built index
+      cv::theRNG() = cv::RNG(state);
+      runs.push_back(Recognize(fresh, f.image_bgr, o));
+      EXPECT_EQ(cv::theRNG().state, cv::RNG(state).state) << "the caller's generator was changed";
+    }
+    ASSERT_TRUE(runs[0].found) << ToString(d) << ": " << runs[0].reason;
+    EXPECT_EQ(runs[0].matches, runs[1].matches) << ToString(d);
+    EXPECT_EQ(runs[0].inliers, runs[1].inliers) << ToString(d);
+    EXPECT_EQ(runs[0].scene_px, runs[1].scene_px) << ToString(d);
+    EXPECT_EQ(runs[0].scene_from_reference, runs[1].scene_from_reference) << ToString(d);
+  }
+}
 
 TEST(SimRecognition, SceneWithoutTheToolIsNotFound) {
   sim::Scene scene;  // procedural cluttered background only

@@ -317,6 +317,41 @@ std::vector<Match> MergeDuplicates(std::vector<Match> m, double radius) {
   return kept;
 }
 
+// One match per scene point (reference-to-scene): many reference points choosing one scene point
+// keep only the closest descriptor pair. In that direction every reference descriptor searches
+// the scene, so one strong scene feature can collect the matches of dozens of unrelated
+// reference points; such many-to-one sets fit transforms that squeeze the reference onto a patch
+// of the scene, and on 160 table scenes holding the *other* embedded tool they made 52 wrong
+// recognitions with 8-52 inliers. Keeping one match per scene point (within `radius` px, at least
+// 0.5) left at most 6 inliers on those scenes, and on 43 hard frames of the wrench (scale
+// 0.3-0.5, 50-75 deg, occluded) took the accurate ones from 17 to 21. Scene-to-reference and
+// mutual matching give one match per scene keypoint by construction.
+std::vector<Match> OnePerScenePoint(std::vector<Match> m, double radius) {
+  std::sort(m.begin(), m.end(), [](const Match& a, const Match& b) { return a.distance < b.distance; });
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  auto key = [](int cx, int cy) { return (int64_t(cx) << 32) ^ int64_t(uint32_t(cy)); };
+  std::vector<Match> kept;
+  const double r = std::max(radius, 0.5), r2 = r * r;
+  for (const Match& a : m) {
+    const int cx = int(std::floor(a.scene.x() / r)), cy = int(std::floor(a.scene.y() / r));
+    bool dup = false;
+    for (int dx = -1; dx <= 1 && !dup; ++dx)
+      for (int dy = -1; dy <= 1 && !dup; ++dy) {
+        auto it = grid.find(key(cx + dx, cy + dy));
+        if (it == grid.end()) continue;
+        for (int j : it->second)
+          if ((kept[j].scene - a.scene).squaredNorm() <= r2) {
+            dup = true;
+            break;
+          }
+      }
+    if (dup) continue;
+    grid[key(cx, cy)].push_back(int(kept.size()));
+    kept.push_back(a);
+  }
+  return kept;
+}
+
 // The user-assembled OpenCV peer: AffineFeature both sides, brute force, ratio test.
 std::vector<Match> MatchOpenCv(const cv::Mat& ref_gray, const SceneFeatures& scene, const RecognitionOptions& o,
                                double* detect_ms, double* match_ms) {
@@ -511,6 +546,8 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
     const DescriptorIndex& index = sift ? tool.SiftIndex(o.flann_trees, o.flann_seed)
                                          : tool.Index(o.flann_trees, o.flann_seed);
     matches = MergeDuplicates(MatchFlann(ref, index, scene.features, o), o.merge_radius_px);
+    if (o.match_direction == MatchDirection::kReferenceToScene)
+      matches = OnePerScenePoint(std::move(matches), o.merge_radius_px);
     r.time_ms.match = MsSince(t0);
   }
   r.matches = int(matches.size());

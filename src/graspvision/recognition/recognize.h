@@ -48,7 +48,12 @@ QuerySide QuerySideFromString(const std::string& s);
 //     descriptor, and the ratio test compares against the nearest *scene* point elsewhere. A
 //     cluttered scene has many features, so a reference feature passes only when it is
 //     distinctive among them; this is the direction of OpenCV's matcher samples (query = object).
-//     The scene's kd-tree is built per frame (~2-5 ms for 2,000 features).
+//     The scene's kd-tree is built per frame (~2-5 ms for 2,000 features). Several reference
+//     points choosing one scene point keep only the closest pair (one match per scene point):
+//     without it, one strong scene feature collects the matches of dozens of reference points and
+//     the other embedded tool was "found" in 52 of 160 table scenes; with it, in none (at most 6
+//     inliers), and 43 hard wrench frames went from 17 to 21 accurate (default direction: 17).
+//     It costs ~60-100 ms more per 800x600 frame than the default (4,869 reference queries).
 //   scene-to-reference (default): every scene descriptor searches the library's precomputed
 //     kd-tree (no per-frame index: the fastest). The
 //     reference has few distinct points (a tool: 50-300 per view), so clutter features often

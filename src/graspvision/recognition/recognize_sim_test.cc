@@ -299,28 +299,34 @@ TEST(SimRecognition, GuidedMatchingAddsCorrectMatchesOnTheWrench) {
 
 // The other embedded tool in the wrench's place: the decision's 8 inliers must not be reached by a
 // wrong consensus (both tools are stamped "CR-V", carry the same kind of wear and lie on the same
-// cluttered table). Measured on 160 such scenes: at most 6 inliers, 3-4 in 90 %.
+// cluttered table), in either match direction. Measured on 160 such scenes: at most 6 inliers in
+// both (3-4 in 90 %); reference-to-scene without one match per scene point reached 8-52 inliers on
+// 52 of them.
 TEST(SimRecognition, WrenchIsNotFoundInScenesOfThePliers) {
   const WrenchFixture& w = Wrench();
   const std::shared_ptr<sim::PlanarObject> pliers = sim::MakeEmbeddedObject("pliers");
   const double d = M_PI / 180;
   CameraModel cam = Camera();
   cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
-  int worst = 0;
-  for (int level = 1; level <= 6; ++level) {
-    const Eigen::Matrix3d rot = (Eigen::AngleAxisd(8.0 * level * d, Eigen::Vector3d(1, level % 2, 0).normalized()) *
-                                 Eigen::AngleAxisd(55.0 * level * d, Eigen::Vector3d::UnitZ()))
-                                    .toRotationMatrix();
-    sim::Scene scene;
-    scene.objects.push_back({pliers, Rigid3d(rot, Eigen::Vector3d(0, 0, 2400 / w.px_per_mm))});
-    scene.conditions.illumination_level = level;
-    scene.conditions.noise_sigma = 2;
-    scene.conditions.seed = 20 + level;
-    const Recognition r = Recognize(w.entry, sim::RenderMono(scene, cam).image_bgr, RecognitionOptions());
-    EXPECT_FALSE(r.found) << "level " << level << ": " << r.inliers << " inliers of " << r.matches;
-    worst = std::max(worst, r.inliers);
+  for (MatchDirection dir : {MatchDirection::kSceneToReference, MatchDirection::kReferenceToScene}) {
+    RecognitionOptions o;
+    o.match_direction = dir;
+    int worst = 0;
+    for (int level = 1; level <= 6; ++level) {
+      const Eigen::Matrix3d rot = (Eigen::AngleAxisd(8.0 * level * d, Eigen::Vector3d(1, level % 2, 0).normalized()) *
+                                   Eigen::AngleAxisd(55.0 * level * d, Eigen::Vector3d::UnitZ()))
+                                      .toRotationMatrix();
+      sim::Scene scene;
+      scene.objects.push_back({pliers, Rigid3d(rot, Eigen::Vector3d(0, 0, 2400 / w.px_per_mm))});
+      scene.conditions.illumination_level = level;
+      scene.conditions.noise_sigma = 2;
+      scene.conditions.seed = 20 + level;
+      const Recognition r = Recognize(w.entry, sim::RenderMono(scene, cam).image_bgr, o);
+      EXPECT_FALSE(r.found) << ToString(dir) << " level " << level << ": " << r.inliers << " inliers of " << r.matches;
+      worst = std::max(worst, r.inliers);
+    }
+    EXPECT_LT(worst, o.decision.min_inliers) << ToString(dir);
   }
-  EXPECT_LT(worst, RecognitionOptions().decision.min_inliers);
 }
 
 }  // namespace

@@ -18,6 +18,7 @@
 #include <random>
 
 #include "graspvision/core/io.h"
+#include "graspvision/core/memory.h"
 #include "graspvision/localization/sim_scenes.h"
 #include "graspvision/localization/stereo_locate.h"
 
@@ -130,6 +131,7 @@ struct Tally {
 }  // namespace
 
 int main(int argc, char** argv) {
+  graspvision::KeepFreedMemoryForReuse();  // as the CLI: see core/memory.h
   int cases = 36;
   for (int i = 1; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--cases") == 0) cases = std::atoi(argv[i + 1]);

@@ -26,6 +26,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/io.h"
+#include "graspvision/core/memory.h"
 #include "graspvision/recognition/recognize.h"
 
 namespace gv = graspvision;
@@ -182,6 +183,7 @@ void BM_Recognize(benchmark::State& state, rec::Method method, bool half_scene) 
 }  // namespace
 
 int main(int argc, char** argv) {
+  graspvision::KeepFreedMemoryForReuse();  // as the CLI: see core/memory.h
   std::vector<char*> args;
   for (int i = 0; i < argc; ++i) {
     if (std::strcmp(argv[i], "--two-sided") == 0)

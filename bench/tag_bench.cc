@@ -23,6 +23,7 @@
 #include <opencv2/aruco.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "graspvision/core/memory.h"
 #include "graspvision/fiducial/tag_estimator.h"
 #include "graspvision/fiducial/testing/tag_render.h"
 
@@ -303,6 +304,7 @@ BENCHMARK(BM_OpenCvAruco)->Unit(benchmark::kMillisecond);
 }  // namespace
 
 int main(int argc, char** argv) {
+  graspvision::KeepFreedMemoryForReuse();  // as the CLI: see core/memory.h
   int per = 30;
   std::vector<char*> rest = {argv[0]};
   for (int i = 1; i < argc; ++i) {

@@ -8,6 +8,7 @@
 
 #include "graspvision/cli/command.h"
 #include "graspvision/core/error.h"
+#include "graspvision/core/memory.h"
 
 namespace graspvision::cli {
 
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
   using namespace graspvision::cli;
   // Library code never prints; keep OpenCV's own error printing quiet too.
   cv::redirectError([](int, const char*, const char*, const char*, int, void*) { return 0; });
+  KeepFreedMemoryForReuse();
   if (argc < 2) {
     PrintUsage(std::cerr);
     return kExitUsage;

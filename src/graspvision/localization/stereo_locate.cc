@@ -358,9 +358,36 @@ StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& r
   GV_CHECK_ARG(right_image.cols == rig.right.image_width && right_image.rows == rig.right.image_height,
                "Locate: the right image is ", right_image.cols, "x", right_image.rows,
                " but the rig's right camera is ", rig.right.image_width, "x", rig.right.image_height);
-  const recognition::Recognition l = recognition::Recognize(tool, left_image, options.recognition);
-  const recognition::Recognition r = recognition::Recognize(tool, right_image, options.recognition);
-  return LocateFromRecognitions(tool, rig, l, r, options);
+  const recognition::RecognitionOptions& ro = options.recognition;
+  const recognition::SceneFeatures left_features = recognition::ComputeSceneFeatures(left_image, ro);
+  const recognition::SceneFeatures right_features = recognition::ComputeSceneFeatures(right_image, ro);
+  recognition::Recognition l = recognition::Recognize(tool, left_features, ro);
+  recognition::Recognition r = recognition::Recognize(tool, right_features, ro);
+  bool left_retried = false, right_retried = false;
+  if (options.retry_reference_to_scene && ro.match_direction == recognition::MatchDirection::kSceneToReference &&
+      (ro.method == recognition::Method::kAsiftRansac || ro.method == recognition::Method::kSiftRansac)) {
+    recognition::RecognitionOptions second = ro;
+    second.match_direction = recognition::MatchDirection::kReferenceToScene;
+    // The second pass's record replaces the first when it finds the tool; either way the view's
+    // times count both passes (the scene's detection once).
+    auto retry = [&](const recognition::SceneFeatures& features, recognition::Recognition* rec) {
+      if (rec->found) return false;
+      recognition::Recognition again = recognition::Recognize(tool, features, second);
+      const recognition::StageTimesMs first = rec->time_ms;
+      if (again.found) *rec = std::move(again);
+      else rec->time_ms = again.time_ms;
+      rec->time_ms.match += first.match;
+      rec->time_ms.estimate += first.estimate;
+      rec->time_ms.total += first.total - first.detect;
+      return true;
+    };
+    left_retried = retry(left_features, &l);
+    right_retried = retry(right_features, &r);
+  }
+  StereoLocalization out = LocateFromRecognitions(tool, rig, l, r, options);
+  out.left_retried = left_retried;
+  out.right_retried = right_retried;
+  return out;
 }
 
 Json ToJson(const StereoLocalization& loc) {
@@ -370,6 +397,7 @@ Json ToJson(const StereoLocalization& loc) {
   j["reason"] = loc.reason;
   j["left"] = recognition::ToJson(loc.left);
   j["right"] = recognition::ToJson(loc.right);
+  j["retried_reference_to_scene"] = {{"left", loc.left_retried}, {"right", loc.right_retried}};
   const bool f = loc.found;
   auto vec = [&](const Vec3& v) { return f ? JsonVector(v) : Json(nullptr); };
   j["k1_mm"] = vec(loc.k1_mm);

@@ -78,6 +78,15 @@ struct LocalizationOptions {
   double common_match_radius_px = 0.5;  // reference px: a left and a right inlier are one feature
   int min_plane_points = 8;
   GraspScopeOptions scope;
+  // Not in the paper: a view where scene-to-reference matching (the default direction) did not
+  // find the tool is matched again reference-to-scene on the same scene features
+  // (asift-ransac and sift-ransac; CLI: `locate --no-retry` turns it off). That direction finds
+  // more small and tilted tools, but alone it also "finds" the other tool of a library lying over
+  // the target (docs/recognition.md); in stereo the epipolar check on both key points stands
+  // behind it. bench localization, 100 pairs: accurate 16.7 / 6.3 / 11.7 % -> 33.3 / 18.8 /
+  // 16.7 % (illumination / affine / complex), at 265-300 against 166-177 ms per stereo frame;
+  // the retried views' key points are coarser (docs/localization.md).
+  bool retry_reference_to_scene = true;
   void Check() const;  // InvalidArgument naming the field
 };
 
@@ -106,6 +115,7 @@ struct StereoLocalization {
   bool found = false;
   std::string reason;  // why not, when !found
   recognition::Recognition left, right;
+  bool left_retried = false, right_retried = false;  // retry_reference_to_scene ran on that view
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
 

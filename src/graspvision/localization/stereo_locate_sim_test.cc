@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "graspvision/core/io.h"
+#include "graspvision/geometry/affine.h"
 #include "graspvision/localization/sim_scenes.h"
 #include "graspvision/localization/stereo_locate.h"
 
@@ -59,6 +60,51 @@ TEST(LocateRendered, GraspPointAndOrientationOnAHandfulOfScenes) {
   std::sort(dir.begin(), dir.end());
   EXPECT_LE(err[err.size() / 2], 0.4);
   EXPECT_LT(dir[dir.size() / 2], 0.5);
+}
+
+// The embedded wrench, referenced as the benchmark does (a frontal capture 560 px long on a plain
+// backdrop), 470 mm away, tilted 25 deg, in sunlight (level 6): scene-to-reference matching finds
+// it in the left image (16 inliers) but not in the right (5), so the default chain without the
+// retry reports nothing; matched again reference-to-scene the right view has 20 inliers, passes
+// the epipolar check and puts the grasp point 0.39 mm from the truth (measured).
+TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const auto wrench = sim::MakeEmbeddedObject("wrench");
+  const double px_per_mm = 560.0 / std::max(wrench->width_mm, wrench->height_mm), f = 1000, margin = 12;
+  CameraModel cam;
+  cam.image_width = static_cast<int>(std::ceil((wrench->width_mm + 2 * margin) * px_per_mm));
+  cam.image_height = static_cast<int>(std::ceil((wrench->height_mm + 2 * margin) * px_per_mm));
+  cam.camera_matrix << f, 0, (cam.image_width - 1) / 2.0, 0, f, (cam.image_height - 1) / 2.0, 0, 0, 1;
+  sim::Scene reference;
+  reference.objects.push_back({wrench, Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, f / px_per_mm))});
+  reference.background_bgr = cv::Mat(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(205, 205, 205));
+  reference.conditions.illumination_level = 3;
+  reference.conditions.seed = 7;
+  const sim::Frame capture = sim::RenderMono(reference, cam);
+  std::array<Eigen::Vector2d, 2> k;
+  for (int i = 0; i < 2; ++i)
+    k[i] = geometry::Apply(capture.truth.at(0).image_from_reference, wrench->keypoints_px[i]);
+  const recognition::ToolEntry entry =
+      recognition::MakeToolEntry("wrench", capture.image_bgr, k, {wrench->width_mm, wrench->height_mm});
+
+  const auto c = testing::RenderSimCase(wrench, rig, {470, 25, 185, 55, 6, 0.0, 5});
+  LocalizationOptions o;
+  o.retry_reference_to_scene = false;
+  const StereoLocalization first = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  EXPECT_FALSE(first.found);
+  EXPECT_TRUE(first.left.found) << first.left.reason;
+  EXPECT_FALSE(first.right.found);
+  EXPECT_FALSE(first.left_retried || first.right_retried);
+
+  o.retry_reference_to_scene = true;
+  const StereoLocalization loc = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  ASSERT_TRUE(loc.found) << loc.reason << " (right: " << loc.right.reason << ")";
+  EXPECT_FALSE(loc.left_retried);  // found by the first pass: kept as it was
+  EXPECT_EQ(loc.left.inliers, first.left.inliers);
+  EXPECT_TRUE(loc.right_retried);
+  EXPECT_GE(loc.right.inliers, 8);
+  EXPECT_TRUE(InScope(loc, c.k1_mm, c.k2_mm));
+  EXPECT_LT((loc.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 1.0);
 }
 
 }  // namespace

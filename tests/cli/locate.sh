@@ -28,15 +28,15 @@ PY
 jq -e '.found == false and .grasp_point_mm == null and .k1_mm == null and (.reason | length) > 0' "$tmp/out.json" \
   > /dev/null || fail "tool absent JSON: $(head -c 400 "$tmp/out.json")"
 [ -s "$tmp/draw.png" ] || fail "--draw wrote nothing"
-# Both views missed by the first pass are matched a second time, reference-to-scene; --no-retry
-# keeps the paper's single pass.
-jq -e '.retried_reference_to_scene == {"left": true, "right": true}' "$tmp/out.json" > /dev/null \
+# The paper's single pass by default; --retry matches both missed views a second time,
+# reference-to-scene, and still finds nothing.
+jq -e '.retried_reference_to_scene == {"left": false, "right": false}' "$tmp/out.json" > /dev/null \
   || fail "retry flags: $(jq -c '.retried_reference_to_scene' "$tmp/out.json")"
-"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json --no-retry \
-  > "$tmp/single.json" 2> /dev/null; rc=$?
-[ $rc -eq 1 ] || fail "--no-retry, tool absent: exit $rc, want 1"
-jq -e '.found == false and .retried_reference_to_scene == {"left": false, "right": false}' "$tmp/single.json" \
-  > /dev/null || fail "--no-retry JSON: $(jq -c '{found, retried_reference_to_scene}' "$tmp/single.json")"
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json --retry \
+  > "$tmp/retry.json" 2> /dev/null; rc=$?
+[ $rc -eq 1 ] || fail "--retry, tool absent: exit $rc, want 1"
+jq -e '.found == false and .grasp_point_mm == null and .retried_reference_to_scene == {"left": true, "right": true}' \
+  "$tmp/retry.json" > /dev/null || fail "--retry JSON: $(jq -c '{found, retried_reference_to_scene}' "$tmp/retry.json")"
 # Image size not matching the rig: bad input, exit 3, message names the file.
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/small.png" --right "$tmp/r.png" 2> "$tmp/err"; rc=$?
 [ $rc -eq 3 ] || fail "size mismatch: exit $rc, want 3"

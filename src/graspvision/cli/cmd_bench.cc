@@ -43,10 +43,12 @@ int RunBenchLocalization(int argc, char** argv) {
   BenchOptions options;
   options.out_dir = "bench-out/localization";
   bool json = false;
+  bool retry = false;
+  app.add_flag("--retry", retry, "locate with the retry of a missed view (as locate --retry)");
   if (!ParseBench(app, argc, argv, &options, &json)) return kExitOk;
   ProgressBar bar("bench localization");
   options.progress = [&](int done, int total, const std::string& label) { bar.Update(done, total, label); };
-  const Report report = experiments::RunLocalizationBench(options);
+  const Report report = experiments::RunLocalizationBench(options, retry);
   bar.Finish();
   return FinishBench(report, options, json);
 }

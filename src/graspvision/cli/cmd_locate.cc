@@ -46,16 +46,14 @@ int RunLocate(int argc, char** argv) {
                  "scene-to-reference | reference-to-scene (better for small tools in clutter) | mutual; see "
                  "docs/recognition.md")
       ->capture_default_str();
-  bool no_retry = false;
-  app.add_flag("--no-retry", no_retry,
-               "do not match a view where the tool was not found again reference-to-scene (the paper's single "
-               "pass; see docs/localization.md)");
+  app.add_flag("--retry", options.retry_reference_to_scene,
+               "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
+               "more wrong ones (docs/localization.md)");
   app.add_option("--draw", draw_path, "write both images with key points, epipolar lines and the grasp cylinder");
   app.add_flag("--json", json, "print one JSON document on stdout");
   if (!Parse(app, argc, argv)) return kExitOk;
   options.transfer_model = geometry::Model2dFromString(model);
   options.recognition.match_direction = recognition::MatchDirectionFromString(direction);
-  options.retry_reference_to_scene = !no_retry;
   options.Check();
 
   const StereoRig rig = LoadStereoRig(rig_path);

@@ -63,7 +63,7 @@ std::vector<StereoSpec> Plan(const BenchOptions& o, int n_subjects) {
 
 }  // namespace
 
-Report RunLocalizationBench(const BenchOptions& options) {
+Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to_scene) {
   options.Check();
   std::vector<Subject> subjects;
   for (const auto& t : options.tools) subjects.push_back(MakeSubject(t));
@@ -89,6 +89,7 @@ Report RunLocalizationBench(const BenchOptions& options) {
       localization::LocalizationOptions lo;
       lo.recognition.method = m;
       lo.recognition.ransac.seed = f.seed;
+      lo.retry_reference_to_scene = retry_reference_to_scene;
       const auto loc = localization::Locate(subj.entry, rig, frame.left.image_bgr, frame.right.image_bgr, lo);
       MethodOutcome o;
       o.found = loc.found;
@@ -130,14 +131,15 @@ Report RunLocalizationBench(const BenchOptions& options) {
   report.intro = "Rendered stereo pairs (800x600, the default rig, baseline " + Fixed(rig.baseline_mm(), 1) +
                  " mm), tool at 400-700 mm, viewpoint up to 60 deg, noise sigma 2, seed " +
                  std::to_string(options.seed) + (options.quick ? ", --quick subset" : ", full run") +
+                 (retry_reference_to_scene ? ", --retry (second matching pass of a missed view)" : "") +
                  ". Accurate = grasp point and both key points inside the paper's grasp-scope cylinder around the "
                  "true key points, and the left transfer's RMSE < 4 px against the ground truth. All four methods "
                  "ran on the same frames in this run; times are per stereo frame (both images) on this machine.";
 
   Table t{"table2",
           "Table 2: localization accuracy and speed per method and condition",
-          {"condition", "frames", "method", "accuracy (%)", "median grasp error (mm)", "median angle error (deg)",
-           "ms / stereo frame", "fps", "speed-up vs opencv-affinefeature"},
+          {"condition", "frames", "method", "accuracy (%)", "located but wrong (%)", "median grasp error (mm)",
+           "median angle error (deg)", "ms / stereo frame", "fps", "speed-up vs opencv-affinefeature"},
           {},
           ""};
   Figure acc_fig{"table2_accuracy",
@@ -166,10 +168,11 @@ Report RunLocalizationBench(const BenchOptions& options) {
     for (size_t c = 0; c < conditions.size(); ++c) {
       const auto& outs = by[conditions[c]][m];
       const auto& peer = by[conditions[c]][Method::kOpenCvAffineFeature];
-      std::vector<bool> hits;
+      std::vector<bool> hits, wrong;  // wrong: a 3D result outside the truth's cylinder or off by RMSE >= th
       std::vector<double> ge, ae, ms, peer_ms;
       for (const auto& o : outs) {
         hits.push_back(o.accurate);
+        wrong.push_back(o.found && !o.accurate);
         ge.push_back(o.grasp_error_mm);
         ae.push_back(o.angle_error_deg);
         ms.push_back(o.ms);
@@ -177,7 +180,8 @@ Report RunLocalizationBench(const BenchOptions& options) {
       for (const auto& o : peer) peer_ms.push_back(o.ms);
       const double mean_ms = Summarize(ms).mean, peer_mean = Summarize(peer_ms).mean;
       t.rows.push_back({conditions[c], std::to_string(outs.size()), recognition::ToString(m),
-                        Fixed(100 * Fraction(hits), 2), Fixed(Summarize(ge).median, 3), Fixed(Summarize(ae).median, 3),
+                        Fixed(100 * Fraction(hits), 2), Fixed(100 * Fraction(wrong), 2), Fixed(Summarize(ge).median, 3),
+                        Fixed(Summarize(ae).median, 3),
                         Fixed(mean_ms, 1), Fixed(1000 / mean_ms, 2), Fixed(peer_mean / mean_ms, 1)});
       sa.x.push_back(c + 1);
       sa.y.push_back(100 * Fraction(hits));
@@ -186,6 +190,7 @@ Report RunLocalizationBench(const BenchOptions& options) {
       Json j;
       j["frames"] = outs.size();
       j["accuracy_percent"] = 100 * Fraction(hits);
+      j["located_but_wrong_percent"] = 100 * Fraction(wrong);
       j["median_grasp_error_mm"] = JsonNumber(Summarize(ge).median);
       j["ms_per_stereo_frame"] = mean_ms;
       j["fps"] = 1000 / mean_ms;
@@ -198,7 +203,8 @@ Report RunLocalizationBench(const BenchOptions& options) {
   t.caption =
       "Paper (METHOD.md A.8, FPGA+DSP board): ASIFT&RANSAC illumination 94.17 / 93.33 %, affine 96.25 / 97.5 %, "
       "complex 89.33 / 88.67 % (wrench / pliers) at 23-27 fps; ASIFT 85.83 / 86.25 / 76.67 %; SIFT&RANSAC "
-      "71.25 % on the affine set.";
+      "71.25 % on the affine set. Located but wrong: a grasp point reported outside the true key points' "
+      "grasp cylinder, or a left transfer off by RMSE >= 4 px. Median errors: over every located frame.";
   report.tables.push_back(t);
   Table tools{
       "table2_per_tool", "asift-ransac accuracy per tool (all conditions)", {"tool", "frames", "accuracy (%)"}, {}, ""};

@@ -12,6 +12,8 @@
 
 namespace graspvision::experiments {
 
-Report RunLocalizationBench(const BenchOptions& options);
+// retry_reference_to_scene: LocalizationOptions' second matching pass of a missed view (off by
+// default, as in locate; on to measure what it changes).
+Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to_scene = false);
 
 }  // namespace graspvision::experiments

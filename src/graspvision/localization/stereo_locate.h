@@ -78,15 +78,15 @@ struct LocalizationOptions {
   double common_match_radius_px = 0.5;  // reference px: a left and a right inlier are one feature
   int min_plane_points = 8;
   GraspScopeOptions scope;
-  // Not in the paper: a view where scene-to-reference matching (the default direction) did not
-  // find the tool is matched again reference-to-scene on the same scene features
-  // (asift-ransac and sift-ransac; CLI: `locate --no-retry` turns it off). That direction finds
-  // more small and tilted tools, but alone it also "finds" the other tool of a library lying over
-  // the target (docs/recognition.md); in stereo the epipolar check on both key points stands
-  // behind it. bench localization, 100 pairs: accurate 16.7 / 6.3 / 11.7 % -> 33.3 / 18.8 /
-  // 16.7 % (illumination / affine / complex), at 265-300 against 166-177 ms per stereo frame;
-  // the retried views' key points are coarser (docs/localization.md).
-  bool retry_reference_to_scene = true;
+  // Not in the paper, opt-in (CLI: `locate --retry`): a view where scene-to-reference matching
+  // (the default direction) did not find the tool is matched again reference-to-scene on the
+  // same scene features (asift-ransac and sift-ransac). That direction finds more small and
+  // tilted tools, but also the other tool of a library lying over the target
+  // (docs/recognition.md), and the epipolar check does not stop all of it. bench localization,
+  // 100 pairs, asift-ransac: accurate 12 -> 21 pairs, but located *wrong* 1 -> 5, at 265-300
+  // against 166-177 ms per stereo frame (docs/localization.md). Off, so a wrong grasp point
+  // stays rarer than a missed one.
+  bool retry_reference_to_scene = false;
   void Check() const;  // InvalidArgument naming the field
 };
 

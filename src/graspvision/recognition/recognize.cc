@@ -288,10 +288,10 @@ std::vector<Match> MatchFlann(const features::Features& ref, const DescriptorInd
   return out;
 }
 
-// Keeps one match per (reference point, scene point) pair: the closest descriptor pair among
-// matches whose both ends lie within `radius` px (one physical point seen in several views).
-std::vector<Match> MergeDuplicates(std::vector<Match> m, double radius) {
-  if (radius <= 0 || m.empty()) return m;
+// Greedy thinning, closest descriptor pair first: a match is dropped when a kept one lies within
+// `radius` px of it in the scene (and, with `reference_too`, also in the reference). A grid of
+// radius-sized scene cells keeps it linear.
+std::vector<Match> KeepClosestPerScenePoint(std::vector<Match> m, double radius, bool reference_too) {
   std::sort(m.begin(), m.end(), [](const Match& a, const Match& b) { return a.distance < b.distance; });
   std::unordered_map<int64_t, std::vector<int>> grid;  // scene cell -> kept matches
   auto key = [](int cx, int cy) { return (int64_t(cx) << 32) ^ int64_t(uint32_t(cy)); };
@@ -305,7 +305,8 @@ std::vector<Match> MergeDuplicates(std::vector<Match> m, double radius) {
         auto it = grid.find(key(cx + dx, cy + dy));
         if (it == grid.end()) continue;
         for (int j : it->second)
-          if ((kept[j].scene - a.scene).squaredNorm() <= r2 && (kept[j].ref - a.ref).squaredNorm() <= r2) {
+          if ((kept[j].scene - a.scene).squaredNorm() <= r2 &&
+              (!reference_too || (kept[j].ref - a.ref).squaredNorm() <= r2)) {
             dup = true;
             break;
           }
@@ -315,6 +316,13 @@ std::vector<Match> MergeDuplicates(std::vector<Match> m, double radius) {
     kept.push_back(a);
   }
   return kept;
+}
+
+// Keeps one match per (reference point, scene point) pair: the closest descriptor pair among
+// matches whose both ends lie within `radius` px (one physical point seen in several views).
+std::vector<Match> MergeDuplicates(std::vector<Match> m, double radius) {
+  if (radius <= 0 || m.empty()) return m;
+  return KeepClosestPerScenePoint(std::move(m), radius, /*reference_too=*/true);
 }
 
 // One match per scene point (reference-to-scene): many reference points choosing one scene point
@@ -327,29 +335,7 @@ std::vector<Match> MergeDuplicates(std::vector<Match> m, double radius) {
 // 0.3-0.5, 50-75 deg, occluded) took the accurate ones from 17 to 21. Scene-to-reference and
 // mutual matching give one match per scene keypoint by construction.
 std::vector<Match> OnePerScenePoint(std::vector<Match> m, double radius) {
-  std::sort(m.begin(), m.end(), [](const Match& a, const Match& b) { return a.distance < b.distance; });
-  std::unordered_map<int64_t, std::vector<int>> grid;
-  auto key = [](int cx, int cy) { return (int64_t(cx) << 32) ^ int64_t(uint32_t(cy)); };
-  std::vector<Match> kept;
-  const double r = std::max(radius, 0.5), r2 = r * r;
-  for (const Match& a : m) {
-    const int cx = int(std::floor(a.scene.x() / r)), cy = int(std::floor(a.scene.y() / r));
-    bool dup = false;
-    for (int dx = -1; dx <= 1 && !dup; ++dx)
-      for (int dy = -1; dy <= 1 && !dup; ++dy) {
-        auto it = grid.find(key(cx + dx, cy + dy));
-        if (it == grid.end()) continue;
-        for (int j : it->second)
-          if ((kept[j].scene - a.scene).squaredNorm() <= r2) {
-            dup = true;
-            break;
-          }
-      }
-    if (dup) continue;
-    grid[key(cx, cy)].push_back(int(kept.size()));
-    kept.push_back(a);
-  }
-  return kept;
+  return KeepClosestPerScenePoint(std::move(m), std::max(radius, 0.5), /*reference_too=*/false);
 }
 
 // The user-assembled OpenCV peer: AffineFeature both sides, brute force, ratio test.

@@ -56,28 +56,34 @@ Subject MakeSubject(const std::string& spec) {
       (spec == "wrench" || spec == "pliers") ? sim::MakeEmbeddedObject(spec) : ObjectFromImage(spec);
   s.name = obj->name.empty() ? spec : obj->name;
   s.object = obj;
-  // The reference capture: a pinhole camera looking straight at the tool, scaled to
-  // ReferencePxPerMm, with a margin of 12 mm all round.
-  const double margin_mm = 12.0, f_px = 1000.0, px_per_mm = ReferencePxPerMm(*obj);
-  const double distance_mm = f_px / px_per_mm;
-  CameraModel cam;
-  cam.image_width = static_cast<int>(std::ceil((obj->width_mm + 2 * margin_mm) * px_per_mm));
-  cam.image_height = static_cast<int>(std::ceil((obj->height_mm + 2 * margin_mm) * px_per_mm));
-  cam.camera_matrix << f_px, 0, (cam.image_width - 1) / 2.0, 0, f_px, (cam.image_height - 1) / 2.0, 0, 0, 1;
-  sim::Scene scene;
-  scene.objects.push_back({obj, Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, distance_mm))});
-  scene.background_bgr = cv::Mat(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(205, 205, 205));
-  scene.conditions.illumination_level = 3;
-  scene.conditions.seed = 7;
-  const sim::Frame frame = sim::RenderMono(scene, cam);
-  s.reference_from_texture = frame.truth.at(0).image_from_reference;
-  std::array<Eigen::Vector2d, 2> k;
-  for (int i = 0; i < 2; ++i) {
-    const Eigen::Vector3d h = s.reference_from_texture * obj->keypoints_px.at(i).homogeneous();
-    k[i] = h.hnormalized();
-  }
-  s.entry = recognition::MakeToolEntry(s.name, frame.image_bgr, k, Eigen::Vector2d(obj->width_mm, obj->height_mm));
+  const sim::ReferenceCapture capture = sim::CaptureReference(obj, ReferencePxPerMm(*obj));
+  s.reference_from_texture = capture.reference_from_texture;
+  // size_mm is the reference image's (the tool and its margins), as `library add --size-mm` reads it.
+  s.entry = recognition::MakeToolEntry(s.name, capture.image_bgr, {capture.keypoints_px.at(0), capture.keypoints_px.at(1)},
+                                       capture.size_mm);
   return s;
+}
+
+bool KeypointsInGraspScope(const std::array<Eigen::Vector2d, 2>& estimated_scene_px,
+                           const Eigen::Matrix3d& scene_from_reference_truth,
+                           const std::array<Eigen::Vector2d, 2>& reference_keypoints_px, double reference_px_per_mm,
+                           const localization::GraspScopeOptions& scope) {
+  GV_CHECK_ARG(std::isfinite(reference_px_per_mm) && reference_px_per_mm > 0,
+               "KeypointsInGraspScope: reference_px_per_mm must be positive, got ", reference_px_per_mm);
+  const Eigen::Matrix3d reference_from_scene = scene_from_reference_truth.inverse();
+  auto on_tool_mm = [&](const Eigen::Vector2d& reference_px) {
+    return Eigen::Vector3d(reference_px.x() / reference_px_per_mm, reference_px.y() / reference_px_per_mm, 0.0);
+  };
+  const localization::GraspScope cylinder =
+      localization::MakeGraspScope(on_tool_mm(reference_keypoints_px[0]), on_tool_mm(reference_keypoints_px[1]), scope);
+  std::array<Eigen::Vector3d, 2> k;
+  for (int i = 0; i < 2; ++i) {
+    const Eigen::Vector3d h = reference_from_scene * estimated_scene_px[i].homogeneous();
+    if (!(h.allFinite() && std::abs(h.z()) > 1e-12)) return false;
+    k[i] = on_tool_mm(h.hnormalized());
+    if (!k[i].allFinite()) return false;
+  }
+  return cylinder.Contains(k[0]) && cylinder.Contains(k[1]) && cylinder.Contains((k[0] + k[1]) / 2);
 }
 
 Eigen::Matrix3d TextureFromReference(const Subject& subject) { return subject.reference_from_texture.inverse(); }

@@ -13,6 +13,7 @@
 #include "graspvision/core/camera.h"
 #include "graspvision/core/transform.h"
 #include "graspvision/experiments/report.h"
+#include "graspvision/localization/stereo_locate.h"
 #include "graspvision/recognition/tool_library.h"
 #include "graspvision/sim/scene.h"
 
@@ -51,6 +52,16 @@ constexpr double kReferenceLongestPx = 560.0;
 double ReferencePxPerMm(const sim::PlanarObject& object);
 
 Subject MakeSubject(const std::string& spec);
+
+// Paper A.6's grasp-scope test for a mono frame, where nothing is triangulated: the estimated key
+// points (scene px) are taken back onto the tool's plane through the exact
+// `scene_from_reference_truth`, converted to mm with `reference_px_per_mm`, and pass when both and
+// their midpoint lie inside the cylinder of the true key points (localization::MakeGraspScope,
+// the criterion of the stereo bench). False for non-finite input.
+bool KeypointsInGraspScope(const std::array<Eigen::Vector2d, 2>& estimated_scene_px,
+                           const Eigen::Matrix3d& scene_from_reference_truth,
+                           const std::array<Eigen::Vector2d, 2>& reference_keypoints_px, double reference_px_per_mm,
+                           const localization::GraspScopeOptions& scope = localization::GraspScopeOptions());
 // Texture px (the simulator's object) from reference px (the library entry).
 Eigen::Matrix3d TextureFromReference(const Subject& subject);
 // The key points k1, k2 in the object frame (mm) and in a camera frame.

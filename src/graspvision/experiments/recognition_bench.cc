@@ -40,7 +40,12 @@ struct Rendered {
 
 struct Outcome {
   bool found = false;
-  bool accurate = false;  // found and rmse < th
+  bool rmse_ok = false;   // found and rmse < th: paper A.4's recognition criterion
+  bool in_scope = false;  // found and k1, k2 and their midpoint inside the true grasp scope (A.6)
+  // Paper A.6's localization accuracy, what its Table 2 reports: rmse_ok and in_scope. RMSE over
+  // the retained matches alone passes a transform fitted to one part of the tool whose key points
+  // lie far away (the affine peer: 20 px at a 60 deg view), which is no grasp.
+  bool accurate = false;
   int matches = 0;
   int inliers = 0;
   double rmse_px = std::nan("");  // against the truth over the retained matches
@@ -62,7 +67,7 @@ Rendered Render(const FrameSpec& f, const std::vector<Subject>& subjects, const 
 }
 
 Outcome Evaluate(const recognition::Recognition& r, const Eigen::Matrix3d& truth, double th,
-                 const std::array<Eigen::Vector2d, 2>& reference_keypoints_px) {
+                 const std::array<Eigen::Vector2d, 2>& reference_keypoints_px, double reference_px_per_mm) {
   Outcome o;
   o.found = r.found;
   o.matches = r.matches;
@@ -78,11 +83,13 @@ Outcome Evaluate(const recognition::Recognition& r, const Eigen::Matrix3d& truth
       ++n;
     }
     o.rmse_px = n ? std::sqrt(sum / n) : std::nan("");
-    o.accurate = n > 0 && o.rmse_px < th;
+    o.rmse_ok = n > 0 && o.rmse_px < th;
     o.keypoint_error_px = 0;
     for (int k = 0; k < 2; ++k)
       o.keypoint_error_px = std::max(
           o.keypoint_error_px, (r.keypoints_px[k] - geometry::Apply(truth, reference_keypoints_px[k])).norm());
+    o.in_scope = KeypointsInGraspScope(r.keypoints_px, truth, reference_keypoints_px, reference_px_per_mm);
+    o.accurate = o.rmse_ok && o.in_scope;
   }
   return o;
 }
@@ -264,8 +271,11 @@ Report RunRecognitionBench(const BenchOptions& options) {
                  (options.quick ? ", --quick subset" : ", full run") + "). Tools: ";
   for (size_t i = 0; i < subjects.size(); ++i) report.intro += (i ? ", " : "") + subjects[i].name;
   report.intro +=
-      ". RMSE is measured against the exact ground-truth homography over the retained matches; a frame "
-      "counts as recognized when the tool is found with RMSE < th = 4 px.";
+      ". RMSE is measured against the exact ground-truth homography over the retained matches. A frame is "
+      "accurate (the paper's Table 2 criterion, A.6) when the tool is found with RMSE < th = 4 px and its "
+      "key points k1, k2 and their midpoint, taken back onto the tool through the truth, lie inside the "
+      "true grasp-scope cylinder (radius 7.5 mm, height 1.2 |K2K1|); 'RMSE < th' columns give the first "
+      "condition alone (A.4).";
 
   // ---- Fig. 11: threshold sweep.
   {
@@ -278,7 +288,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
       for (size_t t = 0; t < thresholds.size(); ++t) {
         const auto r = recognition::Recognize(subjects[f.subject].entry, sf,
                                               OptionsFor(Method::kAsiftRansac, f.seed, thresholds[t]));
-        const Outcome o = Evaluate(r, img.truth_from_reference, thresholds[t], subjects[f.subject].entry.keypoints_px);
+        const Outcome o = Evaluate(r, img.truth_from_reference, thresholds[t], subjects[f.subject].entry.keypoints_px,
+                                   ReferencePxPerMm(*subjects[f.subject].object));
         before[f.illumination * 100 + static_cast<int>(t)].push_back(r.matches);
         after_by[f.illumination * 100 + static_cast<int>(t)].push_back(r.inliers);
         acc[static_cast<int>(t)].push_back(o.accurate);
@@ -341,7 +352,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
       const Rendered img = Render(f, subjects, camera);
       const auto r =
           recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(Method::kAsiftRansac, f.seed));
-      out.push_back(Evaluate(r, img.truth_from_reference, 4.0, subjects[f.subject].entry.keypoints_px));
+      out.push_back(Evaluate(r, img.truth_from_reference, 4.0, subjects[f.subject].entry.keypoints_px,
+                                   ReferencePxPerMm(*subjects[f.subject].object)));
       tick(label);
     }
     return out;
@@ -493,24 +505,29 @@ Report RunRecognitionBench(const BenchOptions& options) {
 
   // Accuracy per set, per tool (the asift-ransac column of the paper's Table 2).
   Table acc_table{"recognition_accuracy",
-                  "asift-ransac recognition accuracy (found, RMSE < 4 px)",
-                  {"set", "tool", "frames", "accuracy (%)", "median RMSE (px)", "mean inliers"},
+                  "asift-ransac recognition accuracy (found, RMSE < 4 px, key points in the grasp scope)",
+                  {"set", "tool", "frames", "accuracy (%)", "RMSE < th (%)", "found, wrong (%)", "median RMSE (px)",
+                   "mean inliers"},
                   {},
                   ""};
   auto add_rows = [&](const std::string& name, const std::vector<FrameSpec>& set, const std::vector<Outcome>& out) {
     for (size_t s = 0; s < subjects.size(); ++s) {
-      std::vector<bool> hits;
+      std::vector<bool> hits, rmse_hits, wrong;
       std::vector<double> rmse, inl;
       for (size_t i = 0; i < set.size(); ++i) {
         if (set[i].subject != static_cast<int>(s)) continue;
         hits.push_back(out[i].accurate);
+        rmse_hits.push_back(out[i].rmse_ok);
+        wrong.push_back(out[i].found && !out[i].accurate);
         rmse.push_back(out[i].rmse_px);
         inl.push_back(out[i].inliers);
       }
       if (hits.empty()) continue;
       acc_table.rows.push_back({name, subjects[s].name, std::to_string(hits.size()), Fixed(100 * Fraction(hits), 2),
+                                Fixed(100 * Fraction(rmse_hits), 2), Fixed(100 * Fraction(wrong), 2),
                                 Fixed(Summarize(rmse).median, 2), Fixed(Summarize(inl).mean, 1)});
       report.summary["accuracy"][name][subjects[s].name] = 100 * Fraction(hits);
+      report.summary["accuracy_rmse_only"][name][subjects[s].name] = 100 * Fraction(rmse_hits);
     }
   };
   add_rows("illumination", illum, illum_o);
@@ -523,8 +540,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
     for (size_t i = 0; i < set.size(); ++i) by_x[x(set[i])].push_back(out[i].accurate);
     std::string ok, fail;
     for (const auto& [xv, hits] : by_x) (Fraction(hits) == 1.0 ? ok : fail) += (Fixed(xv, 2) + " ");
-    acc_table.rows.push_back({name + " (all frames accurate at)", "all", std::to_string(set.size()), ok, "", ""});
-    acc_table.rows.push_back({name + " (some frame failed at)", "all", "", fail.empty() ? "-" : fail, "", ""});
+    acc_table.rows.push_back({name + " (all frames accurate at)", "all", std::to_string(set.size()), ok, "", "", "", ""});
+    acc_table.rows.push_back({name + " (some frame failed at)", "all", "", fail.empty() ? "-" : fail, "", "", "", ""});
   };
   limit_rows("scale", scale, scale_o, [](const FrameSpec& f) { return f.scale; });
   limit_rows("viewpoint deg", view, view_o, [](const FrameSpec& f) { return f.view_deg; });
@@ -537,8 +554,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
   {
     Table t{"methods",
             "Methods on the same frames: accuracy and speed",
-            {"method", "frames", "accuracy (%)", "median RMSE (px)", "median key-point error (px)", "mean ms / frame",
-             "fps", "speed-up vs opencv-affinefeature"},
+            {"method", "frames", "accuracy (%)", "RMSE < th (%)", "found, wrong (%)", "median RMSE (px)",
+             "median key-point error (px)", "mean ms / frame", "fps", "speed-up vs opencv-affinefeature"},
             {},
             ""};
     std::map<Method, std::vector<Outcome>> by_method;
@@ -546,7 +563,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
       const Rendered img = Render(f, subjects, camera);
       for (Method m : methods) {
         const auto r = recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(m, f.seed));
-        by_method[m].push_back(Evaluate(r, img.truth_from_reference, 4.0, subjects[f.subject].entry.keypoints_px));
+        by_method[m].push_back(Evaluate(r, img.truth_from_reference, 4.0, subjects[f.subject].entry.keypoints_px,
+                                   ReferencePxPerMm(*subjects[f.subject].object)));
       }
       tick("methods");
     }
@@ -554,29 +572,35 @@ Report RunRecognitionBench(const BenchOptions& options) {
     for (const auto& o : by_method[Method::kOpenCvAffineFeature]) peer_ms += o.total_ms;
     peer_ms /= std::max<size_t>(1, by_method[Method::kOpenCvAffineFeature].size());
     for (Method m : methods) {
-      std::vector<bool> hits;
+      std::vector<bool> hits, rmse_hits, wrong;
       std::vector<double> rmse, keypoint_error;
       double ms = 0;
       for (const auto& o : by_method[m]) {
         hits.push_back(o.accurate);
+        rmse_hits.push_back(o.rmse_ok);
+        wrong.push_back(o.found && !o.accurate);
         rmse.push_back(o.rmse_px);
-        if (o.accurate) keypoint_error.push_back(o.keypoint_error_px);
+        if (o.rmse_ok) keypoint_error.push_back(o.keypoint_error_px);
         ms += o.total_ms;
       }
       ms /= std::max<size_t>(1, hits.size());
       t.rows.push_back({recognition::ToString(m), std::to_string(hits.size()), Fixed(100 * Fraction(hits), 2),
+                        Fixed(100 * Fraction(rmse_hits), 2), Fixed(100 * Fraction(wrong), 2),
                         Fixed(Summarize(rmse).median, 2), Fixed(Summarize(keypoint_error).median, 2), Fixed(ms, 1),
                         Fixed(1000.0 / ms, 2), Fixed(peer_ms / ms, 1)});
       Json j;
       j["accuracy_percent"] = 100 * Fraction(hits);
+      j["rmse_only_accuracy_percent"] = 100 * Fraction(rmse_hits);
+      j["found_wrong_percent"] = 100 * Fraction(wrong);
       j["median_keypoint_error_px"] = JsonNumber(Summarize(keypoint_error).median);
       j["ms_per_frame"] = ms;
       j["speedup_vs_opencv_affinefeature"] = peer_ms / ms;
       report.summary["methods"][recognition::ToString(m)] = j;
     }
     t.caption =
-        "Every 4th frame of the illumination, affine and complex sets (every 3rd with --quick); key-point "
-        "error = the larger of k1's and k2's distance from the truth, over the accurate frames; the library "
+        "Every 4th frame of the illumination, affine and complex sets (every 3rd with --quick); found, "
+        "wrong = reported found but not accurate (a grasp aimed at the wrong place); key-point "
+        "error = the larger of k1's and k2's distance from the truth, over the frames with RMSE < th; the library "
         "side is precomputed for asift-ransac, asift and sift-ransac, while opencv-affinefeature describes "
         "reference and scene at every call, as the OpenCV samples do. Times on this machine, same run.";
     report.tables.push_back(t);

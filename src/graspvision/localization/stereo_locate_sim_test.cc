@@ -70,22 +70,10 @@ TEST(LocateRendered, GraspPointAndOrientationOnAHandfulOfScenes) {
 TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
   const auto wrench = sim::MakeEmbeddedObject("wrench");
-  const double px_per_mm = 560.0 / std::max(wrench->width_mm, wrench->height_mm), f = 1000, margin = 12;
-  CameraModel cam;
-  cam.image_width = static_cast<int>(std::ceil((wrench->width_mm + 2 * margin) * px_per_mm));
-  cam.image_height = static_cast<int>(std::ceil((wrench->height_mm + 2 * margin) * px_per_mm));
-  cam.camera_matrix << f, 0, (cam.image_width - 1) / 2.0, 0, f, (cam.image_height - 1) / 2.0, 0, 0, 1;
-  sim::Scene reference;
-  reference.objects.push_back({wrench, Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, f / px_per_mm))});
-  reference.background_bgr = cv::Mat(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(205, 205, 205));
-  reference.conditions.illumination_level = 3;
-  reference.conditions.seed = 7;
-  const sim::Frame capture = sim::RenderMono(reference, cam);
-  std::array<Eigen::Vector2d, 2> k;
-  for (int i = 0; i < 2; ++i)
-    k[i] = geometry::Apply(capture.truth.at(0).image_from_reference, wrench->keypoints_px[i]);
-  const recognition::ToolEntry entry =
-      recognition::MakeToolEntry("wrench", capture.image_bgr, k, {wrench->width_mm, wrench->height_mm});
+  const sim::ReferenceCapture capture =
+      sim::CaptureReference(wrench, 560.0 / std::max(wrench->width_mm, wrench->height_mm));
+  const recognition::ToolEntry entry = recognition::MakeToolEntry(
+      "wrench", capture.image_bgr, {capture.keypoints_px.at(0), capture.keypoints_px.at(1)}, capture.size_mm);
 
   const auto c = testing::RenderSimCase(wrench, rig, {470, 25, 185, 55, 6, 0.0, 5});
   LocalizationOptions o;

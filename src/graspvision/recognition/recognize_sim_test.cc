@@ -209,21 +209,10 @@ struct WrenchFixture {
   Eigen::Matrix3d reference_from_texture;
   ToolEntry entry;
   WrenchFixture() {
-    CameraModel cam;
-    const double f = 1000, margin = 12;
-    cam.image_width = int(std::ceil((object->width_mm + 2 * margin) * px_per_mm));
-    cam.image_height = int(std::ceil((object->height_mm + 2 * margin) * px_per_mm));
-    cam.camera_matrix << f, 0, (cam.image_width - 1) / 2.0, 0, f, (cam.image_height - 1) / 2.0, 0, 0, 1;
-    sim::Scene scene;
-    scene.objects.push_back({object, Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, f / px_per_mm))});
-    scene.background_bgr = cv::Mat(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(205, 205, 205));
-    scene.conditions.illumination_level = 3;
-    scene.conditions.seed = 7;
-    const sim::Frame frame = sim::RenderMono(scene, cam);
-    reference_from_texture = frame.truth.at(0).image_from_reference;
-    std::array<Eigen::Vector2d, 2> k;
-    for (int i = 0; i < 2; ++i) k[i] = geometry::Apply(reference_from_texture, object->keypoints_px[i]);
-    entry = MakeToolEntry("wrench", frame.image_bgr, k, {object->width_mm, object->height_mm});
+    const sim::ReferenceCapture capture = sim::CaptureReference(object, px_per_mm);
+    reference_from_texture = capture.reference_from_texture;
+    entry = MakeToolEntry("wrench", capture.image_bgr, {capture.keypoints_px.at(0), capture.keypoints_px.at(1)},
+                          capture.size_mm);
   }
 };
 

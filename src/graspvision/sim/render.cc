@@ -859,6 +859,33 @@ StereoFrame RenderStereo(const Scene& scene, const StereoRig& rig) {
   return out;
 }
 
+ReferenceCapture CaptureReference(const std::shared_ptr<const PlanarObject>& object, double px_per_mm,
+                                  double margin_mm) {
+  GV_CHECK_ARG(object != nullptr, "CaptureReference: no object");
+  GV_CHECK_ARG(std::isfinite(px_per_mm) && px_per_mm > 0, "CaptureReference: px_per_mm must be positive, got ",
+               px_per_mm);
+  GV_CHECK_ARG(std::isfinite(margin_mm) && margin_mm >= 0, "CaptureReference: margin_mm must be >= 0, got ",
+               margin_mm);
+  const double f_px = 1000.0;
+  CameraModel cam;
+  cam.image_width = static_cast<int>(std::ceil((object->width_mm + 2 * margin_mm) * px_per_mm));
+  cam.image_height = static_cast<int>(std::ceil((object->height_mm + 2 * margin_mm) * px_per_mm));
+  cam.camera_matrix << f_px, 0, (cam.image_width - 1) / 2.0, 0, f_px, (cam.image_height - 1) / 2.0, 0, 0, 1;
+  Scene scene;
+  scene.objects.push_back({object, Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, f_px / px_per_mm))});
+  scene.background_bgr = cv::Mat(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(205, 205, 205));
+  scene.conditions.illumination_level = 3;
+  scene.conditions.seed = 7;
+  const Frame frame = RenderMono(scene, cam);
+  ReferenceCapture out;
+  out.image_bgr = frame.image_bgr;
+  out.reference_from_texture = frame.truth.at(0).image_from_reference;
+  for (const Eigen::Vector2d& k : object->keypoints_px)
+    out.keypoints_px.push_back((out.reference_from_texture * k.homogeneous()).hnormalized());
+  out.size_mm = Eigen::Vector2d(cam.image_width / px_per_mm, cam.image_height / px_per_mm);
+  return out;
+}
+
 Eigen::Vector2d ProjectTexturePoint(const CameraModel& camera, const Rigid3d& cam_from_object,
                                     const PlanarObject& object, const Eigen::Vector2d& texture_px) {
   return camera.Project(cam_from_object * object.PointInObject(texture_px));

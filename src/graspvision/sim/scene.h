@@ -160,6 +160,20 @@ struct StereoFrame {
 Frame RenderMono(const Scene& scene, const CameraModel& camera);
 StereoFrame RenderStereo(const Scene& scene, const StereoRig& rig);
 
+// A frontal reference capture of one object, as paper A takes its library images (section 3.2)
+// and as `library add` would take a `graspvision sim` rendering: a pinhole camera looking
+// straight at the object at `px_per_mm`, `margin_mm` of plain backdrop (BGR 205) all round,
+// illumination level 3 (strong lamp, no sunlight), noise seed 7.
+struct ReferenceCapture {
+  cv::Mat image_bgr;
+  Eigen::Matrix3d reference_from_texture = Eigen::Matrix3d::Identity();  // exact, crop included
+  std::vector<Eigen::Vector2d> keypoints_px;  // the object's key points in the capture
+  Eigen::Vector2d size_mm = Eigen::Vector2d::Zero();  // of the whole capture, margins included
+};
+// Throws InvalidArgument for a non-positive px_per_mm or a negative margin.
+ReferenceCapture CaptureReference(const std::shared_ptr<const PlanarObject>& object, double px_per_mm,
+                                  double margin_mm = 12.0);
+
 // Exact image of a texture point: distorted pixel in `camera` (throws InvalidArgument when the
 // point is behind the camera).
 Eigen::Vector2d ProjectTexturePoint(const CameraModel& camera, const Rigid3d& cam_from_object,

@@ -243,6 +243,36 @@ TEST(Tools, MarkersAreWhereTheKeyPointsSay) {
   }
 }
 
+// The frontal reference capture the bench and the tests build their library entries from: its key
+// points are where the markers are drawn in the captured image, at the requested resolution.
+TEST(Tools, ReferenceCaptureIsFrontalAtTheRequestedResolution) {
+  const auto wrench = MakeWrench();
+  const double px_per_mm = 2.1, margin_mm = 12;
+  const ReferenceCapture c = CaptureReference(wrench, px_per_mm, margin_mm);
+  EXPECT_EQ(c.image_bgr.cols, static_cast<int>(std::ceil((wrench->width_mm + 2 * margin_mm) * px_per_mm)));
+  EXPECT_EQ(c.image_bgr.rows, static_cast<int>(std::ceil((wrench->height_mm + 2 * margin_mm) * px_per_mm)));
+  EXPECT_NEAR(c.size_mm.x(), c.image_bgr.cols / px_per_mm, 1e-9);
+  EXPECT_NEAR(c.size_mm.y(), c.image_bgr.rows / px_per_mm, 1e-9);
+  // Frontal: texture -> capture is a pure scaling and shift.
+  const Eigen::Matrix3d h = c.reference_from_texture / c.reference_from_texture(2, 2);
+  EXPECT_NEAR(h(0, 0), wrench->mm_per_px() * px_per_mm, 1e-6);
+  EXPECT_NEAR(h(1, 1), wrench->mm_per_px() * px_per_mm, 1e-6);
+  EXPECT_NEAR(std::abs(h(0, 1)) + std::abs(h(1, 0)) + std::abs(h(2, 0)) + std::abs(h(2, 1)), 0.0, 1e-9);
+  ASSERT_EQ(c.keypoints_px.size(), 2u);
+  cv::Mat hsv, red, blue;
+  cv::cvtColor(c.image_bgr, hsv, cv::COLOR_BGR2HSV);
+  cv::inRange(hsv, cv::Scalar(0, 120, 80), cv::Scalar(8, 255, 255), red);
+  cv::inRange(hsv, cv::Scalar(95, 120, 80), cv::Scalar(115, 255, 255), blue);
+  for (const auto& [mask, k] : {std::pair{red, c.keypoints_px[0]}, std::pair{blue, c.keypoints_px[1]}}) {
+    const cv::Moments m = cv::moments(mask, true);
+    ASSERT_GT(m.m00, 0);
+    EXPECT_LT((Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00) - k).norm(), 0.5);
+  }
+  EXPECT_THROW(CaptureReference(wrench, 0.0), InvalidArgument);
+  EXPECT_THROW(CaptureReference(wrench, 2.0, -1.0), InvalidArgument);
+  EXPECT_THROW(CaptureReference(nullptr, 2.0), InvalidArgument);
+}
+
 TEST(Tools, DeterministicBytes) {
   EXPECT_EQ(cv::norm(MakeWrench()->texture_bgr, MakeWrench()->texture_bgr, cv::NORM_INF), 0.0);
   EXPECT_EQ(cv::norm(MakePliers()->mask, MakePliers()->mask, cv::NORM_INF), 0.0);

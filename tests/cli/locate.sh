@@ -25,7 +25,8 @@ PY
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json \
   --draw "$tmp/draw.png" > "$tmp/out.json" 2> /dev/null; rc=$?
 [ $rc -eq 1 ] || fail "tool absent: exit $rc, want 1"
-jq -e '.found == false and .grasp_point_mm == null and .k1_mm == null and (.reason | length) > 0' "$tmp/out.json" \
+jq -e '.found == false and .grasp_point_mm == null and .k1_mm == null and (.reason | length) > 0
+       and .keypoints_on_markers == [false, false] and .keypoint_distance_mm == null' "$tmp/out.json" \
   > /dev/null || fail "tool absent JSON: $(head -c 400 "$tmp/out.json")"
 [ -s "$tmp/draw.png" ] || fail "--draw wrote nothing"
 # The paper's single pass by default; --retry matches both missed views a second time,
@@ -55,4 +56,9 @@ grep -q "T" "$tmp/err" || fail "bad rig message: $(cat "$tmp/err")"
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --transfer-model x \
   2> /dev/null; rc=$?
 [ $rc -eq 2 ] || fail "bad --transfer-model: exit $rc, want 2"
+# A length tolerance outside [0, 1): usage error naming the option's field.
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --max-length-error 1.5 \
+  2> "$tmp/err"; rc=$?
+[ $rc -eq 2 ] || fail "bad --max-length-error: exit $rc, want 2"
+grep -q "max_length_error" "$tmp/err" || fail "bad --max-length-error message: $(cat "$tmp/err")"
 echo "locate CLI: ok"

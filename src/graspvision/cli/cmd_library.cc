@@ -52,7 +52,9 @@ int RunLibraryAdd(int argc, char** argv) {
   app.add_option("--image", image, "frontal reference image")->required();
   app.add_option("--keypoints-px", keypoints,
                  "x1,y1,x2,y2: key points k1, k2 in reference px (default: the two coloured markers)");
-  app.add_option("--size-mm", size, "W,H: physical size of the reference image in mm");
+  app.add_option("--size-mm", size,
+                 "W,H: physical size of the reference image in mm (locate checks the triangulated key-point "
+                 "distance against it)");
   app.add_flag("--replace", replace, "replace a tool of the same name");
   app.add_flag("--json", json, "print one JSON document on stdout");
   if (!Parse(app, argc, argv)) return kExitOk;

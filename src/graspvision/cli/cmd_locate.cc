@@ -33,6 +33,14 @@ int RunLocate(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-epipolar-px", options.max_epipolar_error_px, "epipolar check threshold, px")
       ->capture_default_str();
+  app.add_option("--max-length-error", options.max_length_error,
+                 "reject a result whose |K2'K1'| differs from the tool's key-point distance (library size_mm) by "
+                 "more than this fraction; 0 = off")
+      ->capture_default_str();
+  bool no_markers = false;
+  app.add_flag("--no-marker-refinement", no_markers,
+               "keep the transferred key points (the paper's) instead of measuring them on the tool's coloured "
+               "markers where both images show them");
   app.add_option("--scope-radius-mm", options.scope.radius_mm, "grasp cylinder radius, mm")->capture_default_str();
   app.add_option("--scope-height-factor", options.scope.height_factor, "grasp cylinder height / |K2K1|")
       ->capture_default_str();
@@ -52,6 +60,7 @@ int RunLocate(int argc, char** argv) {
   app.add_option("--draw", draw_path, "write both images with key points, epipolar lines and the grasp cylinder");
   app.add_flag("--json", json, "print one JSON document on stdout");
   if (!Parse(app, argc, argv)) return kExitOk;
+  options.refine_on_markers = !no_markers;
   options.transfer_model = geometry::Model2dFromString(model);
   options.recognition.match_direction = recognition::MatchDirectionFromString(direction);
   options.Check();

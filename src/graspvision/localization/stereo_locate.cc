@@ -131,6 +131,69 @@ void UndistortedInliers(const recognition::Recognition& r, const CameraModel& ca
   *scene_undistorted = cam.UndistortPixels(scene);
 }
 
+// Where the transfer `h` (reference px -> undistorted px) puts the marker disc of `radius_px`
+// around `center_ref`: its image area and the offset of the image's centroid from the image of
+// the centre (the perspective bias a measured centroid carries), from a 64-gon.
+void PredictMarker(const Eigen::Matrix3d& h, const Vec2& center_ref, double radius_px, double* area_px,
+                   Vec2* centroid_bias_px) {
+  constexpr int kSides = 64;
+  std::array<Vec2, kSides> poly;
+  for (int i = 0; i < kSides; ++i) {
+    const double a = 2 * kPi * i / kSides;
+    poly[i] = geometry::Apply(h, center_ref + radius_px * Vec2(std::cos(a), std::sin(a)));
+  }
+  double area2 = 0;
+  Vec2 c = Vec2::Zero();
+  for (int i = 0; i < kSides; ++i) {
+    const Vec2& p = poly[i];
+    const Vec2& q = poly[(i + 1) % kSides];
+    const double cross = p.x() * q.y() - q.x() * p.y();
+    area2 += cross;
+    c += cross * (p + q);
+  }
+  *area_px = std::abs(area2) / 2;
+  *centroid_bias_px = (std::abs(area2) > 1e-12 ? Vec2(c / (3 * area2)) : geometry::Apply(h, center_ref)) -
+                      geometry::Apply(h, center_ref);
+}
+
+// LocalizationOptions::refine_on_markers, on out's two transfers (before the epipolar check).
+void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
+                     const cv::Mat& right_image, const LocalizationOptions& o, StereoLocalization* out) {
+  if (!(tool.size_mm.x() > 0) || tool.reference_bgr.empty()) return;
+  const double radius_ref_px = o.marker_radius_mm * tool.reference_bgr.cols / tool.size_mm.x();
+  const Eigen::Matrix3d f = rig.fundamental();
+  for (int k = 0; k < 2; ++k) {
+    const std::optional<double> hue = MarkerHueAt(tool.reference_bgr, tool.keypoints_px[k], o.markers);
+    if (!hue) continue;
+    std::array<Vec2, 2> measured;
+    bool both = true;
+    for (int side = 0; side < 2 && both; ++side) {
+      const ViewTransfer& t = side == 0 ? out->left_transfer : out->right_transfer;
+      const CameraModel& cam = side == 0 ? rig.left : rig.right;
+      const cv::Mat& image = side == 0 ? left_image : right_image;
+      double area = 0;
+      Vec2 bias;
+      PredictMarker(t.undistorted_from_reference, tool.keypoints_px[k], radius_ref_px, &area, &bias);
+      const Vec2 predicted = cam.DistortNormalized(
+          (cam.camera_matrix.inverse() * t.keypoints_undistorted_px[k].homogeneous()).hnormalized());
+      const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, *hue, o.markers);
+      if (!c) both = false;
+      else measured[side] = cam.UndistortPixels({*c}).front() - bias;
+    }
+    if (!both || !(geometry::EpipolarDistancePx(f, measured[0], measured[1]) <= o.max_epipolar_error_px)) continue;
+    for (int side = 0; side < 2; ++side) {
+      ViewTransfer& t = side == 0 ? out->left_transfer : out->right_transfer;
+      t.keypoints_undistorted_px[k] = measured[side];
+      // A measured centre: its own isotropic error, independent of the other key point's.
+      t.keypoints_covariance_px2.block<2, 4>(2 * k, 0).setZero();
+      t.keypoints_covariance_px2.block<4, 2>(0, 2 * k).setZero();
+      t.keypoints_covariance_px2.block<2, 2>(2 * k, 2 * k) =
+          o.marker_sigma_px * o.marker_sigma_px * Eigen::Matrix2d::Identity();
+    }
+    out->keypoints_on_markers[k] = true;
+  }
+}
+
 int64_t CellKey(int64_t x, int64_t y) { return (x << 32) ^ (y & 0xffffffff); }
 int64_t CellOf(double v, double cell) { return static_cast<int64_t>(std::floor(v / cell)); }
 
@@ -152,6 +215,13 @@ void LocalizationOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(common_match_radius_px) && common_match_radius_px > 0,
                "LocalizationOptions: common_match_radius_px must be positive, got ", common_match_radius_px);
   GV_CHECK_ARG(min_plane_points >= 3, "LocalizationOptions: min_plane_points must be >= 3, got ", min_plane_points);
+  GV_CHECK_ARG(std::isfinite(max_length_error) && max_length_error >= 0 && max_length_error < 1,
+               "LocalizationOptions: max_length_error must be in [0, 1), got ", max_length_error);
+  GV_CHECK_ARG(std::isfinite(marker_radius_mm) && marker_radius_mm > 0,
+               "LocalizationOptions: marker_radius_mm must be positive, got ", marker_radius_mm);
+  GV_CHECK_ARG(std::isfinite(marker_sigma_px) && marker_sigma_px > 0,
+               "LocalizationOptions: marker_sigma_px must be positive, got ", marker_sigma_px);
+  markers.Check();
 }
 
 bool GraspScope::Contains(const Vec3& p_mm) const {
@@ -190,6 +260,13 @@ Vec3 ReferenceVectorMm(const recognition::ToolEntry& tool) {
 StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
                                           const recognition::Recognition& left, const recognition::Recognition& right,
                                           const LocalizationOptions& options) {
+  return LocateFromRecognitions(tool, rig, left, right, options, cv::Mat(), cv::Mat());
+}
+
+StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                          const recognition::Recognition& left, const recognition::Recognition& right,
+                                          const LocalizationOptions& options, const cv::Mat& left_image,
+                                          const cv::Mat& right_image) {
   const auto t0 = std::chrono::steady_clock::now();
   options.Check();
   rig.Check();
@@ -222,6 +299,8 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
     return finish("right image: the transfer model cannot be re-fitted on " + std::to_string(ref_r.size()) +
                   " inliers");
   const Eigen::Matrix3d k1_inv = rig.left.camera_matrix.inverse(), k2_inv = rig.right.camera_matrix.inverse();
+  if (options.refine_on_markers && !left_image.empty() && !right_image.empty())
+    RefineOnMarkers(tool, rig, left_image, right_image, options, &out);
   for (int k = 0; k < 2; ++k) {
     // Distorted key points too, for drawing on the raw images.
     const Vec2 nl = (k1_inv * out.left_transfer.keypoints_undistorted_px[k].homogeneous()).hnormalized();
@@ -259,6 +338,21 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
   out.grasp_point_mm = 0.5 * (out.k1_mm + out.k2_mm);
   const Vec3 v_obs = out.k1_mm - out.k2_mm;
   if (!(v_obs.norm() > 1e-6)) return finish("K1' and K2' coincide");
+  out.keypoint_distance_mm = v_obs.norm();
+  if (tool.size_mm.x() > 0) {
+    out.expected_keypoint_distance_mm = out.reference_vector_mm.norm();
+    const double off = out.keypoint_distance_mm / out.expected_keypoint_distance_mm - 1;
+    if (options.max_length_error > 0 && std::abs(off) > options.max_length_error) {
+      char buf[240];
+      std::snprintf(buf, sizeof(buf),
+                    "K2'K1' triangulates to %.1f mm but the tool's key points are %.1f mm apart (%+.1f %%, more "
+                    "than %.1f %%): a wrong match, or a wrong size_mm in the library",
+                    out.keypoint_distance_mm, out.expected_keypoint_distance_mm, 100 * off,
+                    100 * options.max_length_error);
+      out.k1_mm = out.k2_mm = out.grasp_point_mm = Vec3::Zero();  // no 3D point from a rejected result
+      return finish(buf);
+    }
+  }
   out.rotation_from_reference = Eigen::Quaterniond::FromTwoVectors(out.reference_vector_mm, v_obs);
   out.euler_zyx_rad = EulerZYXFromRotation(out.rotation_from_reference.toRotationMatrix());
   out.scope = MakeGraspScope(out.k1_mm, out.k2_mm, options.scope);
@@ -384,7 +478,7 @@ StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& r
     left_retried = retry(left_features, &l);
     right_retried = retry(right_features, &r);
   }
-  StereoLocalization out = LocateFromRecognitions(tool, rig, l, r, options);
+  StereoLocalization out = LocateFromRecognitions(tool, rig, l, r, options, left_image, right_image);
   out.left_retried = left_retried;
   out.right_retried = right_retried;
   return out;
@@ -417,6 +511,10 @@ Json ToJson(const StereoLocalization& loc) {
   const bool transferred = loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0;
   j["epipolar_error_px"] = transferred ? JsonNumber(loc.epipolar_error_px) : Json(nullptr);
   j["reprojection_rms_px"] = f ? JsonNumber(loc.reprojection_rms_px) : Json(nullptr);
+  j["keypoints_on_markers"] = Json::array({loc.keypoints_on_markers[0], loc.keypoints_on_markers[1]});
+  // Kept on a length failure (found: false, reason says so), to show by how much.
+  j["keypoint_distance_mm"] = JsonNumber(loc.keypoint_distance_mm);
+  j["expected_keypoint_distance_mm"] = JsonNumber(loc.expected_keypoint_distance_mm);
   Json plane;
   plane["points"] = loc.plane_points;
   plane["from_common_matches"] = loc.plane_from_common_matches;

@@ -45,6 +45,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <string>
 
 #include <Eigen/Core>
@@ -52,6 +53,7 @@
 #include <opencv2/core.hpp>
 
 #include "graspvision/core/camera.h"
+#include "graspvision/localization/marker_keypoints.h"
 #include "graspvision/core/json.h"
 #include "graspvision/core/transform.h"
 #include "graspvision/geometry/affine.h"
@@ -87,6 +89,25 @@ struct LocalizationOptions {
   // against 166-177 ms per stereo frame (docs/localization.md). Off, so a wrong grasp point
   // stays rarer than a missed one.
   bool retry_reference_to_scene = false;
+  // Not in the paper: the triangulated |K2'K1'| must match the tool's own key-point distance
+  // (from the library entry's size_mm) within this fraction, else a negative result; 0 = off,
+  // and skipped for an entry without size_mm. A wrong consensus in one view (the other tool, a
+  // look-alike part) can pass the epipolar check, but seldom keeps the length: on bench
+  // localization's 100 pairs the one located-wrong pair was 12.8 % long, the 12 correct ones
+  // within 0.9 % (docs/localization.md).
+  double max_length_error = 0.05;
+  // Not in the paper (localization/marker_keypoints.h): where the reference has a coloured marker
+  // under a key point, the marker is looked for in both images where the transfer puts it, and its
+  // centre (perspective bias of the centroid removed) replaces the transferred point when found in
+  // both, of the predicted area, within the epipolar threshold. Needs the images (Locate, or the
+  // LocateFromRecognitions overload taking them) and the entry's size_mm.
+  bool refine_on_markers = true;
+  double marker_radius_mm = 7.5;  // paper A.6: the circles' radius
+  // 1-sigma of a marker centre per axis, the covariance the triangulation propagates for a
+  // refined key point: 0.107 px RMS per axis over 42 marker centres of bench localization's located
+  // pairs, against the exact projections (docs/localization.md).
+  double marker_sigma_px = 0.11;
+  MarkerSearchOptions markers;
   void Check() const;  // InvalidArgument naming the field
 };
 
@@ -116,6 +137,7 @@ struct StereoLocalization {
   std::string reason;  // why not, when !found
   recognition::Recognition left, right;
   bool left_retried = false, right_retried = false;  // retry_reference_to_scene ran on that view
+  std::array<bool, 2> keypoints_on_markers{false, false};  // k1, k2 measured on markers (refine_on_markers)
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
 
@@ -126,6 +148,9 @@ struct StereoLocalization {
   Eigen::Quaterniond rotation_from_reference = Eigen::Quaterniond::Identity();  // q: K2K1 -> K2'K1'
   Eigen::Vector3d euler_zyx_rad = Eigen::Vector3d::Zero();                      // of q
   double reprojection_rms_px = 0;                                               // of the two triangulations
+  // |K2'K1'| as triangulated, and as the library entry says (NaN without size_mm).
+  double keypoint_distance_mm = std::nan("");
+  double expected_keypoint_distance_mm = std::nan("");
 
   bool has_full_pose = false;  // the plane fit succeeded
   Rigid3d cam_from_tool;       // origin K2', X along K2'K1', Z the tool plane normal (away from camera)
@@ -146,6 +171,11 @@ struct StereoLocalization {
 StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
                                           const recognition::Recognition& left, const recognition::Recognition& right,
                                           const LocalizationOptions& options);
+// The same with the two images, for the marker refinement (refine_on_markers).
+StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                          const recognition::Recognition& left, const recognition::Recognition& right,
+                                          const LocalizationOptions& options, const cv::Mat& left_image,
+                                          const cv::Mat& right_image);
 
 // Recognizes the tool in both images, then LocateFromRecognitions. The images must have the rig's
 // size (InvalidArgument naming the side otherwise).

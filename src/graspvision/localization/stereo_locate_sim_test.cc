@@ -66,7 +66,8 @@ TEST(LocateRendered, GraspPointAndOrientationOnAHandfulOfScenes) {
 // backdrop), 470 mm away, tilted 25 deg, in sunlight (level 6): scene-to-reference matching finds
 // it in the left image (16 inliers) but not in the right (5), so the default chain without the
 // retry reports nothing; matched again reference-to-scene the right view has 20 inliers, passes
-// the epipolar check and puts the grasp point 0.39 mm from the truth (measured).
+// the epipolar check and puts the grasp point 0.39 mm from the truth with the transferred key
+// points, 0.10 mm with the key points measured on the markers (measured).
 TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
   const auto wrench = sim::MakeEmbeddedObject("wrench");
@@ -92,7 +93,21 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   EXPECT_TRUE(loc.right_retried);
   EXPECT_GE(loc.right.inliers, 8);
   EXPECT_TRUE(InScope(loc, c.k1_mm, c.k2_mm));
-  EXPECT_LT((loc.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 1.0);
+  const double error_mm = (loc.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  EXPECT_LT(error_mm, 1.0);
+
+  // Both markers are in view: k1 and k2 measured on them instead of transferred, the grasp point
+  // several times closer to the truth (measured: 0.10 against 0.39 mm).
+  EXPECT_TRUE(loc.keypoints_on_markers[0] && loc.keypoints_on_markers[1]);
+  o.refine_on_markers = false;
+  const StereoLocalization transferred = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  ASSERT_TRUE(transferred.found) << transferred.reason;
+  EXPECT_FALSE(transferred.keypoints_on_markers[0] || transferred.keypoints_on_markers[1]);
+  const double transferred_mm = (transferred.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  std::printf("wrench: grasp point %.3f mm from the truth on the markers (sigma %.3f), %.3f transferred (sigma %.3f)\n",
+              error_mm, loc.sigma_position_mm, transferred_mm, transferred.sigma_position_mm);
+  EXPECT_LT(error_mm, 0.5 * transferred_mm);
+  EXPECT_LT(error_mm, 0.2);
 }
 
 }  // namespace

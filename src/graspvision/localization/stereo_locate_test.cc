@@ -201,6 +201,48 @@ TEST(LocateFromRecognitions, NegativeResultsNeverGiveAPoint) {
   EXPECT_THROW(LocateFromRecognitions(tool, rig, c.left, c.right, o), InvalidArgument);
 }
 
+// The triangulated |K2'K1'| against the entry's own key-point distance: the matches are those of
+// TestTool(), the entry's size_mm claims another length.
+TEST(LocateFromRecognitions, KeyPointDistanceMustMatchTheToolsLength) {
+  const StereoRig rig = TestRig();
+  const recognition::ToolEntry tool = TestTool();
+  std::mt19937_64 rng(11);
+  const Case c = MakeCase(rig, tool, &rng, 40.0, 0.3);
+  const double length = (c.k1_mm - c.k2_mm).norm();
+  LocalizationOptions o;
+  StereoLocalization loc = LocateFromRecognitions(tool, rig, c.left, c.right, o);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  EXPECT_NEAR(loc.expected_keypoint_distance_mm, length, 1e-9);
+  EXPECT_NEAR(loc.keypoint_distance_mm, length, 0.01 * length);
+  EXPECT_NEAR(ToJson(loc)["keypoint_distance_mm"].get<double>(), loc.keypoint_distance_mm, 1e-9);
+
+  recognition::ToolEntry claims_longer = tool;  // 10 % longer than what the images show
+  claims_longer.size_mm *= 1.10;
+  loc = LocateFromRecognitions(claims_longer, rig, c.left, c.right, o);
+  EXPECT_FALSE(loc.found);
+  EXPECT_NE(loc.reason.find("key points are"), std::string::npos) << loc.reason;
+  EXPECT_NEAR(loc.expected_keypoint_distance_mm, 1.10 * length, 1e-6);
+  EXPECT_EQ(loc.grasp_point_mm, Vec3::Zero());
+  EXPECT_TRUE(ToJson(loc)["grasp_point_mm"].is_null());
+  EXPECT_FALSE(ToJson(loc)["keypoint_distance_mm"].is_null());  // kept, to show by how much
+
+  recognition::ToolEntry near = tool;  // 3 %: within the default 5 %
+  near.size_mm *= 1.03;
+  EXPECT_TRUE(LocateFromRecognitions(near, rig, c.left, c.right, o).found);
+  o.max_length_error = 0.02;
+  EXPECT_FALSE(LocateFromRecognitions(near, rig, c.left, c.right, o).found);
+  o.max_length_error = 0;  // off
+  EXPECT_TRUE(LocateFromRecognitions(claims_longer, rig, c.left, c.right, o).found);
+  o.max_length_error = 0.05;
+  recognition::ToolEntry unknown = claims_longer;  // no size: nothing to check against
+  unknown.size_mm = Vec2::Zero();
+  loc = LocateFromRecognitions(unknown, rig, c.left, c.right, o);
+  EXPECT_TRUE(loc.found) << loc.reason;
+  EXPECT_TRUE(std::isnan(loc.expected_keypoint_distance_mm));
+  o.max_length_error = 1.5;
+  EXPECT_THROW(LocateFromRecognitions(tool, rig, c.left, c.right, o), InvalidArgument);
+}
+
 TEST(LocateFromRecognitions, FrontalUprightToolHasIdentityOrientation) {
   const StereoRig rig = TestRig();
   recognition::ToolEntry tool = TestTool();

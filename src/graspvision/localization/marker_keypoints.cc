@@ -1,0 +1,117 @@
+#include "graspvision/localization/marker_keypoints.h"
+
+#include <cmath>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "graspvision/core/error.h"
+
+namespace graspvision::localization {
+namespace {
+
+// Hue distance on the 0..360 deg circle.
+double HueDiffDeg(double a, double b) {
+  const double d = std::fmod(std::abs(a - b), 360.0);
+  return std::min(d, 360.0 - d);
+}
+
+// 8-bit BGR pixel's hue in degrees (OpenCV's 8-bit HSV stores hue / 2).
+cv::Mat ToHsv(const cv::Mat& bgr) {
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  return hsv;
+}
+
+}  // namespace
+
+void MarkerSearchOptions::Check() const {
+  GV_CHECK_ARG(min_saturation >= 0 && min_saturation <= 255, "MarkerSearchOptions: min_saturation must be in [0, 255]");
+  GV_CHECK_ARG(min_value >= 0 && min_value <= 255, "MarkerSearchOptions: min_value must be in [0, 255]");
+  GV_CHECK_ARG(std::isfinite(max_hue_diff_deg) && max_hue_diff_deg > 0 && max_hue_diff_deg < 180,
+               "MarkerSearchOptions: max_hue_diff_deg must be in (0, 180)");
+  GV_CHECK_ARG(std::isfinite(min_area_ratio) && std::isfinite(max_area_ratio) && min_area_ratio > 0 &&
+                   min_area_ratio < 1 && max_area_ratio > 1,
+               "MarkerSearchOptions: need 0 < min_area_ratio < 1 < max_area_ratio");
+  GV_CHECK_ARG(std::isfinite(max_offset_radius) && max_offset_radius > 0,
+               "MarkerSearchOptions: max_offset_radius must be positive");
+}
+
+std::optional<double> MarkerHueAt(const cv::Mat& reference_bgr, const Eigen::Vector2d& keypoint_px,
+                                  const MarkerSearchOptions& options) {
+  options.Check();
+  if (reference_bgr.empty() || reference_bgr.type() != CV_8UC3 || !keypoint_px.allFinite()) return std::nullopt;
+  const int cx = static_cast<int>(std::lround(keypoint_px.x())), cy = static_cast<int>(std::lround(keypoint_px.y()));
+  const cv::Rect patch(cx - 2, cy - 2, 5, 5);
+  if ((patch & cv::Rect(0, 0, reference_bgr.cols, reference_bgr.rows)) != patch) return std::nullopt;
+  const cv::Mat hsv = ToHsv(reference_bgr(patch));
+  double sx = 0, sy = 0;
+  std::vector<double> hues;
+  for (int y = 0; y < hsv.rows; ++y)
+    for (int x = 0; x < hsv.cols; ++x) {
+      const cv::Vec3b p = hsv.at<cv::Vec3b>(y, x);
+      if (p[1] < options.min_saturation || p[2] < options.min_value) return std::nullopt;
+      const double h = 2.0 * p[0];
+      hues.push_back(h);
+      sx += std::cos(h * CV_PI / 180), sy += std::sin(h * CV_PI / 180);
+    }
+  double mean = std::atan2(sy, sx) * 180 / CV_PI;
+  if (mean < 0) mean += 360;
+  for (double h : hues)
+    if (HueDiffDeg(h, mean) > options.max_hue_diff_deg) return std::nullopt;
+  return mean;
+}
+
+std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
+                                              double predicted_area_px, double hue_deg,
+                                              const MarkerSearchOptions& options) {
+  options.Check();
+  if (image_bgr.empty() || image_bgr.type() != CV_8UC3 || !predicted_px.allFinite() ||
+      !(std::isfinite(predicted_area_px) && predicted_area_px > 0))
+    return std::nullopt;
+  const double radius = std::sqrt(predicted_area_px / CV_PI);
+  // Below ~2 px radius a centroid is no better than the transfer; above the image it is no marker.
+  if (radius < 2.0 || radius > 0.25 * std::min(image_bgr.cols, image_bgr.rows)) return std::nullopt;
+  const int half = static_cast<int>(std::ceil(2.5 * radius)) + 2;
+  const cv::Rect window(static_cast<int>(std::floor(predicted_px.x())) - half,
+                        static_cast<int>(std::floor(predicted_px.y())) - half, 2 * half + 1, 2 * half + 1);
+  const cv::Rect roi = window & cv::Rect(0, 0, image_bgr.cols, image_bgr.rows);
+  if (roi != window) return std::nullopt;  // the marker may leave the image: no clean blob
+  const cv::Mat hsv = ToHsv(image_bgr(roi));
+  cv::Mat mask(hsv.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < hsv.rows; ++y)
+    for (int x = 0; x < hsv.cols; ++x) {
+      const cv::Vec3b p = hsv.at<cv::Vec3b>(y, x);
+      if (p[1] >= options.min_saturation && p[2] >= options.min_value &&
+          HueDiffDeg(2.0 * p[0], hue_deg) <= options.max_hue_diff_deg)
+        mask.at<uchar>(y, x) = 255;
+    }
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  const cv::Point2d pred_local(predicted_px.x() - roi.x, predicted_px.y() - roi.y);
+  int best = -1;
+  double best_d = 1e300;
+  cv::Point2d best_c;
+  for (int i = 0; i < static_cast<int>(contours.size()); ++i) {
+    const cv::Moments m = cv::moments(contours[i]);
+    if (m.m00 <= 0) continue;
+    const cv::Point2d c(m.m10 / m.m00, m.m01 / m.m00);
+    const double d = std::hypot(c.x - pred_local.x, c.y - pred_local.y);
+    if (d < best_d) best_d = d, best = i, best_c = c;
+  }
+  if (best < 0 || best_d > options.max_offset_radius * radius) return std::nullopt;
+  // The filled contour's area: pixel centres enclose about half a pixel less all round.
+  const double area = cv::contourArea(contours[best]) + 0.5 * cv::arcLength(contours[best], true);
+  const double ratio = area / predicted_area_px;
+  if (ratio < options.min_area_ratio || ratio > options.max_area_ratio) return std::nullopt;
+  for (const cv::Point& p : contours[best])  // touching the window: merged with something else
+    if (p.x <= 0 || p.y <= 0 || p.x >= roi.width - 1 || p.y >= roi.height - 1) return std::nullopt;
+  // The centre: centroid of the blob's pixels with its holes filled (a highlight inside the
+  // marker does not move it).
+  cv::Mat filled(mask.size(), CV_8U, cv::Scalar(0));
+  cv::drawContours(filled, contours, best, cv::Scalar(255), cv::FILLED);
+  const cv::Moments m = cv::moments(filled, true);
+  return Eigen::Vector2d(m.m10 / m.m00 + roi.x, m.m01 / m.m00 + roi.y);
+}
+
+}  // namespace graspvision::localization

@@ -1,0 +1,43 @@
+// Key points measured on the tool's coloured markers in the scene (not in the paper). Paper A
+// defines k1, k2 as the centres of two coloured circles on the tool (A.1) and carries them into
+// the scene with the estimated transform (A.5); that transfer extrapolates the fit over the
+// inliers, which are few on a small or covered tool. When the markers are visible, their centres
+// in each image are a direct measurement: the transfer predicts where each marker is and how
+// large it appears, and a blob of the marker's own hue there, of the predicted area, replaces the
+// transferred point. Anything doubtful (no marker in the reference, a covered or merged blob, an
+// area off the prediction) keeps the transfer.
+#pragma once
+
+#include <optional>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+namespace graspvision::localization {
+
+struct MarkerSearchOptions {
+  int min_saturation = 100;       // HSV S, 0..255
+  int min_value = 40;             // HSV V, 0..255
+  double max_hue_diff_deg = 20;   // from the reference marker's hue, 0..360 scale
+  double min_area_ratio = 0.8;    // blob area (holes filled) / predicted area
+  double max_area_ratio = 1.25;
+  double max_offset_radius = 0.5;  // centre within this many predicted radii of the prediction
+  void Check() const;             // InvalidArgument naming the field
+};
+
+// The hue (0..360 deg) of a saturated marker under `keypoint_px` of a reference image: the
+// circular mean over a 5x5 patch, when every pixel of it passes the saturation and value
+// thresholds and the hues agree within max_hue_diff_deg; nullopt otherwise (a tool without
+// markers, e.g. key points given by hand on a plain texture).
+std::optional<double> MarkerHueAt(const cv::Mat& reference_bgr, const Eigen::Vector2d& keypoint_px,
+                                  const MarkerSearchOptions& options = {});
+
+// The centre (image px) of the blob of `hue_deg` nearest `predicted_px` in `image_bgr`, searched
+// within 2.5 predicted radii, when its area with holes filled is within the ratio bounds of
+// `predicted_area_px` and its centre is close enough; nullopt otherwise. The centre is the
+// centroid of the filled outer contour (a specular highlight inside the marker does not move it).
+std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
+                                              double predicted_area_px, double hue_deg,
+                                              const MarkerSearchOptions& options = {});
+
+}  // namespace graspvision::localization

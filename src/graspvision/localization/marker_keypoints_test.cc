@@ -1,0 +1,95 @@
+#include "graspvision/localization/marker_keypoints.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "graspvision/core/error.h"
+
+namespace graspvision::localization {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A grey image with a filled ellipse of `bgr` at a sub-pixel centre, drawn 8x larger and averaged
+// down (anti-aliased edges, as a camera integrates them).
+struct Scene {
+  cv::Mat image;
+  Eigen::Vector2d center{200.37, 150.81};
+  double a = 12, b = 8, angle_deg = 30;
+  double area() const { return kPi * a * b; }
+};
+
+Scene Draw(const cv::Scalar& bgr, const cv::Scalar& background = cv::Scalar(128, 128, 128)) {
+  Scene s;
+  constexpr int k = 8;
+  cv::Mat big(300 * k, 400 * k, CV_8UC3, background);
+  // Pixel centres at integer coordinates: the big image's pixel (i, j) covers original
+  // [(i - 0.5 k + 0.5) / k ...], so the original point x is at big x * k + (k - 1) / 2.
+  auto big_pt = [&](const Eigen::Vector2d& p) {
+    return cv::Point2d(p.x() * k + (k - 1) / 2.0, p.y() * k + (k - 1) / 2.0);
+  };
+  cv::ellipse(big, cv::RotatedRect(big_pt(s.center), cv::Size2f(2 * s.a * k, 2 * s.b * k), s.angle_deg), bgr,
+              cv::FILLED, cv::LINE_8);
+  cv::resize(big, s.image, cv::Size(400, 300), 0, 0, cv::INTER_AREA);
+  return s;
+}
+
+const cv::Scalar kRed(30, 30, 220), kBlue(220, 60, 20);
+
+TEST(FindMarkerNear, CentreOfAnAntiAliasedEllipseToATenthOfAPixel) {
+  const Scene s = Draw(kRed);
+  const auto c = FindMarkerNear(s.image, s.center + Eigen::Vector2d(2.0, -1.5), s.area(), 0.0);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_LT((*c - s.center).norm(), 0.1) << c->transpose();
+}
+
+TEST(FindMarkerNear, AHighlightInsideTheMarkerDoesNotMoveItsCentre) {
+  Scene s = Draw(kRed);
+  cv::circle(s.image, cv::Point(204, 150), 3, cv::Scalar(250, 250, 250), cv::FILLED);  // specular spot
+  const auto c = FindMarkerNear(s.image, s.center, s.area(), 0.0);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_LT((*c - s.center).norm(), 0.1) << c->transpose();
+}
+
+TEST(FindMarkerNear, DoubtfulBlobsKeepTheTransfer) {
+  const Scene s = Draw(kRed);
+  // Another colour, an area far from the prediction, a prediction too far off.
+  EXPECT_FALSE(FindMarkerNear(s.image, s.center, s.area(), 220.0).has_value());
+  EXPECT_FALSE(FindMarkerNear(s.image, s.center, 2.0 * s.area(), 0.0).has_value());
+  EXPECT_FALSE(FindMarkerNear(s.image, s.center, 0.5 * s.area(), 0.0).has_value());
+  EXPECT_FALSE(FindMarkerNear(s.image, s.center + Eigen::Vector2d(9, 0), s.area(), 0.0).has_value());
+  // Half covered by an occluder.
+  Scene covered = Draw(kRed);
+  cv::rectangle(covered.image, cv::Point(200, 100), cv::Point(260, 200), cv::Scalar(90, 90, 90), cv::FILLED);
+  EXPECT_FALSE(FindMarkerNear(covered.image, covered.center, covered.area(), 0.0).has_value());
+  // Merged with a red occluder reaching out of the search window.
+  Scene merged = Draw(kRed);
+  cv::rectangle(merged.image, cv::Point(205, 148), cv::Point(399, 153), kRed, cv::FILLED);
+  EXPECT_FALSE(FindMarkerNear(merged.image, merged.center, merged.area(), 0.0).has_value());
+  // Leaving the image.
+  EXPECT_FALSE(FindMarkerNear(s.image, Eigen::Vector2d(5, 5), s.area(), 0.0).has_value());
+  // Bad options are an error, not a silent miss.
+  MarkerSearchOptions bad;
+  bad.min_area_ratio = 1.5;
+  EXPECT_THROW(FindMarkerNear(s.image, s.center, s.area(), 0.0, bad), InvalidArgument);
+}
+
+TEST(MarkerHueAt, SaturatedMarkersOnlyWithTheirHue) {
+  const Scene red = Draw(kRed), blue = Draw(kBlue);
+  const auto hr = MarkerHueAt(red.image, red.center), hb = MarkerHueAt(blue.image, blue.center);
+  ASSERT_TRUE(hr.has_value());
+  ASSERT_TRUE(hb.has_value());
+  EXPECT_LT(std::min(*hr, 360.0 - *hr), 5.0) << *hr;  // red, on either side of 0 deg
+  EXPECT_NEAR(*hb, 228.0, 5.0);                       // this blue: 240 + 60 (R - G) / (B - R)
+  // Grey texture under the key point, a key point on the marker's edge, outside the image.
+  EXPECT_FALSE(MarkerHueAt(red.image, Eigen::Vector2d(100, 100)).has_value());
+  EXPECT_FALSE(MarkerHueAt(red.image, red.center + Eigen::Vector2d(11.5 * std::cos(kPi / 6), 11.5 * std::sin(kPi / 6)))
+                   .has_value());
+  EXPECT_FALSE(MarkerHueAt(red.image, Eigen::Vector2d(-3, 10)).has_value());
+}
+
+}  // namespace
+}  // namespace graspvision::localization

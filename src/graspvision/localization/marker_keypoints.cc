@@ -37,31 +37,6 @@ void MarkerSearchOptions::Check() const {
                "MarkerSearchOptions: max_offset_radius must be positive");
 }
 
-std::optional<double> MarkerHueAt(const cv::Mat& reference_bgr, const Eigen::Vector2d& keypoint_px,
-                                  const MarkerSearchOptions& options) {
-  options.Check();
-  if (reference_bgr.empty() || reference_bgr.type() != CV_8UC3 || !keypoint_px.allFinite()) return std::nullopt;
-  const int cx = static_cast<int>(std::lround(keypoint_px.x())), cy = static_cast<int>(std::lround(keypoint_px.y()));
-  const cv::Rect patch(cx - 2, cy - 2, 5, 5);
-  if ((patch & cv::Rect(0, 0, reference_bgr.cols, reference_bgr.rows)) != patch) return std::nullopt;
-  const cv::Mat hsv = ToHsv(reference_bgr(patch));
-  double sx = 0, sy = 0;
-  std::vector<double> hues;
-  for (int y = 0; y < hsv.rows; ++y)
-    for (int x = 0; x < hsv.cols; ++x) {
-      const cv::Vec3b p = hsv.at<cv::Vec3b>(y, x);
-      if (p[1] < options.min_saturation || p[2] < options.min_value) return std::nullopt;
-      const double h = 2.0 * p[0];
-      hues.push_back(h);
-      sx += std::cos(h * CV_PI / 180), sy += std::sin(h * CV_PI / 180);
-    }
-  double mean = std::atan2(sy, sx) * 180 / CV_PI;
-  if (mean < 0) mean += 360;
-  for (double h : hues)
-    if (HueDiffDeg(h, mean) > options.max_hue_diff_deg) return std::nullopt;
-  return mean;
-}
-
 std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
                                               double predicted_area_px, double hue_deg,
                                               const MarkerSearchOptions& options) {

@@ -5,7 +5,8 @@
 // in each image are a direct measurement: the transfer predicts where each marker is and how
 // large it appears, and a blob of the marker's own hue there, of the predicted area, replaces the
 // transferred point. Anything doubtful (no marker in the reference, a covered or merged blob, an
-// area off the prediction) keeps the transfer.
+// area off the prediction) keeps the transfer. The reference's markers themselves are found by
+// recognition/markers.h, as `library add` finds them; LocalizationOptions::refine_on_markers.
 #pragma once
 
 #include <optional>
@@ -24,13 +25,6 @@ struct MarkerSearchOptions {
   double max_offset_radius = 0.5;  // centre within this many predicted radii of the prediction
   void Check() const;             // InvalidArgument naming the field
 };
-
-// The hue (0..360 deg) of a saturated marker under `keypoint_px` of a reference image: the
-// circular mean over a 5x5 patch, when every pixel of it passes the saturation and value
-// thresholds and the hues agree within max_hue_diff_deg; nullopt otherwise (a tool without
-// markers, e.g. key points given by hand on a plain texture).
-std::optional<double> MarkerHueAt(const cv::Mat& reference_bgr, const Eigen::Vector2d& keypoint_px,
-                                  const MarkerSearchOptions& options = {});
 
 // The centre (image px) of the blob of `hue_deg` nearest `predicted_px` in `image_bgr`, searched
 // within 2.5 predicted radii, when its area with holes filled is within the ratio bounds of

@@ -37,7 +37,7 @@ Scene Draw(const cv::Scalar& bgr, const cv::Scalar& background = cv::Scalar(128,
   return s;
 }
 
-const cv::Scalar kRed(30, 30, 220), kBlue(220, 60, 20);
+const cv::Scalar kRed(30, 30, 220);
 
 TEST(FindMarkerNear, CentreOfAnAntiAliasedEllipseToATenthOfAPixel) {
   const Scene s = Draw(kRed);
@@ -75,20 +75,6 @@ TEST(FindMarkerNear, DoubtfulBlobsKeepTheTransfer) {
   MarkerSearchOptions bad;
   bad.min_area_ratio = 1.5;
   EXPECT_THROW(FindMarkerNear(s.image, s.center, s.area(), 0.0, bad), InvalidArgument);
-}
-
-TEST(MarkerHueAt, SaturatedMarkersOnlyWithTheirHue) {
-  const Scene red = Draw(kRed), blue = Draw(kBlue);
-  const auto hr = MarkerHueAt(red.image, red.center), hb = MarkerHueAt(blue.image, blue.center);
-  ASSERT_TRUE(hr.has_value());
-  ASSERT_TRUE(hb.has_value());
-  EXPECT_LT(std::min(*hr, 360.0 - *hr), 5.0) << *hr;  // red, on either side of 0 deg
-  EXPECT_NEAR(*hb, 228.0, 5.0);                       // this blue: 240 + 60 (R - G) / (B - R)
-  // Grey texture under the key point, a key point on the marker's edge, outside the image.
-  EXPECT_FALSE(MarkerHueAt(red.image, Eigen::Vector2d(100, 100)).has_value());
-  EXPECT_FALSE(MarkerHueAt(red.image, red.center + Eigen::Vector2d(11.5 * std::cos(kPi / 6), 11.5 * std::sin(kPi / 6)))
-                   .has_value());
-  EXPECT_FALSE(MarkerHueAt(red.image, Eigen::Vector2d(-3, 10)).has_value());
 }
 
 }  // namespace

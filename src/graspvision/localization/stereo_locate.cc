@@ -12,6 +12,7 @@
 
 #include "graspvision/core/error.h"
 #include "graspvision/geometry/plane.h"
+#include "graspvision/recognition/markers.h"
 
 namespace graspvision::localization {
 namespace {
@@ -159,12 +160,23 @@ void PredictMarker(const Eigen::Matrix3d& h, const Vec2& center_ref, double radi
 // LocalizationOptions::refine_on_markers, on out's two transfers (before the epipolar check).
 void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
                      const cv::Mat& right_image, const LocalizationOptions& o, StereoLocalization* out) {
-  if (!(tool.size_mm.x() > 0) || tool.reference_bgr.empty()) return;
-  const double radius_ref_px = o.marker_radius_mm * tool.reference_bgr.cols / tool.size_mm.x();
+  if (tool.reference_bgr.empty()) return;
+  // The reference's own markers (paper A.1's segmentation, recognition/markers.h): their radius and
+  // hue, whatever the tool's marker size; a key point with no marker centred on it is not refined.
+  const recognition::MarkerResult reference_markers = recognition::FindMarkerKeypoints(tool.reference_bgr);
   const Eigen::Matrix3d f = rig.fundamental();
   for (int k = 0; k < 2; ++k) {
-    const std::optional<double> hue = MarkerHueAt(tool.reference_bgr, tool.keypoints_px[k], o.markers);
-    if (!hue) continue;
+    const recognition::Marker* marker = nullptr;
+    for (const recognition::Marker& m : reference_markers.candidates)
+      if ((m.center_px - tool.keypoints_px[k]).norm() <= std::max(1.5, 0.2 * m.radius_px)) {
+        marker = &m;
+        break;
+      }
+    if (!marker) continue;
+    // The disc's area: the minimum enclosing circle's times the circularity is the pixel-centre
+    // contour's area, half a pixel short all round.
+    const double r = marker->radius_px;
+    const double radius_ref_px = std::sqrt(marker->circularity * r * r + r);
     std::array<Vec2, 2> measured;
     bool both = true;
     for (int side = 0; side < 2 && both; ++side) {
@@ -176,7 +188,7 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
       PredictMarker(t.undistorted_from_reference, tool.keypoints_px[k], radius_ref_px, &area, &bias);
       const Vec2 predicted = cam.DistortNormalized(
           (cam.camera_matrix.inverse() * t.keypoints_undistorted_px[k].homogeneous()).hnormalized());
-      const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, *hue, o.markers);
+      const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, marker->hue_deg, o.markers);
       if (!c) both = false;
       else measured[side] = cam.UndistortPixels({*c}).front() - bias;
     }
@@ -217,8 +229,6 @@ void LocalizationOptions::Check() const {
   GV_CHECK_ARG(min_plane_points >= 3, "LocalizationOptions: min_plane_points must be >= 3, got ", min_plane_points);
   GV_CHECK_ARG(std::isfinite(max_length_error) && max_length_error >= 0 && max_length_error < 1,
                "LocalizationOptions: max_length_error must be in [0, 1), got ", max_length_error);
-  GV_CHECK_ARG(std::isfinite(marker_radius_mm) && marker_radius_mm > 0,
-               "LocalizationOptions: marker_radius_mm must be positive, got ", marker_radius_mm);
   GV_CHECK_ARG(std::isfinite(marker_sigma_px) && marker_sigma_px > 0,
                "LocalizationOptions: marker_sigma_px must be positive, got ", marker_sigma_px);
   markers.Check();

@@ -97,12 +97,12 @@ struct LocalizationOptions {
   // within 0.9 % (docs/localization.md).
   double max_length_error = 0.05;
   // Not in the paper (localization/marker_keypoints.h): where the reference has a coloured marker
-  // under a key point, the marker is looked for in both images where the transfer puts it, and its
-  // centre (perspective bias of the centroid removed) replaces the transferred point when found in
-  // both, of the predicted area, within the epipolar threshold. Needs the images (Locate, or the
-  // LocateFromRecognitions overload taking them) and the entry's size_mm.
+  // centred on a key point (found as `library add` finds them, recognition/markers.h, which gives
+  // its radius and hue), the marker is looked for in both images where the transfer puts it, and
+  // its centre (perspective bias of the centroid removed) replaces the transferred point when
+  // found in both, of the predicted area, within the epipolar threshold. Needs the images
+  // (Locate, or the LocateFromRecognitions overload taking them).
   bool refine_on_markers = true;
-  double marker_radius_mm = 7.5;  // paper A.6: the circles' radius
   // 1-sigma of a marker centre per axis, the covariance the triangulation propagates for a
   // refined key point: 0.107 px RMS per axis over 42 marker centres of bench localization's located
   // pairs, against the exact projections (docs/localization.md).

@@ -16,13 +16,6 @@ double HueDiffDeg(double a, double b) {
   return std::min(d, 360.0 - d);
 }
 
-// 8-bit BGR pixel's hue in degrees (OpenCV's 8-bit HSV stores hue / 2).
-cv::Mat ToHsv(const cv::Mat& bgr) {
-  cv::Mat hsv;
-  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
-  return hsv;
-}
-
 }  // namespace
 
 void MarkerSearchOptions::Check() const {
@@ -52,7 +45,8 @@ std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Ei
                         static_cast<int>(std::floor(predicted_px.y())) - half, 2 * half + 1, 2 * half + 1);
   const cv::Rect roi = window & cv::Rect(0, 0, image_bgr.cols, image_bgr.rows);
   if (roi != window) return std::nullopt;  // the marker may leave the image: no clean blob
-  const cv::Mat hsv = ToHsv(image_bgr(roi));
+  cv::Mat hsv;  // 8-bit: H is hue / 2 (0..179), S and V 0..255
+  cv::cvtColor(image_bgr(roi), hsv, cv::COLOR_BGR2HSV);
   cv::Mat mask(hsv.size(), CV_8U, cv::Scalar(0));
   for (int y = 0; y < hsv.rows; ++y)
     for (int x = 0; x < hsv.cols; ++x) {

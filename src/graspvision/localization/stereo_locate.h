@@ -104,8 +104,8 @@ struct LocalizationOptions {
   // (Locate, or the LocateFromRecognitions overload taking them).
   bool refine_on_markers = true;
   // 1-sigma of a marker centre per axis, the covariance the triangulation propagates for a
-  // refined key point: 0.107 px RMS per axis over 42 marker centres of bench localization's located
-  // pairs, against the exact projections (docs/localization.md).
+  // refined key point: 0.108 px RMS per axis over 42 marker centres (21 markers, both images) of
+  // bench localization's located pairs, against the exact projections (docs/localization.md).
   double marker_sigma_px = 0.11;
   MarkerSearchOptions markers;
   void Check() const;  // InvalidArgument naming the field

@@ -54,6 +54,10 @@ int RunLocate(int argc, char** argv) {
                  "scene-to-reference | reference-to-scene (better for small tools in clutter) | mutual; see "
                  "docs/recognition.md")
       ->capture_default_str();
+  bool single_pass = false;
+  app.add_flag("--no-second-pass", single_pass,
+               "a view where scene-to-reference matching finds no tool is not tried again with reference-to-scene "
+               "matches added (the paper's single pass; docs/recognition.md)");
   app.add_flag("--retry", options.retry_reference_to_scene,
                "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
                "more wrong ones (docs/localization.md)");
@@ -61,6 +65,7 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--json", json, "print one JSON document on stdout");
   if (!Parse(app, argc, argv)) return kExitOk;
   options.refine_on_markers = !no_markers;
+  options.recognition.second_pass = !single_pass;
   options.transfer_model = geometry::Model2dFromString(model);
   options.recognition.match_direction = recognition::MatchDirectionFromString(direction);
   options.Check();

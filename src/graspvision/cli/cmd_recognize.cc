@@ -20,7 +20,7 @@ int RunRecognize(int argc, char** argv) {
                                            direction = "scene-to-reference", draw;
   double threshold_px = 4.0, ratio = 0.8;
   int iterations = 1000, scene_tilts = 0;
-  bool half_scene = false, affine_only = false;
+  bool half_scene = false, affine_only = false, single_pass = false;
   uint64_t seed = 1;
   bool json = false;
   auto* lib_opt = app.add_option("--library", dir, "tool library folder");
@@ -34,6 +34,9 @@ int RunRecognize(int argc, char** argv) {
                  "homography");
   app.add_flag("--no-perspective-upgrade", affine_only,
                "keep the affine model's transform even when its consensus shows perspective (the paper's method)");
+  app.add_flag("--no-second-pass", single_pass,
+               "asift-ransac / sift-ransac: when scene-to-reference matching finds no tool, do not try again with "
+               "reference-to-scene matches added (the paper's single pass)");
   app.add_option("--query", side, "one-sided (plain SIFT on the scene) | two-sided (ASIFT on the scene too)");
   app.add_option("--scene-tilts", scene_tilts,
                  "one-sided query: simulate scene tilts up to sqrt(2)^N (0 = plain SIFT, 5 = all 43 views)")
@@ -60,6 +63,7 @@ int RunRecognize(int argc, char** argv) {
   o.scene_asift.max_tilt_level = scene_tilts;
   o.scene_asift.sift.upsample = !half_scene;
   o.perspective_upgrade = !affine_only;
+  o.second_pass = !single_pass;
   o.ransac.threshold_px = threshold_px;
   o.ransac.iterations = iterations;
   o.ransac.seed = seed;

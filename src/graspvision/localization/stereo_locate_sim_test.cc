@@ -79,6 +79,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   const auto c = testing::RenderSimCase(wrench, rig, {470, 25, 185, 55, 6, 0.0, 5});
   LocalizationOptions o;
   o.retry_reference_to_scene = false;
+  o.recognition.second_pass = false;  // the recognition's own second pass finds the right view too (below)
   const StereoLocalization first = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(first.found);
   EXPECT_TRUE(first.left.found) << first.left.reason;
@@ -108,6 +109,16 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
               error_mm, loc.sigma_position_mm, transferred_mm, transferred.sigma_position_mm);
   EXPECT_LT(error_mm, 0.5 * transferred_mm);
   EXPECT_LT(error_mm, 0.2);
+
+  // The default: no retry, the recognition's second pass (scene-to-reference matches joined by
+  // reference-to-scene ones) finds the right view.
+  const StereoLocalization by_default =
+      Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, LocalizationOptions());
+  ASSERT_TRUE(by_default.found) << by_default.reason << " (right: " << by_default.right.reason << ")";
+  EXPECT_FALSE(by_default.left.second_pass);
+  EXPECT_TRUE(by_default.right.second_pass);
+  EXPECT_GE(by_default.right.inliers, 8);
+  EXPECT_LT((by_default.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.2);
 }
 
 }  // namespace

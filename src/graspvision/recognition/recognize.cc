@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <unordered_map>
 
 #include <opencv2/calib3d.hpp>
@@ -338,6 +339,37 @@ std::vector<Match> OnePerScenePoint(std::vector<Match> m, double radius) {
   return KeepClosestPerScenePoint(std::move(m), std::max(radius, 0.5), /*reference_too=*/false);
 }
 
+// Reference-to-scene matching by exact brute force (cv::BFMatcher, whose L2 kernel OpenCV
+// dispatches to AVX2): every reference descriptor finds its nearest scene descriptor, and Lowe's
+// ratio compares it with the nearest *different* scene point (farther than distinct_radius_px:
+// SIFT gives one location several orientations). A plain SIFT scene has a few hundred
+// descriptors, so the exact search is cheaper than the kd-tree path of MatchFlann (measured on an
+// 800x600 frame, 5,211 reference against 709 scene descriptors: 23-27 ms against 105 ms).
+std::vector<Match> MatchBruteForceReferenceToScene(const features::Features& ref, const features::Features& scene,
+                                                   const RecognitionOptions& o) {
+  std::vector<Match> out;
+  if (ref.size() < 1 || scene.size() < 2) return out;
+  const int k = std::min<int>(4, int(scene.size()));
+  std::vector<std::vector<cv::DMatch>> knn;
+  cv::BFMatcher(cv::NORM_L2).knnMatch(ref.descriptors, scene.descriptors, knn, k);
+  const double r2 = o.distinct_radius_px * o.distinct_radius_px;
+  for (const auto& m : knn) {
+    if (m.size() < 2) continue;
+    const cv::Point2f p0 = scene.keypoints[m[0].trainIdx].pt;
+    for (size_t j = 1; j < m.size(); ++j) {
+      const cv::Point2f pj = scene.keypoints[m[j].trainIdx].pt;
+      const double dx = pj.x - p0.x, dy = pj.y - p0.y;
+      if (dx * dx + dy * dy <= r2) continue;
+      if (m[0].distance < o.ratio * m[j].distance) {
+        const cv::Point2f a = ref.keypoints[m[0].queryIdx].pt;
+        out.push_back({Eigen::Vector2d(a.x, a.y), Eigen::Vector2d(p0.x, p0.y), m[0].distance});
+      }
+      break;
+    }
+  }
+  return out;
+}
+
 // The user-assembled OpenCV peer: AffineFeature both sides, brute force, ratio test.
 std::vector<Match> MatchOpenCv(const cv::Mat& ref_gray, const SceneFeatures& scene, const RecognitionOptions& o,
                                double* detect_ms, double* match_ms) {
@@ -505,37 +537,14 @@ bool ConvexPositive(const std::array<Eigen::Vector2d, 4>& q) {
 
 }  // namespace
 
-Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const RecognitionOptions& o) {
-  o.Check();
-  GV_CHECK_ARG(scene.method == o.method && scene.query_side == o.query_side,
-               "Recognize: scene features were computed for ", ToString(scene.method), "/", ToString(scene.query_side),
-               ", the options ask for ", ToString(o.method), "/", ToString(o.query_side));
-  GV_CHECK_ARG(!tool.reference_bgr.empty(), "Recognize: tool '", tool.name, "' has no reference image");
-  const auto t_total = Clock::now();
-  Recognition r;
-  r.tool = tool.name;
-  r.method = o.method;
-  r.model = o.model;
-  r.time_ms.detect = scene.detect_ms;
+namespace {
 
-  std::vector<Match> matches;
-  const features::Features* ref_features = nullptr;  // the library side, for guided matching
-  if (o.method == Method::kOpenCvAffineFeature) {
-    cv::Mat ref_gray;
-    cv::cvtColor(tool.reference_bgr, ref_gray, cv::COLOR_BGR2GRAY);
-    matches = MatchOpenCv(ref_gray, scene, o, &r.time_ms.detect, &r.time_ms.match);
-  } else {
-    const auto t0 = Clock::now();
-    const bool sift = o.method == Method::kSiftRansac;
-    const features::Features& ref = sift ? tool.SiftFeatures() : tool.features;
-    ref_features = &ref;
-    const DescriptorIndex& index = sift ? tool.SiftIndex(o.flann_trees, o.flann_seed)
-                                         : tool.Index(o.flann_trees, o.flann_seed);
-    matches = MergeDuplicates(MatchFlann(ref, index, scene.features, o), o.merge_radius_px);
-    if (o.match_direction == MatchDirection::kReferenceToScene)
-      matches = OnePerScenePoint(std::move(matches), o.merge_radius_px);
-    r.time_ms.match = MsSince(t0);
-  }
+// Everything after matching: the transform (RANSAC, least squares or OpenCV's estimator), the
+// perspective upgrade, the mapped key points and corners, and the found / not-found decision.
+// `r` comes with tool, method and model set; `ref_features` is the library side (guided matching).
+void EstimateAndDecide(const ToolEntry& tool, const SceneFeatures& scene, const features::Features* ref_features,
+                       std::vector<Match> matches, const RecognitionOptions& o, Recognition* out) {
+  Recognition& r = *out;
   r.matches = int(matches.size());
   for (const Match& m : matches) {
     r.reference_px.push_back(m.ref);
@@ -655,6 +664,67 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
     else
       r.found = true;
   }
+}
+
+}  // namespace
+
+Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const RecognitionOptions& o) {
+  o.Check();
+  GV_CHECK_ARG(scene.method == o.method && scene.query_side == o.query_side,
+               "Recognize: scene features were computed for ", ToString(scene.method), "/", ToString(scene.query_side),
+               ", the options ask for ", ToString(o.method), "/", ToString(o.query_side));
+  GV_CHECK_ARG(!tool.reference_bgr.empty(), "Recognize: tool '", tool.name, "' has no reference image");
+  const auto t_total = Clock::now();
+  Recognition r;
+  r.tool = tool.name;
+  r.method = o.method;
+  r.model = o.model;
+  r.time_ms.detect = scene.detect_ms;
+
+  std::vector<Match> matches;
+  const features::Features* ref_features = nullptr;  // the library side, for guided matching
+  if (o.method == Method::kOpenCvAffineFeature) {
+    cv::Mat ref_gray;
+    cv::cvtColor(tool.reference_bgr, ref_gray, cv::COLOR_BGR2GRAY);
+    matches = MatchOpenCv(ref_gray, scene, o, &r.time_ms.detect, &r.time_ms.match);
+  } else {
+    const auto t0 = Clock::now();
+    const bool sift = o.method == Method::kSiftRansac;
+    const features::Features& ref = sift ? tool.SiftFeatures() : tool.features;
+    ref_features = &ref;
+    const DescriptorIndex& index = sift ? tool.SiftIndex(o.flann_trees, o.flann_seed)
+                                         : tool.Index(o.flann_trees, o.flann_seed);
+    matches = MergeDuplicates(MatchFlann(ref, index, scene.features, o), o.merge_radius_px);
+    if (o.match_direction == MatchDirection::kReferenceToScene)
+      matches = OnePerScenePoint(std::move(matches), o.merge_radius_px);
+    r.time_ms.match = MsSince(t0);
+  }
+  const Recognition blank = r;
+  EstimateAndDecide(tool, scene, ref_features, matches, o, &r);
+  // The second pass (RecognitionOptions::second_pass): the scene-to-reference matches joined by
+  // the reference-to-scene ones, one per scene point, estimated and decided again.
+  if (!r.found && o.second_pass && ref_features != nullptr && o.method != Method::kAsift &&
+      o.match_direction == MatchDirection::kSceneToReference) {
+    const auto t0 = Clock::now();
+    std::vector<Match> joined =
+        MergeDuplicates(MatchBruteForceReferenceToScene(*ref_features, scene.features, o), o.merge_radius_px);
+    joined.insert(joined.end(), matches.begin(), matches.end());
+    joined = OnePerScenePoint(MergeDuplicates(std::move(joined), o.merge_radius_px), o.merge_radius_px);
+    Recognition second = blank;
+    second.second_pass = true;
+    second.time_ms.match = MsSince(t0);
+    EstimateAndDecide(tool, scene, ref_features, std::move(joined), o, &second);
+    second.time_ms.match += r.time_ms.match;
+    second.time_ms.estimate += r.time_ms.estimate;
+    if (second.found) {
+      r = std::move(second);
+    } else {  // the first pass's record, with the time both took
+      r.time_ms.match = second.time_ms.match;
+      r.time_ms.estimate = second.time_ms.estimate;
+      r.second_pass = true;
+    }
+  }
+
   // Scene features may have been computed once for several tools; total counts them for this one.
   r.time_ms.total = scene.detect_ms + MsSince(t_total);
   return r;
@@ -686,6 +756,7 @@ Json ToJson(const Recognition& r) {
   j["matches"] = r.matches;
   j["inliers"] = r.inliers;
   j["inlier_ratio"] = JsonNumber(r.inlier_ratio);
+  j["second_pass"] = r.second_pass;
   j["rmse_px"] = JsonNumber(r.rmse_px);
   j["keypoints_px"] = Json::array({JsonVector(r.keypoints_px[0]), JsonVector(r.keypoints_px[1])});
   Json c = Json::array();

@@ -140,6 +140,19 @@ struct RecognitionOptions {
   // the affine: its homography would have put k1 17 px off). false = the paper's method.
   bool perspective_upgrade = true;
   double perspective_min_f = 10.0;
+  // asift-ransac / sift-ransac with scene-to-reference matching (not in the paper): when the
+  // first pass finds no tool, its matches are joined by reference-to-scene matches (exact brute
+  // force over the scene's descriptors, ratio against the nearest other scene point), one match per
+  // scene point, and the joined set is estimated and decided again. Scene-to-reference matching
+  // loses tilted, small tools: each scene descriptor meets ~5,000 library descriptors of one tool
+  // under 43 distortions, and the second-nearest *other* point of the tool is often nearly as
+  // close, so the ratio test rejects the true match. In the other direction the ratio compares
+  // against the scene's clutter. Measured on 4 frames at 60 deg and 0.6x, exact matching with
+  // ratio 0.8: 4-6 distinct true scene points scene-to-reference, 10-25 reference-to-scene. On the
+  // bench's 175 method frames: 133 -> 140 accurate, found-but-wrong 1 -> 2, +8 ms per frame (the
+  // second pass runs on the 24 % of frames the first did not find; it costs ~25-30 ms there).
+  // Frames the first pass finds are unchanged. false = the paper's single pass.
+  bool second_pass = true;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field
 };
@@ -180,6 +193,9 @@ struct Recognition {
   // are what stereo localization triangulates.
   std::vector<Eigen::Vector2d> reference_px, scene_px;
   std::vector<char> inlier_mask;
+  // The second pass ran (RecognitionOptions::second_pass); `found` and the matches are its own
+  // when it found the tool, else the first pass's.
+  bool second_pass = false;
   StageTimesMs time_ms;
 
   // The inlier pairs only.

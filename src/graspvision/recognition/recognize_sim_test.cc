@@ -250,11 +250,46 @@ TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
   // descriptors keeps fewer correct matches in clutter (measured 4-5 against 13-18 before the
   // tools' wear layer).
   o.match_direction = MatchDirection::kSceneToReference;
+  o.second_pass = false;  // its second pass adds reference-to-scene matches
   const Recognition back = Recognize(w.entry, f.image_bgr, o);
   EXPECT_LT(back.inliers, r.inliers);
 }
 
 INSTANTIATE_TEST_SUITE_P(LampLevels, WrenchOnTableTest, ::testing::Values(1, 2, 3));
+
+// The second pass: the wrench tilted 38 deg under the sun (level 5) at the reference's
+// resolution. Scene-to-reference matching alone keeps 7 inliers (fewer than the decision's 8);
+// with the reference-to-scene matches joined, 14 inliers and the key points 0.3 px from the truth.
+TEST(SimRecognition, SecondPassFindsTheTiltedWrenchTheFirstMissed) {
+  const WrenchFixture& w = Wrench();
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d rot =
+      (Eigen::AngleAxisd(38 * d, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(212 * d, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  CameraModel cam = Camera();
+  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
+  sim::Scene scene;
+  scene.objects.push_back({w.object, Rigid3d(rot, Eigen::Vector3d(0, 0, 2400 / w.px_per_mm))});
+  scene.conditions.illumination_level = 5;
+  scene.conditions.noise_sigma = 2;
+  scene.conditions.seed = 44;
+  const sim::Frame f = sim::RenderMono(scene, cam);
+  const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
+  RecognitionOptions o;
+  o.second_pass = false;
+  const Recognition single = Recognize(w.entry, f.image_bgr, o);
+  EXPECT_FALSE(single.found) << single.inliers << " inliers";
+  EXPECT_FALSE(single.second_pass);
+  o.second_pass = true;
+  const Recognition r = Recognize(w.entry, f.image_bgr, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_TRUE(r.second_pass);
+  EXPECT_GE(r.inliers, single.inliers + 4);
+  for (int k = 0; k < 2; ++k)
+    EXPECT_LT((r.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm(), 1.0) << "k" << k + 1;
+  // The JSON record says which pass found it.
+  EXPECT_TRUE(ToJson(r).at("second_pass").get<bool>());
+}
 
 // Guided matching (opt-in): the transform of a first RANSAC brings back correct matches the
 // global ratio test dropped; without it (the paper's method) the same sunlit frame of the wrench,

@@ -29,8 +29,8 @@ jq -e '.found == false and .grasp_point_mm == null and .k1_mm == null and (.reas
        and .keypoints_on_markers == [false, false] and .keypoint_distance_mm == null' "$tmp/out.json" \
   > /dev/null || fail "tool absent JSON: $(head -c 400 "$tmp/out.json")"
 [ -s "$tmp/draw.png" ] || fail "--draw wrote nothing"
-# The paper's single pass by default; --retry matches both missed views a second time,
-# reference-to-scene, and still finds nothing.
+# No retry by default; --retry matches both missed views a second time, reference-to-scene, and
+# still finds nothing.
 jq -e '.retried_reference_to_scene == {"left": false, "right": false}' "$tmp/out.json" > /dev/null \
   || fail "retry flags: $(jq -c '.retried_reference_to_scene' "$tmp/out.json")"
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json --retry \
@@ -38,6 +38,15 @@ jq -e '.retried_reference_to_scene == {"left": false, "right": false}' "$tmp/out
 [ $rc -eq 1 ] || fail "--retry, tool absent: exit $rc, want 1"
 jq -e '.found == false and .grasp_point_mm == null and .retried_reference_to_scene == {"left": true, "right": true}' \
   "$tmp/retry.json" > /dev/null || fail "--retry JSON: $(jq -c '{found, retried_reference_to_scene}' "$tmp/retry.json")"
+# The recognition's second pass runs on both views (nothing found by the first); --no-second-pass
+# leaves it out.
+jq -e '.left.second_pass == true and .right.second_pass == true' "$tmp/out.json" > /dev/null \
+  || fail "second pass flags: $(jq -c '{l: .left.second_pass, r: .right.second_pass}' "$tmp/out.json")"
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json --no-second-pass \
+  > "$tmp/single.json" 2> /dev/null; rc=$?
+[ $rc -eq 1 ] || fail "--no-second-pass, tool absent: exit $rc, want 1"
+jq -e '.found == false and .left.second_pass == false and .right.second_pass == false' "$tmp/single.json" \
+  > /dev/null || fail "--no-second-pass JSON: $(jq -c '{found, l: .left.second_pass}' "$tmp/single.json")"
 # Image size not matching the rig: bad input, exit 3, message names the file.
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/small.png" --right "$tmp/r.png" 2> "$tmp/err"; rc=$?
 [ $rc -eq 3 ] || fail "size mismatch: exit $rc, want 3"

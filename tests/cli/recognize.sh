@@ -68,6 +68,17 @@ d = max(((p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2) ** 0.5 for p, q in zip(h["corn
 assert d < 15, d
 print("box: homography", h["inliers"], "inliers, affine", a["inliers"], "; corners differ by up to %.1f px" % d)
 PY
+# The box is found by the first pass with far more than 20 inliers: the second pass does not run,
+# and --no-second-pass gives the same record.
+"$GV" recognize --library "$lib" --image "$S/box_in_scene.png" --no-second-pass --json > "$tmp/r1.json" \
+  2> /dev/null || fail "recognize box --no-second-pass exit $?"
+python3 - "$tmp/r.json" "$tmp/r1.json" <<'PY' || fail "recognize box --no-second-pass JSON"
+import json, sys
+d = json.load(open(sys.argv[1]))["tools"][0]
+s = json.load(open(sys.argv[2]))["tools"][0]
+assert d["second_pass"] is False and s["second_pass"] is False, (d["second_pass"], s["second_pass"])
+assert d["inliers"] == s["inliers"] and d["transform"] == s["transform"], (d["inliers"], s["inliers"])
+PY
 
 # --- graf1 -> graf3 with the homography model, against H1to3p at the image corners ---
 "$GV" recognize --reference "$S/graf1.png" --image "$S/graf3.png" --model homography --json > "$tmp/g.json" 2> /dev/null

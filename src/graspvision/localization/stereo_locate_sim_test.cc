@@ -115,7 +115,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   const StereoLocalization by_default =
       Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, LocalizationOptions());
   ASSERT_TRUE(by_default.found) << by_default.reason << " (right: " << by_default.right.reason << ")";
-  EXPECT_FALSE(by_default.left.second_pass);
+  EXPECT_GE(by_default.left.inliers, first.left.inliers);  // a weak first pass may gain from it too
   EXPECT_TRUE(by_default.right.second_pass);
   EXPECT_GE(by_default.right.inliers, 8);
   EXPECT_LT((by_default.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.2);

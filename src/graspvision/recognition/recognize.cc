@@ -101,6 +101,8 @@ void RecognitionOptions::Check() const {
   GV_CHECK_ARG(homography_refit_fraction > 0 && homography_refit_fraction <= 1,
                "homography_refit_fraction must be in (0, 1], got ", homography_refit_fraction);
   GV_CHECK_ARG(knn >= 2 && knn <= 64, "knn must be in [2, 64], got ", knn);
+  GV_CHECK_ARG(second_pass_below_inliers >= 0, "second_pass_below_inliers must be >= 0, got ",
+               second_pass_below_inliers);
   GV_CHECK_ARG(perspective_min_f >= 0 && std::isfinite(perspective_min_f),
                "perspective_min_f must be finite and >= 0, got ", perspective_min_f);
 }
@@ -702,8 +704,10 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
   const Recognition blank = r;
   EstimateAndDecide(tool, scene, ref_features, matches, o, &r);
   // The second pass (RecognitionOptions::second_pass): the scene-to-reference matches joined by
-  // the reference-to-scene ones, one per scene point, estimated and decided again.
-  if (!r.found && o.second_pass && ref_features != nullptr && o.method != Method::kAsift &&
+  // the reference-to-scene ones, one per scene point, estimated and decided again; its result
+  // replaces the first when it finds the tool with more inliers.
+  if ((!r.found || r.inliers < o.second_pass_below_inliers) && o.second_pass && ref_features != nullptr &&
+      o.method != Method::kAsift &&
       o.match_direction == MatchDirection::kSceneToReference) {
     const auto t0 = Clock::now();
     std::vector<Match> joined =
@@ -716,9 +720,9 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
     EstimateAndDecide(tool, scene, ref_features, std::move(joined), o, &second);
     second.time_ms.match += r.time_ms.match;
     second.time_ms.estimate += r.time_ms.estimate;
-    if (second.found) {
+    if (second.found && (!r.found || second.inliers > r.inliers)) {
       r = std::move(second);
-    } else {  // the first pass's record, with the time both took
+    } else {  // the first pass's record (found or not), with the time both took
       r.time_ms.match = second.time_ms.match;
       r.time_ms.estimate = second.time_ms.estimate;
       r.second_pass = true;

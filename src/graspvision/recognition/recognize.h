@@ -141,18 +141,24 @@ struct RecognitionOptions {
   bool perspective_upgrade = true;
   double perspective_min_f = 10.0;
   // asift-ransac / sift-ransac with scene-to-reference matching (not in the paper): when the
-  // first pass finds no tool, its matches are joined by reference-to-scene matches (exact brute
-  // force over the scene's descriptors, ratio against the nearest other scene point), one match per
-  // scene point, and the joined set is estimated and decided again. Scene-to-reference matching
-  // loses tilted, small tools: each scene descriptor meets ~5,000 library descriptors of one tool
-  // under 43 distortions, and the second-nearest *other* point of the tool is often nearly as
-  // close, so the ratio test rejects the true match. In the other direction the ratio compares
-  // against the scene's clutter. Measured on 4 frames at 60 deg and 0.6x, exact matching with
-  // ratio 0.8: 4-6 distinct true scene points scene-to-reference, 10-25 reference-to-scene. On the
-  // bench's 175 method frames: 133 -> 140 accurate, found-but-wrong 1 -> 2, +8 ms per frame (the
-  // second pass runs on the 24 % of frames the first did not find; it costs ~25-30 ms there).
-  // Frames the first pass finds are unchanged. false = the paper's single pass.
+  // first pass finds no tool, or finds it with fewer than second_pass_below_inliers inliers, its
+  // matches are joined by reference-to-scene matches (exact brute force over the scene's
+  // descriptors, ratio against the nearest other scene point), one match per scene point, and the
+  // joined set is estimated and decided again; that result is kept when it finds the tool with
+  // more inliers than the first. Scene-to-reference matching loses tilted, small tools: each
+  // scene descriptor meets ~5,000 library descriptors of one tool under 43 distortions, and the
+  // second-nearest *other* point of the tool is often nearly as close, so the ratio test rejects
+  // the true match. In the other direction the ratio compares against the scene's clutter.
+  // Measured on 4 frames at 60 deg and 0.6x, exact matching with ratio 0.8: 4-6 distinct true
+  // scene points scene-to-reference, 10-25 reference-to-scene. On the bench's 175 method frames:
+  // 133 -> 141 accurate, found-but-wrong 1 -> 1 (docs/recognition.md). false = the paper's single
+  // pass.
   bool second_pass = true;
+  // A first-pass result with fewer inliers is weak enough to try the second pass too (20: on the
+  // 175 frames, 8 -> 20 took one more frame to accurate, with key points 22 px off before, and
+  // added inliers to 17 found frames, at 58 instead of 41 frames running the second pass; 30 added
+  // nothing more). 0 = only when the first pass finds nothing.
+  int second_pass_below_inliers = 20;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field
 };
@@ -194,7 +200,7 @@ struct Recognition {
   std::vector<Eigen::Vector2d> reference_px, scene_px;
   std::vector<char> inlier_mask;
   // The second pass ran (RecognitionOptions::second_pass); `found` and the matches are its own
-  // when it found the tool, else the first pass's.
+  // when it found the tool with more inliers than the first, else the first pass's.
   bool second_pass = false;
   StageTimesMs time_ms;
 

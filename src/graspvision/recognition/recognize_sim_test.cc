@@ -291,6 +291,49 @@ TEST(SimRecognition, SecondPassFindsTheTiltedWrenchTheFirstMissed) {
   EXPECT_TRUE(ToJson(r).at("second_pass").get<bool>());
 }
 
+// A weak first result (fewer than second_pass_below_inliers) also gets the second pass, kept when
+// it has more inliers: the wrench tilted 46 deg at 0.9x, found by the first pass with 13 inliers
+// and the key points 1.5 px off; with the second pass 21 inliers, 0.5 px.
+TEST(SimRecognition, SecondPassStrengthensAWeakFirstResult) {
+  const WrenchFixture& w = Wrench();
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d rot = (Eigen::AngleAxisd(46 * d, Eigen::Vector3d(1, 1, 0).normalized()) *
+                               Eigen::AngleAxisd(214 * d, Eigen::Vector3d::UnitZ()))
+                                  .toRotationMatrix();
+  CameraModel cam = Camera();
+  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
+  sim::Scene scene;
+  scene.objects.push_back({w.object, Rigid3d(rot, Eigen::Vector3d(0, 0, 2400 / w.px_per_mm / 0.9))});
+  scene.conditions.illumination_level = 3;
+  scene.conditions.noise_sigma = 2;
+  scene.conditions.seed = 78;
+  const sim::Frame f = sim::RenderMono(scene, cam);
+  const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
+  auto keypoint_error = [&](const Recognition& r) {
+    double e = 0;
+    for (int k = 0; k < 2; ++k)
+      e = std::max(e, (r.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm());
+    return e;
+  };
+  RecognitionOptions o;
+  o.second_pass = false;
+  const Recognition single = Recognize(w.entry, f.image_bgr, o);
+  ASSERT_TRUE(single.found) << single.reason;
+  ASSERT_LT(single.inliers, o.second_pass_below_inliers);
+  o.second_pass = true;
+  const Recognition r = Recognize(w.entry, f.image_bgr, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_TRUE(r.second_pass);
+  EXPECT_GE(r.inliers, single.inliers + 5);
+  EXPECT_LT(keypoint_error(r), 1.0);
+  EXPECT_LT(keypoint_error(r), keypoint_error(single));
+  // Off below a result this strong: the first pass's record stays.
+  o.second_pass_below_inliers = single.inliers;
+  const Recognition kept = Recognize(w.entry, f.image_bgr, o);
+  EXPECT_FALSE(kept.second_pass);
+  EXPECT_EQ(kept.inliers, single.inliers);
+}
+
 // Guided matching (opt-in): the transform of a first RANSAC brings back correct matches the
 // global ratio test dropped; without it (the paper's method) the same sunlit frame of the wrench,
 // tilted 30 deg on the table, has fewer inliers.
@@ -310,6 +353,7 @@ TEST(SimRecognition, GuidedMatchingAddsCorrectMatchesOnTheWrench) {
   const sim::Frame f = sim::RenderMono(scene, cam);
   const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
   RecognitionOptions o;
+  o.second_pass = false;  // the first pass's matches, with and without the guided step
   o.guided_matching = true;
   const Recognition guided = Recognize(w.entry, f.image_bgr, o);
   o.guided_matching = false;
@@ -323,9 +367,10 @@ TEST(SimRecognition, GuidedMatchingAddsCorrectMatchesOnTheWrench) {
 
 // The other embedded tool in the wrench's place: the decision's 8 inliers must not be reached by a
 // wrong consensus (both tools are stamped "CR-V", carry the same kind of wear and lie on the same
-// cluttered table), in either match direction. Measured on 160 such scenes: at most 6 inliers in
-// both (3-4 in 90 %); reference-to-scene without one match per scene point reached 8-52 inliers on
-// 52 of them.
+// cluttered table), in either match direction (scene-to-reference with its second pass, the
+// default). Measured on 160 such scenes: at most 6 inliers in both (3-4 in 90 %), none found with
+// the second pass either; reference-to-scene without one match per scene point reached 8-52
+// inliers on 52 of them.
 TEST(SimRecognition, WrenchIsNotFoundInScenesOfThePliers) {
   const WrenchFixture& w = Wrench();
   const std::shared_ptr<sim::PlanarObject> pliers = sim::MakeEmbeddedObject("pliers");

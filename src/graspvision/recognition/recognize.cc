@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <random>
 #include <unordered_map>
 
 #include <opencv2/calib3d.hpp>
@@ -350,7 +349,7 @@ std::vector<Match> OnePerScenePoint(std::vector<Match> m, double radius) {
 std::vector<Match> MatchBruteForceReferenceToScene(const features::Features& ref, const features::Features& scene,
                                                    const RecognitionOptions& o) {
   std::vector<Match> out;
-  if (ref.size() < 1 || scene.size() < 2) return out;
+  if (ref.size() == 0 || scene.size() < 2) return out;
   const int k = std::min<int>(4, int(scene.size()));
   std::vector<std::vector<cv::DMatch>> knn;
   cv::BFMatcher(cv::NORM_L2).knnMatch(ref.descriptors, scene.descriptors, knn, k);
@@ -543,7 +542,8 @@ namespace {
 
 // Everything after matching: the transform (RANSAC, least squares or OpenCV's estimator), the
 // perspective upgrade, the mapped key points and corners, and the found / not-found decision.
-// `r` comes with tool, method and model set; `ref_features` is the library side (guided matching).
+// `*out` comes with tool, method, model and the match time set; `ref_features` is the library
+// side (guided matching), null for opencv-affinefeature.
 void EstimateAndDecide(const ToolEntry& tool, const SceneFeatures& scene, const features::Features* ref_features,
                        std::vector<Match> matches, const RecognitionOptions& o, Recognition* out) {
   Recognition& r = *out;
@@ -707,8 +707,7 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
   // the reference-to-scene ones, one per scene point, estimated and decided again; its result
   // replaces the first when it finds the tool with more inliers.
   if ((!r.found || r.inliers < o.second_pass_below_inliers) && o.second_pass && ref_features != nullptr &&
-      o.method != Method::kAsift &&
-      o.match_direction == MatchDirection::kSceneToReference) {
+      o.method != Method::kAsift && o.match_direction == MatchDirection::kSceneToReference) {
     const auto t0 = Clock::now();
     std::vector<Match> joined =
         MergeDuplicates(MatchBruteForceReferenceToScene(*ref_features, scene.features, o), o.merge_radius_px);

@@ -154,10 +154,11 @@ struct RecognitionOptions {
   // 133 -> 141 accurate, found-but-wrong 1 -> 1 (docs/recognition.md). false = the paper's single
   // pass.
   bool second_pass = true;
-  // A first-pass result with fewer inliers is weak enough to try the second pass too (20: on the
-  // 175 frames, 8 -> 20 took one more frame to accurate, with key points 22 px off before, and
-  // added inliers to 17 found frames, at 58 instead of 41 frames running the second pass; 30 added
-  // nothing more). 0 = only when the first pass finds nothing.
+  // A first-pass result with fewer inliers is weak enough to try the second pass too. 20, against
+  // running it only where the first pass found nothing, on the 175 frames: one more frame accurate
+  // (16 inliers and key points 22 px off before, 26 inliers after), 17 found frames gaining
+  // inliers, 58 instead of 41 frames running it; 30 gained nothing more. 0 = only where the first
+  // pass finds nothing.
   int second_pass_below_inliers = 20;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field

@@ -70,4 +70,8 @@ grep -q "T" "$tmp/err" || fail "bad rig message: $(cat "$tmp/err")"
   2> "$tmp/err"; rc=$?
 [ $rc -eq 2 ] || fail "bad --max-length-error: exit $rc, want 2"
 grep -q "max_length_error" "$tmp/err" || fail "bad --max-length-error message: $(cat "$tmp/err")"
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --min-scope-confidence 1 \
+  2> "$tmp/err"; rc=$?
+[ $rc -eq 2 ] || fail "bad --min-scope-confidence: exit $rc, want 2"
+grep -q "min_scope_confidence" "$tmp/err" || fail "bad --min-scope-confidence message: $(cat "$tmp/err")"
 echo "locate CLI: ok"

@@ -37,6 +37,10 @@ int RunLocate(int argc, char** argv) {
                  "reject a result whose |K2'K1'| differs from the tool's key-point distance (library size_mm) by "
                  "more than this fraction; 0 = off")
       ->capture_default_str();
+  app.add_option("--min-scope-confidence", options.min_scope_confidence,
+                 "reject a result whose grasp point is not inside the grasp cylinder's radius with at least this "
+                 "probability under its propagated covariance; 0 = off")
+      ->capture_default_str();
   bool no_markers = false;
   app.add_flag("--no-marker-refinement", no_markers,
                "keep the transferred key points (the paper's) instead of measuring them on the tool's coloured "

@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <opencv2/imgproc.hpp>
 
@@ -229,6 +230,8 @@ void LocalizationOptions::Check() const {
   GV_CHECK_ARG(min_plane_points >= 3, "LocalizationOptions: min_plane_points must be >= 3, got ", min_plane_points);
   GV_CHECK_ARG(std::isfinite(max_length_error) && max_length_error >= 0 && max_length_error < 1,
                "LocalizationOptions: max_length_error must be in [0, 1), got ", max_length_error);
+  GV_CHECK_ARG(std::isfinite(min_scope_confidence) && min_scope_confidence >= 0 && min_scope_confidence < 1,
+               "LocalizationOptions: min_scope_confidence must be in [0, 1), got ", min_scope_confidence);
   GV_CHECK_ARG(std::isfinite(marker_sigma_px) && marker_sigma_px > 0,
                "LocalizationOptions: marker_sigma_px must be positive, got ", marker_sigma_px);
   markers.Check();
@@ -389,6 +392,24 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
   const Eigen::Matrix3d proj = (Eigen::Matrix3d::Identity() - d * d.transpose()) / v_obs.norm();
   jd << proj, -proj;
   out.sigma_rotation_deg = RadToDeg(std::sqrt(std::max(0.0, (jd * cov_k * jd.transpose()).trace())));
+  {
+    const Eigen::Matrix3d across = Eigen::Matrix3d::Identity() - d * d.transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(across * out.grasp_point_covariance_mm2 * across);
+    out.sigma_radial_mm = std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
+  }
+  if (options.min_scope_confidence > 0) {
+    out.max_sigma_radial_mm = options.scope.radius_mm / std::sqrt(-2.0 * std::log(1.0 - options.min_scope_confidence));
+    if (!(out.sigma_radial_mm <= out.max_sigma_radial_mm)) {
+      char buf[240];
+      std::snprintf(buf, sizeof(buf),
+                    "the grasp point is too uncertain for the %.1f mm grasp cylinder: 1-sigma %.2f mm across the "
+                    "tool's axis, more than the %.2f mm that keeps it inside with %.1f %% confidence",
+                    options.scope.radius_mm, out.sigma_radial_mm, out.max_sigma_radial_mm,
+                    100 * options.min_scope_confidence);
+      out.k1_mm = out.k2_mm = out.grasp_point_mm = Vec3::Zero();  // no 3D point from a rejected result
+      return finish(buf);
+    }
+  }
 
   // Tool plane from the inlier matches common to both images (same reference point).
   std::vector<Vec3> plane_pts;
@@ -516,6 +537,9 @@ Json ToJson(const StereoLocalization& loc) {
   Json sigma;
   sigma["position_mm"] = f ? JsonNumber(loc.sigma_position_mm) : Json(nullptr);
   sigma["rotation_deg"] = f ? JsonNumber(loc.sigma_rotation_deg) : Json(nullptr);
+  // Kept on a confidence failure (found: false, reason says so), to show by how much.
+  sigma["radial_mm"] = loc.sigma_radial_mm > 0 ? JsonNumber(loc.sigma_radial_mm) : Json(nullptr);
+  sigma["max_radial_mm"] = JsonNumber(loc.max_sigma_radial_mm);
   sigma["grasp_point_covariance_mm2"] = f ? JsonMatrix(loc.grasp_point_covariance_mm2) : Json(nullptr);
   j["sigma"] = sigma;
   const bool transferred = loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0;

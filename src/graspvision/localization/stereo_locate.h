@@ -103,6 +103,15 @@ struct LocalizationOptions {
   // found in both, of the predicted area, within the epipolar threshold. Needs the images
   // (Locate, or the LocateFromRecognitions overload taking them).
   bool refine_on_markers = true;
+  // Not in the paper: the grasp point must lie within the grasp cylinder's radius of the true axis
+  // with at least this probability under its propagated covariance, else a negative result; 0 =
+  // off. The test is conservative: sigma_radial_mm (the largest 1-sigma of O' across K2'K1') must
+  // be <= radius_mm / sqrt(-2 ln(1 - p)), the radius a circular Gaussian of that sigma keeps with
+  // probability p (0.999: 7.5 mm / 3.72 = 2.02 mm). Chosen after looking at bench localization's
+  // 20 located pairs: their radial sigmas were 0.10-0.50 mm for 16 pairs within 0.3 mm of the
+  // truth, 1.50 mm for one 1.37 mm off, and 2.30, 3.82, 4.89 mm for the three 3.1-5.2 mm off
+  // (one outside the cylinder); at p = 0.99 (2.47 mm) the 2.30 mm one would pass.
+  double min_scope_confidence = 0.999;
   // 1-sigma of a marker centre per axis, the covariance the triangulation propagates for a
   // refined key point: 0.108 px RMS per axis over 42 marker centres (21 markers, both images) of
   // bench localization's located pairs, against the exact projections (docs/localization.md).
@@ -160,6 +169,9 @@ struct StereoLocalization {
 
   Eigen::Matrix3d grasp_point_covariance_mm2 = Eigen::Matrix3d::Zero();
   double sigma_position_mm = 0;   // sqrt(trace(Cov(O')))
+  double sigma_radial_mm = 0;     // the largest 1-sigma of O' across the axis K2'K1'
+  // What min_scope_confidence allows for sigma_radial_mm (NaN when off).
+  double max_sigma_radial_mm = std::nan("");
   double sigma_rotation_deg = 0;  // 1 sigma of the direction K2'K1'
 
   GraspScope scope;  // around the estimate

@@ -243,6 +243,48 @@ TEST(LocateFromRecognitions, KeyPointDistanceMustMatchTheToolsLength) {
   EXPECT_THROW(LocateFromRecognitions(tool, rig, c.left, c.right, o), InvalidArgument);
 }
 
+// The grasp point must stay within the cylinder's radius with the asked confidence under its own
+// covariance: sigma across the axis <= radius / sqrt(-2 ln(1 - p)).
+TEST(LocateFromRecognitions, TooUncertainAGraspPointForTheCylinderIsRejected) {
+  const StereoRig rig = TestRig();
+  const recognition::ToolEntry tool = TestTool();
+  std::mt19937_64 rng(11);
+  const Case c = MakeCase(rig, tool, &rng, 40.0, 0.3);
+  LocalizationOptions o;
+  StereoLocalization loc = LocateFromRecognitions(tool, rig, c.left, c.right, o);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  EXPECT_NEAR(loc.max_sigma_radial_mm, 7.5 / std::sqrt(-2.0 * std::log(0.001)), 1e-12);  // 2.018 mm
+  // Independently: the 2x2 covariance in two directions across the axis, its larger eigenvalue.
+  const Vec3 d = (loc.k1_mm - loc.k2_mm).normalized();
+  const Vec3 u = d.unitOrthogonal(), w = d.cross(u);
+  Eigen::Matrix<double, 3, 2> b;
+  b << u, w;
+  const Eigen::Matrix2d c2 = b.transpose() * loc.grasp_point_covariance_mm2 * b;
+  const double tr = c2.trace(), det = c2.determinant();
+  const double largest = 0.5 * tr + std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+  EXPECT_NEAR(loc.sigma_radial_mm, std::sqrt(largest), 1e-9);
+  EXPECT_GT(loc.sigma_radial_mm, 0.0);
+  EXPECT_LE(loc.sigma_radial_mm, loc.sigma_position_mm);
+  EXPECT_NEAR(ToJson(loc)["sigma"]["radial_mm"].get<double>(), loc.sigma_radial_mm, 1e-12);
+
+  // A cylinder so thin that its limit is half the measured sigma.
+  o.scope.radius_mm = 0.5 * loc.sigma_radial_mm * std::sqrt(-2.0 * std::log(1 - 0.999));
+  const StereoLocalization thin = LocateFromRecognitions(tool, rig, c.left, c.right, o);
+  EXPECT_FALSE(thin.found);
+  EXPECT_NE(thin.reason.find("too uncertain"), std::string::npos) << thin.reason;
+  EXPECT_EQ(thin.grasp_point_mm, Vec3::Zero());
+  EXPECT_TRUE(ToJson(thin)["grasp_point_mm"].is_null());
+  EXPECT_FALSE(ToJson(thin)["sigma"]["radial_mm"].is_null());  // kept, to show by how much
+  // Twice that radius passes (just): the limit is linear in the radius.
+  o.scope.radius_mm *= 2.001;
+  EXPECT_TRUE(LocateFromRecognitions(tool, rig, c.left, c.right, o).found);
+  o.scope.radius_mm /= 2.001;
+  o.min_scope_confidence = 0;  // off
+  EXPECT_TRUE(LocateFromRecognitions(tool, rig, c.left, c.right, o).found);
+  o.min_scope_confidence = 1.0;
+  EXPECT_THROW(LocateFromRecognitions(tool, rig, c.left, c.right, o), InvalidArgument);
+}
+
 TEST(LocateFromRecognitions, FrontalUprightToolHasIdentityOrientation) {
   const StereoRig rig = TestRig();
   recognition::ToolEntry tool = TestTool();

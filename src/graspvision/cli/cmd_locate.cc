@@ -60,8 +60,9 @@ int RunLocate(int argc, char** argv) {
       ->capture_default_str();
   bool single_pass = false;
   app.add_flag("--no-second-pass", single_pass,
-               "a view where scene-to-reference matching finds no tool is not tried again with reference-to-scene "
-               "matches added (the paper's single pass; docs/recognition.md)");
+               "a view where scene-to-reference matching finds no tool, or finds it with fewer than 20 inliers, is "
+               "not tried again with reference-to-scene matches added (the paper's single pass; "
+               "docs/recognition.md)");
   app.add_flag("--retry", options.retry_reference_to_scene,
                "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
                "more wrong ones (docs/localization.md)");

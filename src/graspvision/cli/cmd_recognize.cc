@@ -35,8 +35,8 @@ int RunRecognize(int argc, char** argv) {
   app.add_flag("--no-perspective-upgrade", affine_only,
                "keep the affine model's transform even when its consensus shows perspective (the paper's method)");
   app.add_flag("--no-second-pass", single_pass,
-               "asift-ransac / sift-ransac: when scene-to-reference matching finds no tool, do not try again with "
-               "reference-to-scene matches added (the paper's single pass)");
+               "asift-ransac / sift-ransac: when scene-to-reference matching finds no tool, or finds it with fewer "
+               "than 20 inliers, do not try again with reference-to-scene matches added (the paper's single pass)");
   app.add_option("--query", side, "one-sided (plain SIFT on the scene) | two-sided (ASIFT on the scene too)");
   app.add_option("--scene-tilts", scene_tilts,
                  "one-sided query: simulate scene tilts up to sqrt(2)^N (0 = plain SIFT, 5 = all 43 views)")

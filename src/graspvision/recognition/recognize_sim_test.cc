@@ -221,6 +221,39 @@ const WrenchFixture& Wrench() {
   return w;
 }
 
+// The wrench on the cluttered table at `distance_factor` x the distance where it shows the
+// reference's resolution, noise sigma 2. A long focal length (2400 px, as the bench's recognition
+// camera) keeps the image of the tilted tool close to affine: the paper's model. `truth` is the
+// exact homography reference px -> image px.
+struct WrenchView {
+  sim::Frame frame;
+  Eigen::Matrix3d truth;
+  // The larger of k1's and k2's distance from their true image positions.
+  double KeypointErrorPx(const Recognition& r) const {
+    double e = 0;
+    for (int k = 0; k < 2; ++k)
+      e = std::max(e, (r.keypoints_px[k] - geometry::Apply(truth, Wrench().entry.keypoints_px[k])).norm());
+    return e;
+  }
+};
+
+WrenchView RenderWrench(const Eigen::Matrix3d& rotation, double x_mm, double y_mm, double distance_factor,
+                        int illumination_level, uint64_t seed) {
+  const WrenchFixture& w = Wrench();
+  CameraModel cam = Camera();
+  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
+  sim::Scene scene;
+  scene.objects.push_back(
+      {w.object, Rigid3d(rotation, Eigen::Vector3d(x_mm, y_mm, distance_factor * 2400 / w.px_per_mm))});
+  scene.conditions.illumination_level = illumination_level;
+  scene.conditions.noise_sigma = 2;
+  scene.conditions.seed = seed;
+  WrenchView v;
+  v.frame = sim::RenderMono(scene, cam);
+  v.truth = v.frame.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
+  return v;
+}
+
 class WrenchOnTableTest : public ::testing::TestWithParam<int> {};
 
 TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
@@ -229,23 +262,14 @@ TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
   const Eigen::Matrix3d rot = (Eigen::AngleAxisd(25 * d, Eigen::Vector3d(1, 1, 0).normalized()) *
                                Eigen::AngleAxisd(35 * d, Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix();
-  sim::Scene scene;
-  // A long focal length (as the bench's recognition camera) keeps the image of the tilted tool
-  // close to affine: the paper's model.
-  CameraModel cam = Camera();
-  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
-  scene.objects.push_back({w.object, Rigid3d(rot, Eigen::Vector3d(5, 10, 2400 / w.px_per_mm))});
-  scene.conditions.illumination_level = GetParam();
-  scene.conditions.noise_sigma = 2;
-  scene.conditions.seed = 11;
-  const sim::Frame f = sim::RenderMono(scene, cam);
-  const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
+  const WrenchView v = RenderWrench(rot, 5, 10, 1.0, GetParam(), 11);
+  const sim::Frame& f = v.frame;
   RecognitionOptions o;                                   // affine, th = 4 px, K = 1000
   o.match_direction = MatchDirection::kReferenceToScene;  // the choice for a small tool in clutter
   const Recognition r = Recognize(w.entry, f.image_bgr, o);
   ASSERT_TRUE(r.found) << r.reason << " matches " << r.matches << " inliers " << r.inliers;
   for (int k = 0; k < 2; ++k)
-    EXPECT_LT((r.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm(), 1.5) << "k" << k + 1;
+    EXPECT_LT((r.keypoints_px[k] - geometry::Apply(v.truth, w.entry.keypoints_px[k])).norm(), 1.5) << "k" << k + 1;
   // The default direction on the same frame: the library's kd-tree searched with the scene's
   // descriptors keeps fewer correct matches in clutter (measured 4-5 against 13-18 before the
   // tools' wear layer).
@@ -266,15 +290,8 @@ TEST(SimRecognition, SecondPassFindsTheTiltedWrenchTheFirstMissed) {
   const Eigen::Matrix3d rot =
       (Eigen::AngleAxisd(38 * d, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(212 * d, Eigen::Vector3d::UnitZ()))
           .toRotationMatrix();
-  CameraModel cam = Camera();
-  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
-  sim::Scene scene;
-  scene.objects.push_back({w.object, Rigid3d(rot, Eigen::Vector3d(0, 0, 2400 / w.px_per_mm))});
-  scene.conditions.illumination_level = 5;
-  scene.conditions.noise_sigma = 2;
-  scene.conditions.seed = 44;
-  const sim::Frame f = sim::RenderMono(scene, cam);
-  const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
+  const WrenchView v = RenderWrench(rot, 0, 0, 1.0, 5, 44);
+  const sim::Frame& f = v.frame;
   RecognitionOptions o;
   o.second_pass = false;
   const Recognition single = Recognize(w.entry, f.image_bgr, o);
@@ -285,8 +302,7 @@ TEST(SimRecognition, SecondPassFindsTheTiltedWrenchTheFirstMissed) {
   ASSERT_TRUE(r.found) << r.reason;
   EXPECT_TRUE(r.second_pass);
   EXPECT_GE(r.inliers, single.inliers + 4);
-  for (int k = 0; k < 2; ++k)
-    EXPECT_LT((r.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm(), 1.0) << "k" << k + 1;
+  EXPECT_LT(v.KeypointErrorPx(r), 1.0);
   // The JSON record says which pass found it.
   EXPECT_TRUE(ToJson(r).at("second_pass").get<bool>());
 }
@@ -300,21 +316,8 @@ TEST(SimRecognition, SecondPassStrengthensAWeakFirstResult) {
   const Eigen::Matrix3d rot = (Eigen::AngleAxisd(46 * d, Eigen::Vector3d(1, 1, 0).normalized()) *
                                Eigen::AngleAxisd(214 * d, Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix();
-  CameraModel cam = Camera();
-  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
-  sim::Scene scene;
-  scene.objects.push_back({w.object, Rigid3d(rot, Eigen::Vector3d(0, 0, 2400 / w.px_per_mm / 0.9))});
-  scene.conditions.illumination_level = 3;
-  scene.conditions.noise_sigma = 2;
-  scene.conditions.seed = 78;
-  const sim::Frame f = sim::RenderMono(scene, cam);
-  const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
-  auto keypoint_error = [&](const Recognition& r) {
-    double e = 0;
-    for (int k = 0; k < 2; ++k)
-      e = std::max(e, (r.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm());
-    return e;
-  };
+  const WrenchView v = RenderWrench(rot, 0, 0, 1 / 0.9, 3, 78);
+  const sim::Frame& f = v.frame;
   RecognitionOptions o;
   o.second_pass = false;
   const Recognition single = Recognize(w.entry, f.image_bgr, o);
@@ -325,8 +328,8 @@ TEST(SimRecognition, SecondPassStrengthensAWeakFirstResult) {
   ASSERT_TRUE(r.found) << r.reason;
   EXPECT_TRUE(r.second_pass);
   EXPECT_GE(r.inliers, single.inliers + 5);
-  EXPECT_LT(keypoint_error(r), 1.0);
-  EXPECT_LT(keypoint_error(r), keypoint_error(single));
+  EXPECT_LT(v.KeypointErrorPx(r), 1.0);
+  EXPECT_LT(v.KeypointErrorPx(r), v.KeypointErrorPx(single));
   // Off below a result this strong: the first pass's record stays.
   o.second_pass_below_inliers = single.inliers;
   const Recognition kept = Recognize(w.entry, f.image_bgr, o);
@@ -343,15 +346,8 @@ TEST(SimRecognition, GuidedMatchingAddsCorrectMatchesOnTheWrench) {
   const Eigen::Matrix3d rot = (Eigen::AngleAxisd(30 * d, Eigen::Vector3d::UnitX()) *
                                Eigen::AngleAxisd(-20 * d, Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix();
-  CameraModel cam = Camera();
-  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
-  sim::Scene scene;
-  scene.objects.push_back({w.object, Rigid3d(rot, Eigen::Vector3d(-5, 0, 2400 / w.px_per_mm))});
-  scene.conditions.illumination_level = 5;
-  scene.conditions.noise_sigma = 2;
-  scene.conditions.seed = 31;
-  const sim::Frame f = sim::RenderMono(scene, cam);
-  const Eigen::Matrix3d truth = f.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
+  const WrenchView v = RenderWrench(rot, -5, 0, 1.0, 5, 31);
+  const sim::Frame& f = v.frame;
   RecognitionOptions o;
   o.second_pass = false;  // the first pass's matches, with and without the guided step
   o.guided_matching = true;
@@ -359,8 +355,7 @@ TEST(SimRecognition, GuidedMatchingAddsCorrectMatchesOnTheWrench) {
   o.guided_matching = false;
   const Recognition plain = Recognize(w.entry, f.image_bgr, o);
   ASSERT_TRUE(guided.found) << guided.reason << " " << guided.inliers << " / plain " << plain.inliers;
-  for (int k = 0; k < 2; ++k)
-    EXPECT_LT((guided.keypoints_px[k] - geometry::Apply(truth, w.entry.keypoints_px[k])).norm(), 1.5) << "k" << k + 1;
+  EXPECT_LT(v.KeypointErrorPx(guided), 1.5);
   // Measured 18 against 14.
   EXPECT_GE(guided.inliers, plain.inliers + 3) << "plain: " << plain.inliers << " (" << plain.reason << ")";
 }

@@ -47,6 +47,12 @@ jq -e '.left.second_pass == true and .right.second_pass == true' "$tmp/out.json"
 [ $rc -eq 1 ] || fail "--no-second-pass, tool absent: exit $rc, want 1"
 jq -e '.found == false and .left.second_pass == false and .right.second_pass == false' "$tmp/single.json" \
   > /dev/null || fail "--no-second-pass JSON: $(jq -c '{found, l: .left.second_pass}' "$tmp/single.json")"
+# The box has no markers: no marker pass on either view, with or without --no-marker-pass.
+jq -e '.left.marker_pass == false and .right.marker_pass == false' "$tmp/out.json" > /dev/null \
+  || fail "marker pass flags: $(jq -c '{l: .left.marker_pass, r: .right.marker_pass}' "$tmp/out.json")"
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json --no-marker-pass \
+  > /dev/null 2>&1; rc=$?
+[ $rc -eq 1 ] || fail "--no-marker-pass, tool absent: exit $rc, want 1"
 # Image size not matching the rig: bad input, exit 3, message names the file.
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/small.png" --right "$tmp/r.png" 2> "$tmp/err"; rc=$?
 [ $rc -eq 3 ] || fail "size mismatch: exit $rc, want 3"

@@ -78,7 +78,13 @@ d = json.load(open(sys.argv[1]))["tools"][0]
 s = json.load(open(sys.argv[2]))["tools"][0]
 assert d["second_pass"] is False and s["second_pass"] is False, (d["second_pass"], s["second_pass"])
 assert d["inliers"] == s["inliers"] and d["transform"] == s["transform"], (d["inliers"], s["inliers"])
+# Found by the first pass: no marker pass either (the box has no markers anyway).
+assert d["marker_pass"] is False and d["anchored_on_markers"] is False, d
 PY
+"$GV" recognize --library "$lib" --image "$S/box_in_scene.png" --no-marker-pass --json > "$tmp/r2.json" \
+  2> /dev/null || fail "recognize box --no-marker-pass exit $?"
+jq -e --slurpfile d "$tmp/r.json" '.tools[0].inliers == $d[0].tools[0].inliers and .tools[0].marker_pass == false' \
+  "$tmp/r2.json" > /dev/null || fail "recognize box --no-marker-pass JSON"
 
 # --- graf1 -> graf3 with the homography model, against H1to3p at the image corners ---
 "$GV" recognize --reference "$S/graf1.png" --image "$S/graf3.png" --model homography --json > "$tmp/g.json" 2> /dev/null

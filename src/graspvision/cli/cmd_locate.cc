@@ -63,6 +63,10 @@ int RunLocate(int argc, char** argv) {
                "a view where scene-to-reference matching finds no tool, or finds it with fewer than 20 inliers, is "
                "not tried again with reference-to-scene matches added (the paper's single pass; "
                "docs/recognition.md)");
+  bool no_marker_pass = false;
+  app.add_flag("--no-marker-pass", no_marker_pass,
+               "a view where no pass finds the tool is not tried anchored on the scene's blobs of the tool's two "
+               "marker colours (docs/recognition.md)");
   app.add_flag("--retry", options.retry_reference_to_scene,
                "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
                "more wrong ones (docs/localization.md)");
@@ -71,6 +75,7 @@ int RunLocate(int argc, char** argv) {
   if (!Parse(app, argc, argv)) return kExitOk;
   options.refine_on_markers = !no_markers;
   options.recognition.second_pass = !single_pass;
+  options.recognition.marker_pass = !no_marker_pass;
   options.transfer_model = geometry::Model2dFromString(model);
   options.recognition.match_direction = recognition::MatchDirectionFromString(direction);
   options.Check();

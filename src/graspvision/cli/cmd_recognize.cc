@@ -37,6 +37,10 @@ int RunRecognize(int argc, char** argv) {
   app.add_flag("--no-second-pass", single_pass,
                "asift-ransac / sift-ransac: when scene-to-reference matching finds no tool, or finds it with fewer "
                "than 20 inliers, do not try again with reference-to-scene matches added (the paper's single pass)");
+  bool no_marker_pass = false;
+  app.add_flag("--no-marker-pass", no_marker_pass,
+               "asift-ransac / sift-ransac: when no pass finds the tool, do not anchor the estimate on the scene's "
+               "blobs of the tool's two marker colours (docs/recognition.md)");
   app.add_option("--query", side, "one-sided (plain SIFT on the scene) | two-sided (ASIFT on the scene too)");
   app.add_option("--scene-tilts", scene_tilts,
                  "one-sided query: simulate scene tilts up to sqrt(2)^N (0 = plain SIFT, 5 = all 43 views)")
@@ -64,6 +68,7 @@ int RunRecognize(int argc, char** argv) {
   o.scene_asift.sift.upsample = !half_scene;
   o.perspective_upgrade = !affine_only;
   o.second_pass = !single_pass;
+  o.marker_pass = !no_marker_pass;
   o.ransac.threshold_px = threshold_px;
   o.ransac.iterations = iterations;
   o.ransac.seed = seed;

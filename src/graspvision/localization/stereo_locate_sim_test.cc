@@ -80,6 +80,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   LocalizationOptions o;
   o.retry_reference_to_scene = false;
   o.recognition.second_pass = false;  // the recognition's own second pass finds the right view too (below)
+  o.recognition.marker_pass = false;
   const StereoLocalization first = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(first.found);
   EXPECT_TRUE(first.left.found) << first.left.reason;

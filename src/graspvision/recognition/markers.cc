@@ -92,4 +92,87 @@ MarkerResult FindMarkerKeypoints(const cv::Mat& image_bgr, const MarkerOptions& 
   return result;
 }
 
+void MarkerBlobOptions::Check() const {
+  GV_CHECK_ARG(min_saturation >= 0 && min_saturation <= 255, "MarkerBlobOptions: min_saturation must be in [0, 255]");
+  GV_CHECK_ARG(min_value >= 0 && min_value <= 255, "MarkerBlobOptions: min_value must be in [0, 255]");
+  GV_CHECK_ARG(std::isfinite(max_hue_diff_deg) && max_hue_diff_deg > 0 && max_hue_diff_deg < 180,
+               "MarkerBlobOptions: max_hue_diff_deg must be in (0, 180)");
+  GV_CHECK_ARG(std::isfinite(min_semi_minor_px) && min_semi_minor_px > 0,
+               "MarkerBlobOptions: min_semi_minor_px must be positive");
+  GV_CHECK_ARG(std::isfinite(min_fill) && min_fill > 0 && min_fill <= 1, "MarkerBlobOptions: min_fill must be in (0, 1]");
+  GV_CHECK_ARG(std::isfinite(min_axis_ratio) && min_axis_ratio >= 0 && min_axis_ratio <= 1,
+               "MarkerBlobOptions: min_axis_ratio must be in [0, 1]");
+  GV_CHECK_ARG(max_blobs > 0, "MarkerBlobOptions: max_blobs must be positive");
+}
+
+
+std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, const std::vector<double>& hues_deg,
+                                                     const MarkerBlobOptions& options) {
+  options.Check();
+  GV_CHECK_ARG(!image_bgr.empty() && image_bgr.type() == CV_8UC3, "FindMarkerBlobs: expected an 8-bit BGR image");
+  for (const double h : hues_deg) GV_CHECK_ARG(std::isfinite(h), "FindMarkerBlobs: hue must be finite");
+  const int n = static_cast<int>(hues_deg.size());
+  // One pass over the pixels for all hues, straight from BGR with the hue in degrees (OpenCV's
+  // 8-bit HSV quantises it to 1.4 deg steps).
+  std::vector<double> wrapped(n);  // in [0, 360)
+  for (int k = 0; k < n; ++k) wrapped[k] = std::fmod(std::fmod(hues_deg[k], 360.0) + 360.0, 360.0);
+  std::vector<cv::Mat> masks(n);
+  for (cv::Mat& m : masks) m = cv::Mat::zeros(image_bgr.size(), CV_8U);
+  for (int y = 0; y < image_bgr.rows; ++y) {
+    const cv::Vec3b* row = image_bgr.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < image_bgr.cols; ++x) {
+      const int b = row[x][0], g = row[x][1], r = row[x][2];
+      const int mx = std::max(r, std::max(g, b)), mn = std::min(r, std::min(g, b));
+      if (mx < options.min_value || mx == mn || 255 * (mx - mn) < options.min_saturation * mx) continue;
+      const double c = mx - mn;
+      double hue = mx == r ? 60.0 * (g - b) / c : mx == g ? 120.0 + 60.0 * (b - r) / c : 240.0 + 60.0 * (r - g) / c;
+      if (hue < 0) hue += 360.0;
+      for (int k = 0; k < n; ++k) {
+        const double d = std::abs(hue - wrapped[k]);
+        if (std::min(d, 360.0 - d) <= options.max_hue_diff_deg) masks[k].ptr<uchar>(y)[x] = 255;
+      }
+    }
+  }
+  std::vector<std::vector<MarkerBlob>> out(n);
+  const double min_area = CV_PI * options.min_semi_minor_px * options.min_semi_minor_px * options.min_fill;
+  for (int k = 0; k < n; ++k) {
+    // Outlines: their polygon moments give each blob's area, centre and axes without labelling
+    // every pixel.
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(masks[k], contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    std::vector<MarkerBlob>& blobs = out[k];
+    for (const auto& c : contours) {
+      if (c.size() < 5) continue;
+      // The outline runs through the blob's boundary pixel centres; the filled blob (holes
+      // included: a specular highlight inside a marker leaves one) reaches half a pixel further.
+      const double perimeter = cv::arcLength(c, true);
+      const cv::Moments m = cv::moments(c);  // of the polygon (Green's formula)
+      const double area = std::abs(m.m00) + 0.5 * perimeter;
+      if (area < min_area || m.m00 == 0) continue;
+      const cv::Rect box = cv::boundingRect(c);
+      // Cut by the image border: its centre would be biased.
+      if (box.x == 0 || box.y == 0 || box.x + box.width == image_bgr.cols || box.y + box.height == image_bgr.rows)
+        continue;
+      // The ellipse of equal second moments: a uniform ellipse of semi-axes a, b has variances
+      // a^2 / 4 and b^2 / 4 along them (plus the half pixel outside the outline).
+      const double cxx = m.mu20 / m.m00, cyy = m.mu02 / m.m00, cxy = m.mu11 / m.m00;
+      const double mean = 0.5 * (cxx + cyy), dev = std::sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
+      const double a = 2 * std::sqrt(std::max(0.0, mean + dev)) + 0.5;
+      const double b = 2 * std::sqrt(std::max(0.0, mean - dev)) + 0.5;
+      if (!(b >= options.min_semi_minor_px) || b < options.min_axis_ratio * a) continue;
+      const double fill = area / (CV_PI * a * b);
+      if (fill < options.min_fill || fill > 1 / options.min_fill) continue;
+      MarkerBlob mb;
+      mb.center_px = Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00);
+      mb.semi_major_px = a;
+      mb.semi_minor_px = b;
+      mb.area_px = area;
+      blobs.push_back(mb);
+    }
+    std::sort(blobs.begin(), blobs.end(), [](const MarkerBlob& x, const MarkerBlob& y) { return x.area_px > y.area_px; });
+    if (static_cast<int>(blobs.size()) > options.max_blobs) blobs.resize(options.max_blobs);
+  }
+  return out;
+}
+
 }  // namespace graspvision::recognition

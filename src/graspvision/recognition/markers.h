@@ -42,4 +42,39 @@ struct MarkerResult {
 // left to right, then top to bottom.
 MarkerResult FindMarkerKeypoints(const cv::Mat& image_bgr, const MarkerOptions& options = MarkerOptions());
 
+// Blobs of one marker colour anywhere in a scene (not in the paper): the candidates for a tool's
+// marker seen from any viewpoint, so ellipses rather than circles. Colour segmentation as above
+// (saturated, not dark, hue within max_hue_diff_deg of the reference marker's), then per blob
+// outline with its holes filled (a specular highlight inside a marker leaves one): the ellipse of the
+// same second moments, and the blob kept when it fills that ellipse (area / ellipse area within
+// [min_fill, 1 / min_fill]), its minor semi-axis is at least min_semi_minor_px and at least
+// min_axis_ratio of the major one (a disc seen 80 deg off-axis: 0.17; a streak: far less), and it
+// does not touch the image border. The centre is the filled blob's centroid. Per hue asked for
+// (one pass over the pixels for all), largest first, at most max_blobs each. The shape test passes
+// rectangles too (their equal-moment ellipse has 1.05 x their area): telling a marker from other
+// coloured things is left to the caller's geometry.
+struct MarkerBlobOptions {
+  int min_saturation = 100;  // HSV S, 0..255 (lower than MarkerOptions': shaded scene markers)
+  int min_value = 40;        // HSV V, 0..255
+  // 12 (localization::MarkerSearchOptions, which looks only where a marker is predicted, takes
+  // 20): the bench scenes' markers lie within 4 deg of the reference's (red 1-4, blue 214-218
+  // deg), their wood and cardboard at 28-41 deg, whose thousands of speckles within 20 deg of red
+  // made the search 10-20 ms per frame.
+  double max_hue_diff_deg = 12;
+  double min_semi_minor_px = 1.5;
+  double min_fill = 0.8;
+  double min_axis_ratio = 0.15;
+  int max_blobs = 8;
+  void Check() const;  // InvalidArgument naming the field
+};
+
+struct MarkerBlob {
+  Eigen::Vector2d center_px;
+  double semi_major_px = 0, semi_minor_px = 0;
+  double area_px = 0;  // filled blob, px
+};
+
+std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, const std::vector<double>& hues_deg,
+                                                     const MarkerBlobOptions& options = MarkerBlobOptions());
+
 }  // namespace graspvision::recognition

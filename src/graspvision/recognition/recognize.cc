@@ -4,8 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <unordered_map>
 
+#include <Eigen/LU>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
@@ -13,6 +15,7 @@
 
 #include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
+#include "graspvision/recognition/markers.h"
 
 namespace graspvision::recognition {
 
@@ -102,6 +105,8 @@ void RecognitionOptions::Check() const {
   GV_CHECK_ARG(knn >= 2 && knn <= 64, "knn must be in [2, 64], got ", knn);
   GV_CHECK_ARG(second_pass_below_inliers >= 0, "second_pass_below_inliers must be >= 0, got ",
                second_pass_below_inliers);
+  GV_CHECK_ARG(marker_pass_min_inliers >= 2, "marker_pass_min_inliers must be >= 2, got ", marker_pass_min_inliers);
+  marker_blobs.Check();
   GV_CHECK_ARG(perspective_min_f >= 0 && std::isfinite(perspective_min_f),
                "perspective_min_f must be finite and >= 0, got ", perspective_min_f);
 }
@@ -123,6 +128,7 @@ SceneFeatures ComputeSceneFeatures(const cv::Mat& scene, const RecognitionOption
   sf.method = options.method;
   sf.query_side = options.query_side;
   sf.scene_gray = NormalizeImage(scene, ImageMode::kGray, "scene");
+  if (scene.channels() >= 3) sf.scene_bgr = NormalizeImage(scene, ImageMode::kColor, "scene");
   switch (options.method) {
     case Method::kAsiftRansac:
     case Method::kAsift:
@@ -668,6 +674,199 @@ void EstimateAndDecide(const ToolEntry& tool, const SceneFeatures& scene, const 
   }
 }
 
+
+// ---- The marker pass (RecognitionOptions::marker_pass) ----
+
+// A reference marker: the disc under key point k (paper A.1's segmentation, markers.h).
+struct ReferenceMarker {
+  double hue_deg = 0;
+  double radius_px = 0;  // of the disc (pixel area), not of the pixel-centre contour
+};
+
+// The markers under k1 and k2, when the reference has one centred on each key point.
+std::optional<std::array<ReferenceMarker, 2>> ReferenceMarkers(const ToolEntry& tool) {
+  const MarkerResult& found = tool.ReferenceMarkers();
+  std::array<ReferenceMarker, 2> out;
+  for (int k = 0; k < 2; ++k) {
+    const Marker* marker = nullptr;
+    for (const Marker& m : found.candidates)
+      if ((m.center_px - tool.keypoints_px[k]).norm() <= std::max(1.5, 0.2 * m.radius_px)) {
+        marker = &m;
+        break;
+      }
+    if (!marker) return std::nullopt;
+    // The enclosing circle's area times the circularity is the pixel-centre contour's area, half a
+    // pixel short all round.
+    const double r = marker->radius_px;
+    out[k].hue_deg = marker->hue_deg;
+    out[k].radius_px = std::sqrt(marker->circularity * r * r + r);
+  }
+  return out;
+}
+
+// Singular values (larger first) of the 2x2 linear part of an affine transform, closed form
+// (called for every hypothesis of the marker pass).
+Eigen::Vector2d LinearSingularValues(const Eigen::Matrix3d& a) {
+  const Eigen::Matrix2d m = a.topLeftCorner<2, 2>();
+  const double f2 = m.squaredNorm(), det = m.determinant();
+  const double root = std::sqrt(std::max(0.0, f2 * f2 - 4 * det * det));
+  return Eigen::Vector2d(std::sqrt(0.5 * (f2 + root)), std::sqrt(std::max(0.0, 0.5 * (f2 - root))));
+}
+
+// The affine transform taking three points exactly onto three others; false when the sources are
+// collinear (the 3x3 system is singular).
+bool ExactAffine(const std::array<Eigen::Vector2d, 3>& src, const std::array<Eigen::Vector2d, 3>& dst,
+                 Eigen::Matrix3d* out) {
+  Eigen::Matrix3d s, d;
+  for (int i = 0; i < 3; ++i) {
+    s.col(i) = src[i].homogeneous();
+    d.col(i) = dst[i].homogeneous();
+  }
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(s);
+  if (!lu.isInvertible()) return false;
+  *out = d * lu.inverse();
+  out->row(2) << 0, 0, 1;
+  return true;
+}
+
+// Whether `a` maps a reference marker disc onto the scene blob's ellipse: semi-axes within the
+// factor `tol` (the local affine of a perspective view differs from the tool-wide fit).
+bool ShapeAgrees(const Eigen::Matrix3d& a, const ReferenceMarker& ref, const MarkerBlob& blob, double tol) {
+  const Eigen::Vector2d sv = LinearSingularValues(a) * ref.radius_px;
+  const double ra = sv(0) / blob.semi_major_px, rb = sv(1) / blob.semi_minor_px;
+  return ra <= tol && ra >= 1 / tol && rb <= tol && rb >= 1 / tol;
+}
+
+struct AnchoredFit {
+  Eigen::Matrix3d scene_from_reference = Eigen::Matrix3d::Identity();
+  std::vector<char> inlier_mask;
+  int inliers = 0;
+  double sse = 0;
+};
+
+// Scores `a` on the matches at threshold th.
+AnchoredFit Score(const Eigen::Matrix3d& a, const std::vector<Eigen::Vector2d>& ref,
+                  const std::vector<Eigen::Vector2d>& scene, double th) {
+  AnchoredFit f;
+  f.scene_from_reference = a;
+  f.inlier_mask.assign(ref.size(), 0);
+  for (size_t i = 0; i < ref.size(); ++i) {
+    const double e2 = (geometry::Apply(a, ref[i]) - scene[i]).squaredNorm();
+    if (e2 < th * th) {
+      f.inlier_mask[i] = 1;
+      ++f.inliers;
+      f.sse += e2;
+    }
+  }
+  return f;
+}
+
+// The marker pass: every pair of scene blobs of the two markers' hues, of sizes that agree with
+// each other and with their distance, fixes four of the affine transform's six degrees of freedom
+// (k1 -> blob 1, k2 -> blob 2); each match then gives one exact hypothesis, scored on all matches
+// (an exhaustive 1-point RANSAC). A hypothesis must also map each reference marker disc onto its
+// blob's ellipse. The best is re-fitted by least squares on its inliers and the two marker
+// centres, re-scored, and decided: at least marker_pass_min_inliers matches, RMSE < th over them
+// and the markers, the usual outline and scale checks.
+void MarkerPass(const ToolEntry& tool, const std::vector<Match>& matches, const std::array<ReferenceMarker, 2>& markers,
+                const std::vector<std::vector<MarkerBlob>>& blobs, const RecognitionOptions& o, Recognition* out) {
+  Recognition& r = *out;
+  const auto t0 = Clock::now();
+  r.model = geometry::Model2d::kAffine;
+  std::vector<Eigen::Vector2d> ref, sc;
+  for (const Match& m : matches) {
+    ref.push_back(m.ref);
+    sc.push_back(m.scene);
+  }
+  r.matches = int(matches.size());
+  r.reference_px = ref;
+  r.scene_px = sc;
+  r.inlier_mask.assign(matches.size(), 0);
+  const std::vector<MarkerBlob>& blobs1 = blobs.at(0);
+  const std::vector<MarkerBlob>& blobs2 = blobs.at(1);
+  const Eigen::Vector2d k1 = tool.keypoints_px[0], k2 = tool.keypoints_px[1];
+  const double length = (k2 - k1).norm();
+  const double th = o.ransac.threshold_px;
+  constexpr double kShapeTol = 1.4;
+  AnchoredFit best;
+  const MarkerBlob* best1 = nullptr;
+  const MarkerBlob* best2 = nullptr;
+  for (const MarkerBlob& b1 : blobs1)
+    for (const MarkerBlob& b2 : blobs2) {
+      if ((b1.center_px - b2.center_px).norm() < 1e-9) continue;  // one blob (markers of one hue)
+      // Both markers lie at about the same depth: their discs' scales (major semi-axis over the
+      // reference radius: not foreshortened) agree, and the distance between them is at most that
+      // scale times |k1 k2| (foreshortening only shortens it) and not below 0.15 of it (80 deg).
+      const double s1 = b1.semi_major_px / markers[0].radius_px, s2 = b2.semi_major_px / markers[1].radius_px;
+      if (std::max(s1, s2) > 1.5 * std::min(s1, s2)) continue;
+      const double s = std::sqrt(s1 * s2), d = (b1.center_px - b2.center_px).norm();
+      if (d > 1.3 * s * length || d < 0.15 * s * length) continue;
+      for (size_t j = 0; j < ref.size(); ++j) {
+        // The third point must be off the line k1 k2, else the transform across it is unknown.
+        const Eigen::Vector2d u = (k2 - k1) / length, v = ref[j] - k1;
+        if (std::abs(u.x() * v.y() - u.y() * v.x()) < 0.05 * length) continue;
+        // Its distances from the markers scale like theirs (a cheap test before the fit).
+        const double d1 = (sc[j] - b1.center_px).norm(), r1 = v.norm();
+        const double d2 = (sc[j] - b2.center_px).norm(), r2 = (ref[j] - k2).norm();
+        if (d1 > 1.3 * s * r1 + th || d1 < 0.15 * s * r1 - th || d2 > 1.3 * s * r2 + th || d2 < 0.15 * s * r2 - th)
+          continue;
+        Eigen::Matrix3d a;
+        if (!ExactAffine({k1, k2, ref[j]}, {b1.center_px, b2.center_px, sc[j]}, &a)) continue;
+        if (a.topLeftCorner<2, 2>().determinant() <= 0) continue;  // mirrored
+        if (!ShapeAgrees(a, markers[0], b1, kShapeTol) || !ShapeAgrees(a, markers[1], b2, kShapeTol)) continue;
+        AnchoredFit f = Score(a, ref, sc, th);
+        if (f.inliers > best.inliers || (f.inliers == best.inliers && f.inliers > 0 && f.sse < best.sse)) {
+          best = std::move(f);
+          best1 = &b1;
+          best2 = &b2;
+        }
+      }
+    }
+  r.time_ms.match = MsSince(t0);
+  if (!best1) {
+    r.reason = detail::Concat("marker pass: no hypothesis from ", blobs1.size(), " + ", blobs2.size(),
+                              " marker-coloured blobs");
+    return;
+  }
+  // Least squares on the inliers and the two marker centres, re-scored, twice.
+  for (int round = 0; round < 2; ++round) {
+    std::vector<Eigen::Vector2d> a_ref{k1, k2}, a_sc{best1->center_px, best2->center_px};
+    for (size_t i = 0; i < ref.size(); ++i)
+      if (best.inlier_mask[i]) a_ref.push_back(ref[i]), a_sc.push_back(sc[i]);
+    Eigen::Matrix3d a;
+    if (!geometry::FitAffine(a_ref, a_sc, &a)) break;
+    AnchoredFit f = Score(a, ref, sc, th);
+    if (f.inliers < best.inliers) break;
+    best = std::move(f);
+  }
+  r.scene_from_reference = best.scene_from_reference;
+  r.inlier_mask = best.inlier_mask;
+  r.inliers = best.inliers;
+  r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
+  const Eigen::Matrix3d& a = best.scene_from_reference;
+  const double e1 = (geometry::Apply(a, k1) - best1->center_px).squaredNorm();
+  const double e2 = (geometry::Apply(a, k2) - best2->center_px).squaredNorm();
+  r.rmse_px = std::sqrt((best.sse + e1 + e2) / (best.inliers + 2));
+  const double w = tool.reference_bgr.cols - 1, h = tool.reference_bgr.rows - 1;
+  const std::array<Eigen::Vector2d, 4> ref_corners{Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h),
+                                                   Eigen::Vector2d(0, h)};
+  for (int i = 0; i < 4; ++i) r.corners_px[i] = geometry::Apply(a, ref_corners[i]);
+  for (int i = 0; i < 2; ++i) r.keypoints_px[i] = geometry::Apply(a, tool.keypoints_px[i]);
+  const double scale = std::sqrt(std::max(0.0, SignedArea(r.corners_px) / SignedArea(ref_corners)));
+  if (r.inliers < o.marker_pass_min_inliers)
+    r.reason = detail::Concat("marker pass: ", r.inliers, " inliers < ", o.marker_pass_min_inliers);
+  else if (!(r.rmse_px < o.decision.max_rmse_px))
+    r.reason = detail::Concat("marker pass: rmse ", r.rmse_px, " px >= ", o.decision.max_rmse_px, " px");
+  else if (!ShapeAgrees(a, markers[0], *best1, kShapeTol) || !ShapeAgrees(a, markers[1], *best2, kShapeTol))
+    r.reason = "marker pass: the fitted transform does not map the markers onto their blobs";
+  else if (!ConvexPositive(r.corners_px))
+    r.reason = "marker pass: the transform folds or mirrors the reference";
+  else if (scale < o.decision.min_scale || scale > o.decision.max_scale)
+    r.reason = detail::Concat("marker pass: implausible scale ", scale);
+  else
+    r.found = true;
+}
+
 }  // namespace
 
 Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const RecognitionOptions& o) {
@@ -706,17 +905,17 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
   // The second pass (RecognitionOptions::second_pass): the scene-to-reference matches joined by
   // the reference-to-scene ones, one per scene point, estimated and decided again; its result
   // replaces the first when it finds the tool with more inliers.
+  std::vector<Match> joined;  // the matches of the last pass that ran
   if ((!r.found || r.inliers < o.second_pass_below_inliers) && o.second_pass && ref_features != nullptr &&
       o.method != Method::kAsift && o.match_direction == MatchDirection::kSceneToReference) {
     const auto t0 = Clock::now();
-    std::vector<Match> joined =
-        MergeDuplicates(MatchBruteForceReferenceToScene(*ref_features, scene.features, o), o.merge_radius_px);
+    joined = MergeDuplicates(MatchBruteForceReferenceToScene(*ref_features, scene.features, o), o.merge_radius_px);
     joined.insert(joined.end(), matches.begin(), matches.end());
     joined = OnePerScenePoint(MergeDuplicates(std::move(joined), o.merge_radius_px), o.merge_radius_px);
     Recognition second = blank;
     second.second_pass = true;
     second.time_ms.match = MsSince(t0);
-    EstimateAndDecide(tool, scene, ref_features, std::move(joined), o, &second);
+    EstimateAndDecide(tool, scene, ref_features, joined, o, &second);
     second.time_ms.match += r.time_ms.match;
     second.time_ms.estimate += r.time_ms.estimate;
     if (second.found && (!r.found || second.inliers > r.inliers)) {
@@ -726,6 +925,29 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
       r.time_ms.estimate = second.time_ms.estimate;
       r.second_pass = true;
     }
+  } else {
+    joined = matches;
+  }
+  // The marker pass (RecognitionOptions::marker_pass): where the passes before found nothing, the
+  // tool has a marker under each key point and the scene is in colour.
+  if (!r.found && o.marker_pass && ref_features != nullptr && o.method != Method::kAsift && !scene.scene_bgr.empty()) {
+    const auto t0 = Clock::now();
+    if (const auto markers = ReferenceMarkers(tool)) {
+      const std::vector<std::vector<MarkerBlob>> blobs =
+          FindMarkerBlobs(scene.scene_bgr, {(*markers)[0].hue_deg, (*markers)[1].hue_deg}, o.marker_blobs);
+      Recognition anchored = blank;
+      MarkerPass(tool, joined, *markers, blobs, o, &anchored);
+      if (anchored.found) {
+        anchored.second_pass = r.second_pass;
+        anchored.time_ms = r.time_ms;
+        anchored.anchored_on_markers = true;
+        r = std::move(anchored);
+      } else {
+        r.reason += "; " + anchored.reason;
+      }
+      r.marker_pass = true;
+    }
+    r.time_ms.match += MsSince(t0);
   }
 
   // Scene features may have been computed once for several tools; total counts them for this one.
@@ -760,6 +982,8 @@ Json ToJson(const Recognition& r) {
   j["inliers"] = r.inliers;
   j["inlier_ratio"] = JsonNumber(r.inlier_ratio);
   j["second_pass"] = r.second_pass;
+  j["marker_pass"] = r.marker_pass;
+  j["anchored_on_markers"] = r.anchored_on_markers;
   j["rmse_px"] = JsonNumber(r.rmse_px);
   j["keypoints_px"] = Json::array({JsonVector(r.keypoints_px[0]), JsonVector(r.keypoints_px[1])});
   Json c = Json::array();

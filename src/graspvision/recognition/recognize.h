@@ -31,6 +31,7 @@
 #include "graspvision/features/asift.h"
 #include "graspvision/geometry/affine.h"
 #include "graspvision/geometry/ransac.h"
+#include "graspvision/recognition/markers.h"
 #include "graspvision/recognition/tool_library.h"
 
 namespace graspvision::recognition {
@@ -160,6 +161,20 @@ struct RecognitionOptions {
   // inliers, 58 instead of 41 frames running it; 30 gained nothing more. 0 = only where the first
   // pass finds nothing.
   int second_pass_below_inliers = 20;
+  // asift-ransac / sift-ransac (not in the paper): when the passes before find nothing, the tool
+  // has a coloured marker under each key point (paper A.1) and the scene is in colour, the scene's
+  // blobs of the two markers' hues anchor the estimate: a blob pair of sizes that agree fixes k1
+  // and k2, each match then gives one affine hypothesis (an exhaustive 1-point RANSAC over the last
+  // pass's matches), which must also map each marker disc onto its blob's ellipse (semi-axes
+  // within 1.4x). The best is re-fitted on its inliers and the two marker centres and found with at
+  // least marker_pass_min_inliers matches, RMSE < th over them and the markers, and the usual
+  // outline and scale checks. The anchor needs fewer matches than 3-point RANSAC: the tools it
+  // finds on the bench have 5-7 true matches among 80-135. 5, not 4: at 4 a wrench lying over the
+  // pliers lent its own markers to a 4-match result with the key points 47 px off (bench frames,
+  // docs/recognition.md). false = no marker pass.
+  bool marker_pass = true;
+  int marker_pass_min_inliers = 5;
+  MarkerBlobOptions marker_blobs;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field
 };
@@ -171,6 +186,7 @@ struct SceneFeatures {
   QuerySide query_side = QuerySide::kOneSided;
   features::Features features;  // in scene px
   cv::Mat scene_gray;           // kept for opencv-affinefeature and drawing
+  cv::Mat scene_bgr;            // colour scenes only (the marker pass); empty for gray input
   double detect_ms = 0;
 };
 SceneFeatures ComputeSceneFeatures(const cv::Mat& scene, const RecognitionOptions& options);
@@ -203,6 +219,10 @@ struct Recognition {
   // The second pass ran (RecognitionOptions::second_pass); `found` and the matches are its own
   // when it found the tool with more inliers than the first, else the first pass's.
   bool second_pass = false;
+  // The marker pass ran (RecognitionOptions::marker_pass); the result is its own when
+  // anchored_on_markers.
+  bool marker_pass = false;
+  bool anchored_on_markers = false;
   StageTimesMs time_ms;
 
   // The inlier pairs only.

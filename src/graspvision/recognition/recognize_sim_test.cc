@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/io.h"
 #include "graspvision/recognition/recognize.h"
@@ -275,6 +276,7 @@ TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
   // tools' wear layer).
   o.match_direction = MatchDirection::kSceneToReference;
   o.second_pass = false;  // its second pass adds reference-to-scene matches
+  o.marker_pass = false;
   const Recognition back = Recognize(w.entry, f.image_bgr, o);
   EXPECT_LT(back.inliers, r.inliers);
 }
@@ -294,6 +296,7 @@ TEST(SimRecognition, SecondPassFindsTheTiltedWrenchTheFirstMissed) {
   const sim::Frame& f = v.frame;
   RecognitionOptions o;
   o.second_pass = false;
+  o.marker_pass = false;  // the passes before it, compared
   const Recognition single = Recognize(w.entry, f.image_bgr, o);
   EXPECT_FALSE(single.found) << single.inliers << " inliers";
   EXPECT_FALSE(single.second_pass);
@@ -320,6 +323,7 @@ TEST(SimRecognition, SecondPassStrengthensAWeakFirstResult) {
   const sim::Frame& f = v.frame;
   RecognitionOptions o;
   o.second_pass = false;
+  o.marker_pass = false;  // the passes before it, compared
   const Recognition single = Recognize(w.entry, f.image_bgr, o);
   ASSERT_TRUE(single.found) << single.reason;
   ASSERT_LT(single.inliers, o.second_pass_below_inliers);
@@ -337,6 +341,49 @@ TEST(SimRecognition, SecondPassStrengthensAWeakFirstResult) {
   EXPECT_EQ(kept.inliers, single.inliers);
 }
 
+// The marker pass: the wrench tilted 56 deg at 0.75x under the sun (level 5). Both passes before
+// it keep 7 inliers at most (fewer than the decision's 8; measured); anchored on the two marker
+// blobs, 5 matches agree and the key points land within 1 px of the truth (0.66 px measured).
+TEST(SimRecognition, MarkerPassFindsTheWrenchFromFewMatches) {
+  const WrenchFixture& w = Wrench();
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d rot =
+      (Eigen::AngleAxisd(56 * d, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(30 * d, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  const WrenchView v = RenderWrench(rot, 0, 0, 1 / 0.75, 5, 75);
+  const sim::Frame& f = v.frame;
+  RecognitionOptions o;
+  o.marker_pass = false;
+  const Recognition before = Recognize(w.entry, f.image_bgr, o);
+  EXPECT_FALSE(before.found) << before.inliers << " inliers";
+  EXPECT_FALSE(before.marker_pass);
+  o.marker_pass = true;
+  const Recognition r = Recognize(w.entry, f.image_bgr, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_TRUE(r.marker_pass);
+  EXPECT_TRUE(r.anchored_on_markers);
+  EXPECT_GE(r.inliers, o.marker_pass_min_inliers);
+  EXPECT_LT(r.rmse_px, o.decision.max_rmse_px);
+  EXPECT_LT(v.KeypointErrorPx(r), 1.0);
+  // The retained inliers are true matches: within th of the exact homography.
+  for (size_t i = 0; i < r.reference_px.size(); ++i)
+    if (r.inlier_mask[i])
+      EXPECT_LT((geometry::Apply(v.truth, r.reference_px[i]) - r.scene_px[i]).norm(), o.ransac.threshold_px) << i;
+  const Json j = ToJson(r);
+  EXPECT_TRUE(j.at("anchored_on_markers").get<bool>());
+  EXPECT_TRUE(j.at("marker_pass").get<bool>());
+  // One more match required than it has: not found.
+  o.marker_pass_min_inliers = r.inliers + 1;
+  EXPECT_FALSE(Recognize(w.entry, f.image_bgr, o).found);
+  // A gray scene has no colours to anchor on: the passes before it decide.
+  cv::Mat gray;
+  cv::cvtColor(f.image_bgr, gray, cv::COLOR_BGR2GRAY);
+  o.marker_pass_min_inliers = 5;
+  const Recognition from_gray = Recognize(w.entry, gray, o);
+  EXPECT_FALSE(from_gray.marker_pass);
+  EXPECT_FALSE(from_gray.found);
+}
+
 // Guided matching (opt-in): the transform of a first RANSAC brings back correct matches the
 // global ratio test dropped; without it (the paper's method) the same sunlit frame of the wrench,
 // tilted 30 deg on the table, has fewer inliers.
@@ -350,6 +397,7 @@ TEST(SimRecognition, GuidedMatchingAddsCorrectMatchesOnTheWrench) {
   const sim::Frame& f = v.frame;
   RecognitionOptions o;
   o.second_pass = false;  // the first pass's matches, with and without the guided step
+  o.marker_pass = false;
   o.guided_matching = true;
   const Recognition guided = Recognize(w.entry, f.image_bgr, o);
   o.guided_matching = false;

@@ -126,6 +126,13 @@ const DescriptorIndex& ToolEntry::Index(int trees, uint64_t seed) const {
   return CachedIndex(&cache_->indexes, &cache_->index_mutex, features.descriptors, trees, seed);
 }
 
+const MarkerResult& ToolEntry::ReferenceMarkers() const {
+  std::call_once(cache_->markers_once, [&] {
+    if (!reference_bgr.empty() && reference_bgr.type() == CV_8UC3) cache_->markers = FindMarkerKeypoints(reference_bgr);
+  });
+  return cache_->markers;
+}
+
 const features::Features& ToolEntry::SiftFeatures() const {
   std::call_once(cache_->sift_once, [&] {
     features::Features& s = cache_->sift;

@@ -22,6 +22,7 @@
 #include <opencv2/flann.hpp>
 
 #include "graspvision/features/asift.h"
+#include "graspvision/recognition/markers.h"
 
 namespace graspvision::recognition {
 
@@ -66,13 +67,17 @@ struct ToolEntry {
   // The subset of features from the t = 1 view (plain SIFT of the reference) for `sift-ransac`.
   const features::Features& SiftFeatures() const;
   const DescriptorIndex& SiftIndex(int trees = 4, uint64_t seed = kDefaultKdTreeSeed) const;
+  // The reference's coloured markers (FindMarkerKeypoints on reference_bgr; nothing for a gray or
+  // empty reference), found on first use and cached; thread-safe.
+  const MarkerResult& ReferenceMarkers() const;
 
  private:
   struct Cache {
-    std::once_flag sift_once;
+    std::once_flag sift_once, markers_once;
     std::mutex index_mutex;  // guards both index lists; an index is never removed once built
     std::vector<std::unique_ptr<DescriptorIndex>> indexes, sift_indexes;
     features::Features sift;
+    MarkerResult markers;
   };
   std::shared_ptr<Cache> cache_ = std::make_shared<Cache>();
 };

@@ -112,5 +112,42 @@ TEST(Markers, FindsTwoColouredCirclesInHueOrder) {
   EXPECT_FALSE(FindMarkerKeypoints(one).found);
 }
 
+// Marker blobs in a scene: ellipses of one hue, with sub-pixel centres and semi-axes; other hues,
+// rings' holes and thin streaks are told apart.
+TEST(MarkerBlobs, EllipsesOfTheMarkersHueWithTheirCentresAndAxes) {
+  cv::Mat img(240, 320, CV_8UC3, cv::Scalar(120, 120, 120));
+  // A red marker seen 60 deg off-axis (semi-axes 14 and 7 px, rotated 30 deg), centre (100.25, 80.5):
+  // cv::ellipse with 4 fractional bits.
+  cv::ellipse(img, cv::Point(100 * 16 + 4, 80 * 16 + 8), cv::Size(14 * 16, 7 * 16), 30, 0, 360,
+              cv::Scalar(40, 35, 215), cv::FILLED, cv::LINE_8, 4);
+  // A highlight inside it: the hole is filled.
+  cv::circle(img, cv::Point(98, 79), 2, cv::Scalar(250, 250, 250), cv::FILLED);
+  // Red hue below 360 deg, on the other side of 0 deg from the hue searched: BGR (50, 30, 200) is
+  // ~353 deg.
+  cv::circle(img, cv::Point(250, 60), 9, cv::Scalar(50, 30, 200), cv::FILLED);
+  cv::circle(img, cv::Point(250, 180), 10, cv::Scalar(205, 95, 25), cv::FILLED);  // blue
+  cv::line(img, cv::Point(20, 220), cv::Point(140, 200), cv::Scalar(40, 35, 215), 2);  // red streak
+  const auto blobs = FindMarkerBlobs(img, {0.0, 215.0});
+  ASSERT_EQ(blobs.size(), 2u);
+  ASSERT_EQ(blobs[0].size(), 2u);  // the ellipse and the disc; not the streak
+  const MarkerBlob& e = blobs[0][0];  // the larger
+  EXPECT_LT((e.center_px - Eigen::Vector2d(100.25, 80.5)).norm(), 0.15);
+  EXPECT_NEAR(e.semi_major_px, 14.5, 0.6);  // cv::ellipse's outline reaches half a pixel further
+  EXPECT_NEAR(e.semi_minor_px, 7.5, 0.6);
+  EXPECT_NEAR(e.area_px, CV_PI * 14.5 * 7.5, 0.08 * CV_PI * 14.5 * 7.5);
+  EXPECT_LT((blobs[0][1].center_px - Eigen::Vector2d(250, 60)).norm(), 0.15);
+  ASSERT_EQ(blobs[1].size(), 1u);
+  EXPECT_LT((blobs[1][0].center_px - Eigen::Vector2d(250, 180)).norm(), 0.15);
+  EXPECT_NEAR(blobs[1][0].semi_major_px, 10.5, 0.6);
+  // A hue between them finds nothing; bad options and images are errors.
+  EXPECT_TRUE(FindMarkerBlobs(img, {120.0}).at(0).empty());
+  MarkerBlobOptions bad;
+  bad.min_fill = 0;
+  EXPECT_THROW(FindMarkerBlobs(img, {0.0}, bad), InvalidArgument);
+  cv::Mat gray;
+  cv::cvtColor(img, gray, cv::COLOR_BGR2GRAY);
+  EXPECT_THROW(FindMarkerBlobs(gray, {0.0}), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace graspvision::recognition

@@ -365,10 +365,14 @@ TEST(SimRecognition, MarkerPassFindsTheWrenchFromFewMatches) {
   EXPECT_GE(r.inliers, o.marker_pass_min_inliers);
   EXPECT_LT(r.rmse_px, o.decision.max_rmse_px);
   EXPECT_LT(v.KeypointErrorPx(r), 1.0);
+  std::printf("marker pass: %d anchored matches (%d before it), key points %.2f px from the truth\n", r.inliers,
+              before.inliers, v.KeypointErrorPx(r));
   // The retained inliers are true matches: within th of the exact homography.
-  for (size_t i = 0; i < r.reference_px.size(); ++i)
-    if (r.inlier_mask[i])
+  for (size_t i = 0; i < r.reference_px.size(); ++i) {
+    if (r.inlier_mask[i]) {
       EXPECT_LT((geometry::Apply(v.truth, r.reference_px[i]) - r.scene_px[i]).norm(), o.ransac.threshold_px) << i;
+    }
+  }
   const Json j = ToJson(r);
   EXPECT_TRUE(j.at("anchored_on_markers").get<bool>());
   EXPECT_TRUE(j.at("marker_pass").get<bool>());

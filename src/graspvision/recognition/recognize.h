@@ -168,7 +168,8 @@ struct RecognitionOptions {
   // pass's matches), which must also map each marker disc onto its blob's ellipse (semi-axes
   // within 1.4x). The best is re-fitted on its inliers and the two marker centres and found with at
   // least marker_pass_min_inliers matches, RMSE < th over them and the markers, and the usual
-  // outline and scale checks. The anchor needs fewer matches than 3-point RANSAC: the tools it
+  // outline and scale checks (DecisionOptions' inlier count and ratio do not apply: the two
+  // markers, each matched in position and shape, carry the evidence they stand for). The anchor needs fewer matches than 3-point RANSAC: the tools it
   // finds on the bench have 5-7 true matches among 80-135. 5, not 4: at 4 a wrench lying over the
   // pliers lent its own markers to a 4-match result with the key points 47 px off (bench frames,
   // docs/recognition.md). false = no marker pass.

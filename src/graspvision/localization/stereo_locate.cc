@@ -164,7 +164,7 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
   if (tool.reference_bgr.empty()) return;
   // The reference's own markers (paper A.1's segmentation, recognition/markers.h): their radius and
   // hue, whatever the tool's marker size; a key point with no marker centred on it is not refined.
-  const recognition::MarkerResult reference_markers = recognition::FindMarkerKeypoints(tool.reference_bgr);
+  const recognition::MarkerResult& reference_markers = tool.ReferenceMarkers();
   const Eigen::Matrix3d f = rig.fundamental();
   for (int k = 0; k < 2; ++k) {
     const recognition::Marker* marker = nullptr;

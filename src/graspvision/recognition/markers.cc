@@ -105,7 +105,6 @@ void MarkerBlobOptions::Check() const {
   GV_CHECK_ARG(max_blobs > 0, "MarkerBlobOptions: max_blobs must be positive");
 }
 
-
 std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, const std::vector<double>& hues_deg,
                                                      const MarkerBlobOptions& options) {
   options.Check();

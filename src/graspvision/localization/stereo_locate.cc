@@ -125,11 +125,19 @@ bool FitTransfer(geometry::Model2d model, const std::vector<Vec2>& ref, const st
   return true;
 }
 
-// Inlier pairs of a recognition, scene points undistorted.
-void UndistortedInliers(const recognition::Recognition& r, const CameraModel& cam, std::vector<Vec2>* ref,
-                        std::vector<Vec2>* scene_undistorted) {
+// Inlier pairs of a recognition, scene points undistorted. A recognition anchored on the tool's
+// markers (recognition's marker pass) has only 5-10 matches, often along one end of the tool: its
+// two anchors, k1 and k2 on the marker centres, join them, so that the re-fitted transfer does not
+// extrapolate to the key points it was anchored on.
+void UndistortedInliers(const recognition::Recognition& r, const recognition::ToolEntry& tool, const CameraModel& cam,
+                        std::vector<Vec2>* ref, std::vector<Vec2>* scene_undistorted) {
   std::vector<Vec2> scene;
   r.InlierPairs(ref, &scene);
+  if (r.anchored_on_markers)
+    for (int k = 0; k < 2; ++k) {
+      ref->push_back(tool.keypoints_px[k]);
+      scene.push_back(r.keypoints_px[k]);
+    }
   *scene_undistorted = cam.UndistortPixels(scene);
 }
 
@@ -304,8 +312,8 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
   if (!right.found) return finish("tool found in the left image only (right: " + right.reason + ")");
 
   std::vector<Vec2> ref_l, und_l, ref_r, und_r;
-  UndistortedInliers(left, rig.left, &ref_l, &und_l);
-  UndistortedInliers(right, rig.right, &ref_r, &und_r);
+  UndistortedInliers(left, tool, rig.left, &ref_l, &und_l);
+  UndistortedInliers(right, tool, rig.right, &ref_r, &und_r);
   if (!FitTransfer(options.transfer_model, ref_l, und_l, tool.keypoints_px, &out.left_transfer))
     return finish("left image: the transfer model cannot be re-fitted on " + std::to_string(ref_l.size()) + " inliers");
   if (!FitTransfer(options.transfer_model, ref_r, und_r, tool.keypoints_px, &out.right_transfer))

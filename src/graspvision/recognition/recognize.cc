@@ -851,7 +851,10 @@ void MarkerPass(const ToolEntry& tool, const std::vector<Match>& matches, const 
   const std::array<Eigen::Vector2d, 4> ref_corners{Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h),
                                                    Eigen::Vector2d(0, h)};
   for (int i = 0; i < 4; ++i) r.corners_px[i] = geometry::Apply(a, ref_corners[i]);
-  for (int i = 0; i < 2; ++i) r.keypoints_px[i] = geometry::Apply(a, tool.keypoints_px[i]);
+  // The key points are the marker centres themselves (paper A.1 defines them so), not the fit's
+  // extrapolation: under perspective the affine fit over a few matches and both anchors misses a
+  // marker by up to th.
+  r.keypoints_px = {best1->center_px, best2->center_px};
   const double scale = std::sqrt(std::max(0.0, SignedArea(r.corners_px) / SignedArea(ref_corners)));
   if (r.inliers < o.marker_pass_min_inliers)
     r.reason = detail::Concat("marker pass: ", r.inliers, " inliers < ", o.marker_pass_min_inliers);

@@ -211,7 +211,8 @@ struct Recognition {
   int inliers = 0;  // consensus set (all matches for the `asift` baseline)
   double inlier_ratio = 0;
   double rmse_px = 0;  // RMS transfer error over the inliers
-  std::array<Eigen::Vector2d, 2> keypoints_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};  // k1, k2 in scene px
+  // k1, k2 in scene px: mapped by the transform, or, when anchored_on_markers, the marker centres.
+  std::array<Eigen::Vector2d, 2> keypoints_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   std::array<Eigen::Vector2d, 4> corners_px;  // reference corners (0,0) (w-1,0) (w-1,h-1) (0,h-1) in scene px
   // Every merged match (reference px, scene px) and whether it is an inlier; the inlier pairs
   // are what stereo localization triangulates.

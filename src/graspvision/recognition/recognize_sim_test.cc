@@ -343,7 +343,8 @@ TEST(SimRecognition, SecondPassStrengthensAWeakFirstResult) {
 
 // The marker pass: the wrench tilted 56 deg at 0.75x under the sun (level 5). Both passes before
 // it keep 7 inliers at most (fewer than the decision's 8; measured); anchored on the two marker
-// blobs, 5 matches agree and the key points land within 1 px of the truth (0.66 px measured).
+// blobs, 5 matches agree and the key points (the marker centres) lie within 1 px of the truth
+// (0.22 px measured).
 TEST(SimRecognition, MarkerPassFindsTheWrenchFromFewMatches) {
   const WrenchFixture& w = Wrench();
   const double d = M_PI / 180;

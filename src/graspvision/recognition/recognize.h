@@ -169,10 +169,11 @@ struct RecognitionOptions {
   // within 1.4x). The best is re-fitted on its inliers and the two marker centres and found with at
   // least marker_pass_min_inliers matches, RMSE < th over them and the markers, and the usual
   // outline and scale checks (DecisionOptions' inlier count and ratio do not apply: the two
-  // markers, each matched in position and shape, carry the evidence they stand for). The anchor needs fewer matches than 3-point RANSAC: the tools it
-  // finds on the bench have 5-7 true matches among 80-135. 5, not 4: at 4 a wrench lying over the
-  // pliers lent its own markers to a 4-match result with the key points 47 px off (bench frames,
-  // docs/recognition.md). false = no marker pass.
+  // markers, each matched in position and shape, carry the evidence they stand for). The anchor
+  // needs fewer matches than 3-point RANSAC: the tools it finds on the bench have 5-10 agreeing
+  // matches among 78-134. 5, not 4: at 4 a wrench lying over the pliers lent its own marker to a
+  // 4-match result with the key points 47 px off (bench frames, docs/recognition.md step 7).
+  // false = no marker pass.
   bool marker_pass = true;
   int marker_pass_min_inliers = 5;
   MarkerBlobOptions marker_blobs;
@@ -241,8 +242,8 @@ std::vector<Recognition> RecognizeAll(const ToolLibrary& library, const cv::Mat&
                                       const RecognitionOptions& options);
 
 // JSON per tool: tool, found, reason, method, model, transform (2x3 affine or 3x3 homography,
-// reference px -> scene px), matches, inliers, inlier_ratio, rmse_px, keypoints_px, corners_px,
-// time_ms {detect, match, estimate, total}.
+// reference px -> scene px), matches, inliers, inlier_ratio, second_pass, marker_pass,
+// anchored_on_markers, rmse_px, keypoints_px, corners_px, time_ms {detect, match, estimate, total}.
 Json ToJson(const Recognition& r);
 
 // The paper's Figure 12: reference (left) and scene (right) side by side, inlier matches green,

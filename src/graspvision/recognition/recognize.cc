@@ -542,6 +542,19 @@ bool ConvexPositive(const std::array<Eigen::Vector2d, 4>& q) {
   return true;
 }
 
+// The reference corners mapped into r.corners_px, and the outline checks of the decision: empty
+// when the mapped outline is a convex, non-mirrored quadrilateral of plausible scale, else why not.
+std::string MapOutline(const ToolEntry& tool, const DecisionOptions& d, Recognition* r) {
+  const double w = tool.reference_bgr.cols - 1, h = tool.reference_bgr.rows - 1;
+  const std::array<Eigen::Vector2d, 4> ref_corners{Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h),
+                                                   Eigen::Vector2d(0, h)};
+  for (int i = 0; i < 4; ++i) r->corners_px[i] = geometry::Apply(r->scene_from_reference, ref_corners[i]);
+  if (!ConvexPositive(r->corners_px)) return "the transform folds or mirrors the reference";
+  const double scale = std::sqrt(std::max(0.0, SignedArea(r->corners_px) / SignedArea(ref_corners)));
+  if (scale < d.min_scale || scale > d.max_scale) return detail::Concat("implausible scale ", scale);
+  return "";
+}
+
 }  // namespace
 
 namespace {
@@ -650,25 +663,19 @@ void EstimateAndDecide(const ToolEntry& tool, const SceneFeatures& scene, const 
   if (r.matches >= minimal && !estimated) r.reason = "the transform estimate failed (degenerate matches)";
   r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
 
-  const double w = tool.reference_bgr.cols - 1, h = tool.reference_bgr.rows - 1;
-  const std::array<Eigen::Vector2d, 4> ref_corners{Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h),
-                                                   Eigen::Vector2d(0, h)};
-  for (int i = 0; i < 4; ++i) r.corners_px[i] = geometry::Apply(r.scene_from_reference, ref_corners[i]);
+  const std::string outline = MapOutline(tool, o.decision, &r);
   for (int i = 0; i < 2; ++i) r.keypoints_px[i] = geometry::Apply(r.scene_from_reference, tool.keypoints_px[i]);
 
   if (estimated) {
     const DecisionOptions& d = o.decision;
-    const double scale = std::sqrt(std::max(0.0, SignedArea(r.corners_px) / SignedArea(ref_corners)));
     if (r.inliers < d.min_inliers)
       r.reason = detail::Concat(r.inliers, " inliers < ", d.min_inliers);
     else if (r.inlier_ratio < d.min_inlier_ratio)
       r.reason = detail::Concat("inlier ratio ", r.inlier_ratio, " < ", d.min_inlier_ratio);
     else if (!(r.rmse_px < d.max_rmse_px))
       r.reason = detail::Concat("rmse ", r.rmse_px, " px >= ", d.max_rmse_px, " px");
-    else if (!ConvexPositive(r.corners_px))
-      r.reason = "the transform folds or mirrors the reference";
-    else if (scale < d.min_scale || scale > d.max_scale)
-      r.reason = detail::Concat("implausible scale ", scale);
+    else if (!outline.empty())
+      r.reason = outline;
     else
       r.found = true;
   }
@@ -847,25 +854,19 @@ void MarkerPass(const ToolEntry& tool, const std::vector<Match>& matches, const 
   const double e1 = (geometry::Apply(a, k1) - best1->center_px).squaredNorm();
   const double e2 = (geometry::Apply(a, k2) - best2->center_px).squaredNorm();
   r.rmse_px = std::sqrt((best.sse + e1 + e2) / (best.inliers + 2));
-  const double w = tool.reference_bgr.cols - 1, h = tool.reference_bgr.rows - 1;
-  const std::array<Eigen::Vector2d, 4> ref_corners{Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h),
-                                                   Eigen::Vector2d(0, h)};
-  for (int i = 0; i < 4; ++i) r.corners_px[i] = geometry::Apply(a, ref_corners[i]);
+  const std::string outline = MapOutline(tool, o.decision, &r);
   // The key points are the marker centres themselves (paper A.1 defines them so), not the fit's
   // extrapolation: under perspective the affine fit over a few matches and both anchors misses a
   // marker by up to th.
   r.keypoints_px = {best1->center_px, best2->center_px};
-  const double scale = std::sqrt(std::max(0.0, SignedArea(r.corners_px) / SignedArea(ref_corners)));
   if (r.inliers < o.marker_pass_min_inliers)
     r.reason = detail::Concat("marker pass: ", r.inliers, " inliers < ", o.marker_pass_min_inliers);
   else if (!(r.rmse_px < o.decision.max_rmse_px))
     r.reason = detail::Concat("marker pass: rmse ", r.rmse_px, " px >= ", o.decision.max_rmse_px, " px");
   else if (!ShapeAgrees(a, markers[0], *best1, kShapeTol) || !ShapeAgrees(a, markers[1], *best2, kShapeTol))
     r.reason = "marker pass: the fitted transform does not map the markers onto their blobs";
-  else if (!ConvexPositive(r.corners_px))
-    r.reason = "marker pass: the transform folds or mirrors the reference";
-  else if (scale < o.decision.min_scale || scale > o.decision.max_scale)
-    r.reason = detail::Concat("marker pass: implausible scale ", scale);
+  else if (!outline.empty())
+    r.reason = "marker pass: " + outline;
   else
     r.found = true;
 }

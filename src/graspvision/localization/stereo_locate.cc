@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <unordered_map>
 
 #include <Eigen/Cholesky>
@@ -166,26 +167,40 @@ void PredictMarker(const Eigen::Matrix3d& h, const Vec2& center_ref, double radi
                       geometry::Apply(h, center_ref);
 }
 
+// The reference's own marker centred on key point k (paper A.1's segmentation,
+// recognition/markers.h): its hue and the radius of its disc, whatever the tool's marker size;
+// nullopt for a key point with no marker centred on it (or no reference image).
+struct KeypointMarker {
+  double hue_deg = 0;
+  double radius_ref_px = 0;
+};
+std::optional<KeypointMarker> MarkerUnder(const recognition::ToolEntry& tool, int k) {
+  if (tool.reference_bgr.empty()) return std::nullopt;
+  for (const recognition::Marker& m : tool.ReferenceMarkers().candidates)
+    if ((m.center_px - tool.keypoints_px[k]).norm() <= std::max(1.5, 0.2 * m.radius_px)) {
+      // The disc's area: the minimum enclosing circle's times the circularity is the pixel-centre
+      // contour's area, half a pixel short all round.
+      const double r = m.radius_px;
+      return KeypointMarker{m.hue_deg, std::sqrt(m.circularity * r * r + r)};
+    }
+  return std::nullopt;
+}
+
+// A key point measured on a marker: its own isotropic error, independent of the other key point's.
+void SetMeasuredCovariance(int k, double sigma_px, ViewTransfer* t) {
+  t->keypoints_covariance_px2.block<2, 4>(2 * k, 0).setZero();
+  t->keypoints_covariance_px2.block<4, 2>(0, 2 * k).setZero();
+  t->keypoints_covariance_px2.block<2, 2>(2 * k, 2 * k) = sigma_px * sigma_px * Eigen::Matrix2d::Identity();
+}
+
 // LocalizationOptions::refine_on_markers, on out's two transfers (before the epipolar check).
 void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
                      const cv::Mat& right_image, const LocalizationOptions& o, StereoLocalization* out) {
-  if (tool.reference_bgr.empty()) return;
-  // The reference's own markers (paper A.1's segmentation, recognition/markers.h): their radius and
-  // hue, whatever the tool's marker size; a key point with no marker centred on it is not refined.
-  const recognition::MarkerResult& reference_markers = tool.ReferenceMarkers();
   const Eigen::Matrix3d f = rig.fundamental();
   for (int k = 0; k < 2; ++k) {
-    const recognition::Marker* marker = nullptr;
-    for (const recognition::Marker& m : reference_markers.candidates)
-      if ((m.center_px - tool.keypoints_px[k]).norm() <= std::max(1.5, 0.2 * m.radius_px)) {
-        marker = &m;
-        break;
-      }
+    const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
     if (!marker) continue;
-    // The disc's area: the minimum enclosing circle's times the circularity is the pixel-centre
-    // contour's area, half a pixel short all round.
-    const double r = marker->radius_px;
-    const double radius_ref_px = std::sqrt(marker->circularity * r * r + r);
+    const double radius_ref_px = marker->radius_ref_px;
     std::array<Vec2, 2> measured;
     bool both = true;
     for (int side = 0; side < 2 && both; ++side) {
@@ -205,14 +220,72 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
     for (int side = 0; side < 2; ++side) {
       ViewTransfer& t = side == 0 ? out->left_transfer : out->right_transfer;
       t.keypoints_undistorted_px[k] = measured[side];
-      // A measured centre: its own isotropic error, independent of the other key point's.
-      t.keypoints_covariance_px2.block<2, 4>(2 * k, 0).setZero();
-      t.keypoints_covariance_px2.block<4, 2>(0, 2 * k).setZero();
-      t.keypoints_covariance_px2.block<2, 2>(2 * k, 2 * k) =
-          o.marker_sigma_px * o.marker_sigma_px * Eigen::Matrix2d::Identity();
+      SetMeasuredCovariance(k, o.marker_sigma_px, &t);
     }
     out->keypoints_on_markers[k] = true;
   }
+}
+
+// LocalizationOptions::markers_from_one_view: the tool found in image A only (`a_side`, its
+// transfer in out), both key points measured on their markers there, and each marker's partner in
+// image B taken from B's blobs of the marker's hue on A's epipolar line. Fills B's key points
+// (and A's, on the markers); returns the reason when it cannot.
+std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoRig& rig, StereoSide a_side,
+                               const cv::Mat& image_a, const cv::Mat& image_b, const LocalizationOptions& o,
+                               StereoLocalization* out) {
+  const bool a_left = a_side == StereoSide::kLeft;
+  const char* a_name = a_left ? "left" : "right";
+  const char* b_name = a_left ? "right" : "left";
+  ViewTransfer& ta = a_left ? out->left_transfer : out->right_transfer;
+  ViewTransfer& tb = a_left ? out->right_transfer : out->left_transfer;
+  const CameraModel& cam_a = a_left ? rig.left : rig.right;
+  const CameraModel& cam_b = a_left ? rig.right : rig.left;
+  const Eigen::Matrix3d f = rig.fundamental();  // x_right^T F x_left = 0
+  const geometry::Matrix34d pl = rig.left_projection(), pr = rig.right_projection();
+  for (int k = 0; k < 2; ++k) {
+    const std::string kname = k == 0 ? "k1" : "k2";
+    const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
+    if (!marker) return "the reference has no marker under " + kname;
+    double area = 0;
+    Vec2 bias;
+    PredictMarker(ta.undistorted_from_reference, tool.keypoints_px[k], marker->radius_ref_px, &area, &bias);
+    const Vec2 predicted =
+        cam_a.DistortNormalized((cam_a.camera_matrix.inverse() * ta.keypoints_undistorted_px[k].homogeneous()).hnormalized());
+    const std::optional<Vec2> c = FindMarkerNear(image_a, predicted, area, marker->hue_deg, o.markers);
+    if (!c) return kname + "'s marker is not where the " + a_name + " image's transfer puts it";
+    const Vec2 ua = cam_a.UndistortPixels({*c}).front() - bias;
+    const Eigen::Vector3d line = a_left ? Eigen::Vector3d(f * ua.homogeneous()) : Eigen::Vector3d(f.transpose() * ua.homogeneous());
+    recognition::MarkerBlobOptions blob_options = o.recognition.marker_blobs;
+    blob_options.max_blobs = std::max(blob_options.max_blobs, 32);
+    const std::vector<recognition::MarkerBlob> blobs =
+        recognition::FindMarkerBlobs(image_b, {marker->hue_deg}, blob_options).at(0);
+    int hits = 0;
+    Vec2 ub = Vec2::Zero();
+    for (const recognition::MarkerBlob& blob : blobs) {
+      // The two images see the marker from nearly one direction: A's centroid bias stands for B's.
+      const Vec2 u = cam_b.UndistortPixels({blob.center_px}).front() - bias;
+      if (std::abs(line.dot(u.homogeneous())) > o.max_epipolar_error_px * line.head<2>().norm()) continue;
+      if (!(blob.area_px <= o.one_view_max_area_ratio * area && blob.area_px * o.one_view_max_area_ratio >= area))
+        continue;
+      const geometry::TriangulatedPoint p =
+          a_left ? geometry::Triangulate(pl, pr, ua, u, o.triangulation) : geometry::Triangulate(pl, pr, u, ua, o.triangulation);
+      if (!p.valid) continue;
+      ++hits;
+      ub = u;
+    }
+    if (hits != 1)
+      return detail::Concat(kname, "'s marker: ", hits, " blobs of its hue on the epipolar line in the ", b_name,
+                            " image (one needed)");
+    ta.keypoints_undistorted_px[k] = ua;
+    tb.keypoints_undistorted_px[k] = ub;
+    SetMeasuredCovariance(k, o.marker_sigma_px, &ta);
+    SetMeasuredCovariance(k, o.marker_sigma_px, &tb);
+    out->keypoints_on_markers[k] = true;
+  }
+  // B has no transfer of its own; the similarity through its two key points stands for it (drawing).
+  tb.undistorted_from_reference = Eigen::Matrix3d::Identity();
+  tb.residual_sigma_px = 0;
+  return "";
 }
 
 int64_t CellKey(int64_t x, int64_t y) { return (x << 32) ^ (y & 0xffffffff); }
@@ -243,6 +316,9 @@ void LocalizationOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(marker_sigma_px) && marker_sigma_px > 0,
                "LocalizationOptions: marker_sigma_px must be positive, got ", marker_sigma_px);
   markers.Check();
+  GV_CHECK_ARG(std::isfinite(one_view_max_area_ratio) && one_view_max_area_ratio >= 1,
+               "LocalizationOptions: one_view_max_area_ratio must be >= 1, got ", one_view_max_area_ratio);
+  cross_view.Check();
 }
 
 bool GraspScope::Contains(const Vec3& p_mm) const {
@@ -284,10 +360,14 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
   return LocateFromRecognitions(tool, rig, left, right, options, cv::Mat(), cv::Mat());
 }
 
-StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
-                                          const recognition::Recognition& left, const recognition::Recognition& right,
-                                          const LocalizationOptions& options, const cv::Mat& left_image,
-                                          const cv::Mat& right_image) {
+namespace {
+
+// LocateFromRecognitions from both images' recognitions, or, with `one_view`, from that image's
+// recognition and the markers of both images (LocalizationOptions::markers_from_one_view).
+StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRig& rig,
+                              const recognition::Recognition& left, const recognition::Recognition& right,
+                              const LocalizationOptions& options, const cv::Mat& left_image, const cv::Mat& right_image,
+                              const std::optional<StereoSide>& one_view) {
   const auto t0 = std::chrono::steady_clock::now();
   options.Check();
   rig.Check();
@@ -307,21 +387,37 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
                   left.time_ms.total + right.time_ms.total;
     return out;
   };
-  if (!left.found && !right.found) return finish("tool not found in either image (left: " + left.reason + ")");
-  if (!left.found) return finish("tool found in the right image only (left: " + left.reason + ")");
-  if (!right.found) return finish("tool found in the left image only (right: " + right.reason + ")");
-
   std::vector<Vec2> ref_l, und_l, ref_r, und_r;
-  UndistortedInliers(left, tool, rig.left, &ref_l, &und_l);
-  UndistortedInliers(right, tool, rig.right, &ref_r, &und_r);
-  if (!FitTransfer(options.transfer_model, ref_l, und_l, tool.keypoints_px, &out.left_transfer))
-    return finish("left image: the transfer model cannot be re-fitted on " + std::to_string(ref_l.size()) + " inliers");
-  if (!FitTransfer(options.transfer_model, ref_r, und_r, tool.keypoints_px, &out.right_transfer))
-    return finish("right image: the transfer model cannot be re-fitted on " + std::to_string(ref_r.size()) +
-                  " inliers");
+  if (one_view) {
+    const bool a_left = *one_view == StereoSide::kLeft;
+    const recognition::Recognition& a = a_left ? left : right;
+    GV_CHECK_ARG(a.found && !left_image.empty() && !right_image.empty(), "LocateImpl: one view needs its recognition and both images");
+    out.one_view = *one_view;
+    std::vector<Vec2>& ref = a_left ? ref_l : ref_r;
+    std::vector<Vec2>& und = a_left ? und_l : und_r;
+    UndistortedInliers(a, tool, a_left ? rig.left : rig.right, &ref, &und);
+    if (!FitTransfer(options.transfer_model, ref, und, tool.keypoints_px, a_left ? &out.left_transfer : &out.right_transfer))
+      return finish(std::string(a_left ? "left" : "right") + " image: the transfer model cannot be re-fitted on " +
+                    std::to_string(ref.size()) + " inliers");
+    const std::string why = MarkersFromOneView(tool, rig, *one_view, a_left ? left_image : right_image,
+                                               a_left ? right_image : left_image, options, &out);
+    if (!why.empty()) return finish(why);
+  } else {
+    if (!left.found && !right.found) return finish("tool not found in either image (left: " + left.reason + ")");
+    if (!left.found) return finish("tool found in the right image only (left: " + left.reason + ")");
+    if (!right.found) return finish("tool found in the left image only (right: " + right.reason + ")");
+    UndistortedInliers(left, tool, rig.left, &ref_l, &und_l);
+    UndistortedInliers(right, tool, rig.right, &ref_r, &und_r);
+    if (!FitTransfer(options.transfer_model, ref_l, und_l, tool.keypoints_px, &out.left_transfer))
+      return finish("left image: the transfer model cannot be re-fitted on " + std::to_string(ref_l.size()) +
+                    " inliers");
+    if (!FitTransfer(options.transfer_model, ref_r, und_r, tool.keypoints_px, &out.right_transfer))
+      return finish("right image: the transfer model cannot be re-fitted on " + std::to_string(ref_r.size()) +
+                    " inliers");
+    if (options.refine_on_markers && !left_image.empty() && !right_image.empty())
+      RefineOnMarkers(tool, rig, left_image, right_image, options, &out);
+  }
   const Eigen::Matrix3d k1_inv = rig.left.camera_matrix.inverse(), k2_inv = rig.right.camera_matrix.inverse();
-  if (options.refine_on_markers && !left_image.empty() && !right_image.empty())
-    RefineOnMarkers(tool, rig, left_image, right_image, options, &out);
   for (int k = 0; k < 2; ++k) {
     // Distorted key points too, for drawing on the raw images.
     const Vec2 nl = (k1_inv * out.left_transfer.keypoints_undistorted_px[k].homogeneous()).hnormalized();
@@ -419,6 +515,8 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
     }
   }
 
+  // One image's matches and two marker centres give no plane: no full pose.
+  if (one_view) return finish("");
   // Tool plane from the inlier matches common to both images (same reference point).
   std::vector<Vec3> plane_pts;
   {
@@ -481,6 +579,30 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
   return finish("");
 }
 
+}  // namespace
+
+StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                          const recognition::Recognition& left, const recognition::Recognition& right,
+                                          const LocalizationOptions& options, const cv::Mat& left_image,
+                                          const cv::Mat& right_image) {
+  StereoLocalization both = LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt);
+  if (both.found || !options.markers_from_one_view || left_image.empty() || right_image.empty() ||
+      (!left.found && !right.found))
+    return both;
+  // The image with more inliers first (its key points are the better prediction of its markers).
+  std::vector<StereoSide> order;
+  if (left.found) order.push_back(StereoSide::kLeft);
+  if (right.found) order.insert(right.inliers > left.inliers ? order.begin() : order.end(), StereoSide::kRight);
+  std::string why;
+  for (StereoSide side : order) {
+    StereoLocalization one = LocateImpl(tool, rig, left, right, options, left_image, right_image, side);
+    if (one.found) return one;
+    why += std::string("; from the ") + (side == StereoSide::kLeft ? "left" : "right") + " image's markers: " + one.reason;
+  }
+  both.reason += why;
+  return both;
+}
+
 StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
                           const cv::Mat& right_image, const LocalizationOptions& options) {
   options.Check();
@@ -517,7 +639,34 @@ StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& r
     left_retried = retry(left_features, &l);
     right_retried = retry(right_features, &r);
   }
-  StereoLocalization out = LocateFromRecognitions(tool, rig, l, r, options, left_image, right_image);
+  StereoLocalization out = LocateImpl(tool, rig, l, r, options, left_image, right_image, std::nullopt);
+  if (!out.found && options.share_matches &&
+      (ro.method == recognition::Method::kAsiftRansac || ro.method == recognition::Method::kSiftRansac)) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const recognition::MatchSet to_left = CarryMatches(r.candidates, StereoSide::kRight, right_features.features,
+                                                       left_features.features, rig, options.cross_view);
+    const recognition::MatchSet to_right = CarryMatches(l.candidates, StereoSide::kLeft, left_features.features,
+                                                        right_features.features, rig, options.cross_view);
+    const double carry_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    // Each image's new result replaces its own when it finds the tool with more inliers (a found
+    // result with borrowed matches otherwise would only repeat the own one).
+    auto pick = [&](const recognition::SceneFeatures& features, const recognition::MatchSet& borrowed,
+                    recognition::Recognition* rec) {
+      recognition::Recognition again = recognition::RecognizeWithBorrowedMatches(tool, features, *rec, borrowed, ro);
+      again.time_ms.match += carry_ms / 2;
+      again.time_ms.total += carry_ms / 2;
+      if (again.found && (!rec->found || again.inliers > rec->inliers)) *rec = std::move(again);
+      else rec->time_ms = again.time_ms;
+    };
+    pick(left_features, to_left, &l);
+    pick(right_features, to_right, &r);
+    out.shared_matches = true;
+  }
+  if (!out.found) {
+    const bool shared = out.shared_matches;
+    out = LocateFromRecognitions(tool, rig, l, r, options, left_image, right_image);
+    out.shared_matches = shared;
+  }
   out.left_retried = left_retried;
   out.right_retried = right_retried;
   return out;
@@ -531,6 +680,8 @@ Json ToJson(const StereoLocalization& loc) {
   j["left"] = recognition::ToJson(loc.left);
   j["right"] = recognition::ToJson(loc.right);
   j["retried_reference_to_scene"] = {{"left", loc.left_retried}, {"right", loc.right_retried}};
+  j["shared_matches"] = loc.shared_matches;
+  j["one_view"] = loc.one_view ? Json(*loc.one_view == StereoSide::kLeft ? "left" : "right") : Json(nullptr);
   const bool f = loc.found;
   auto vec = [&](const Vec3& v) { return f ? JsonVector(v) : Json(nullptr); };
   j["k1_mm"] = vec(loc.k1_mm);
@@ -597,7 +748,8 @@ cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const 
   l.copyTo(canvas(cv::Rect(0, 0, l.cols, l.rows)));
   r.copyTo(canvas(cv::Rect(l.cols, 0, r.cols, r.rows)));
   const cv::Point2f off_l(0, 0), off_r(static_cast<float>(l.cols), 0);
-  const bool transferred = loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0;
+  const bool transferred =
+      loc.found || (loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0);
   const cv::Scalar kColors[2] = {cv::Scalar(0, 0, 255), cv::Scalar(255, 0, 0)};  // k1 red, k2 blue
   if (transferred) {
     const Eigen::Matrix3d f = rig.fundamental();

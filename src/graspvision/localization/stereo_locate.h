@@ -46,6 +46,7 @@
 
 #include <array>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include <Eigen/Core>
@@ -53,6 +54,7 @@
 #include <opencv2/core.hpp>
 
 #include "graspvision/core/camera.h"
+#include "graspvision/localization/cross_view.h"
 #include "graspvision/localization/marker_keypoints.h"
 #include "graspvision/core/json.h"
 #include "graspvision/core/transform.h"
@@ -117,6 +119,23 @@ struct LocalizationOptions {
   // bench localization's located pairs, against the exact projections (docs/localization.md).
   double marker_sigma_px = 0.11;
   MarkerSearchOptions markers;
+  // Not in the paper (localization/cross_view.h), asift-ransac and sift-ransac: when the two
+  // images' own recognitions do not locate the tool, each image borrows the other's candidate
+  // matches whose scene points have a partner in it (the same keypoint on the epipolar line),
+  // recognition decides again on the union (recognition::RecognizeWithBorrowedMatches), and the
+  // pair is located from those results. false = each image on its own, as the paper.
+  bool share_matches = true;
+  CrossViewOptions cross_view;
+  // Not in the paper: when the tool is found in one image only (or in both but the pair is refused
+  // by the checks above), and the tool has a coloured marker under each key point (paper A.1), the
+  // found image's markers are measured where its transfer puts them, and each one's partner in the
+  // other image is the one blob of the marker's hue on its epipolar line (within
+  // max_epipolar_error_px, its area within one_view_max_area_ratio of the predicted one, in front
+  // of both cameras). K1', K2' are triangulated from the marker centres and go through the same
+  // length and confidence checks; one image's matches give no plane, so no full pose
+  // (has_full_pose false). Needs the images. false = both images must find the tool.
+  bool markers_from_one_view = true;
+  double one_view_max_area_ratio = 1.5;
   void Check() const;  // InvalidArgument naming the field
 };
 
@@ -146,6 +165,12 @@ struct StereoLocalization {
   std::string reason;  // why not, when !found
   recognition::Recognition left, right;
   bool left_retried = false, right_retried = false;  // retry_reference_to_scene ran on that view
+  // share_matches ran (the own recognitions did not locate the tool); left.borrowed_matches and
+  // right.borrowed_matches say how many each image took from the other.
+  bool shared_matches = false;
+  // Located from this image's recognition and the markers of both (markers_from_one_view); the other
+  // image's transfer then holds only its two key points.
+  std::optional<StereoSide> one_view;
   std::array<bool, 2> keypoints_on_markers{false, false};  // k1, k2 measured on markers (refine_on_markers)
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
@@ -202,7 +227,8 @@ bool InScope(const StereoLocalization& loc, const Eigen::Vector3d& expected_k1_m
 // The reference vector K2K1 of a library entry (see the header comment), mm.
 Eigen::Vector3d ReferenceVectorMm(const recognition::ToolEntry& tool);
 
-// JSON: tool, found, reason, left, right (recognition records), k1_mm, k2_mm, grasp_point_mm,
+// JSON: tool, found, reason, left, right (recognition records), shared_matches, one_view ("left",
+// "right" or null), k1_mm, k2_mm, grasp_point_mm,
 // euler_zyx_deg, quaternion_xyzw, cam_from_tool {R, t_mm, ...} (null without a plane), sigma
 // {position_mm, rotation_deg, grasp_point_covariance_mm2}, epipolar_error_px, reprojection_rms_px,
 // plane {points, from_common_matches, rms_mm}, scope {center_mm, axis, height_mm, radius_mm},

@@ -4,11 +4,13 @@
 #include <algorithm>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/io.h"
 #include "graspvision/geometry/affine.h"
 #include "graspvision/localization/sim_scenes.h"
 #include "graspvision/localization/stereo_locate.h"
+#include "graspvision/sim/tools.h"
 
 namespace graspvision::localization {
 namespace {
@@ -81,6 +83,8 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   o.retry_reference_to_scene = false;
   o.recognition.second_pass = false;  // the recognition's own second pass finds the right view too (below)
   o.recognition.marker_pass = false;
+  o.share_matches = false;  // the left view's matches would find the right view (stereo_locate.h)
+  o.markers_from_one_view = false;
   const StereoLocalization first = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(first.found);
   EXPECT_TRUE(first.left.found) << first.left.reason;
@@ -120,6 +124,93 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   EXPECT_TRUE(by_default.right.second_pass);
   EXPECT_GE(by_default.right.inliers, 8);
   EXPECT_LT((by_default.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.2);
+}
+
+recognition::ToolEntry CapturedWrench(const std::shared_ptr<const sim::PlanarObject>& wrench) {
+  const sim::ReferenceCapture capture =
+      sim::CaptureReference(wrench, 560.0 / std::max(wrench->width_mm, wrench->height_mm));
+  return recognition::MakeToolEntry("wrench", capture.image_bgr, {capture.keypoints_px.at(0), capture.keypoints_px.at(1)},
+                                    capture.size_mm);
+}
+
+// The wrench 511 mm away, tilted 31 deg, under level 2: the right image finds it (8 inliers), the
+// left has 4 and does not; the left borrows the right's matches carried across (cross_view.h).
+TEST(LocateRendered, SharedMatchesFindTheViewThatHadTooFew) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const auto wrench = sim::MakeEmbeddedObject("wrench");
+  const recognition::ToolEntry entry = CapturedWrench(wrench);
+  const auto c = testing::RenderSimCase(wrench, rig, {511, 31, 329, -47, 2, 0.0, 13});
+  LocalizationOptions o;
+  o.share_matches = false;
+  o.markers_from_one_view = false;
+  const StereoLocalization own = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  EXPECT_FALSE(own.found);
+  EXPECT_FALSE(own.left.found);
+  EXPECT_TRUE(own.right.found) << own.right.reason;
+  EXPECT_FALSE(own.shared_matches);
+
+  o.share_matches = true;
+  const StereoLocalization loc = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  EXPECT_TRUE(loc.shared_matches);
+  EXPECT_FALSE(loc.one_view.has_value());
+  EXPECT_TRUE(loc.left.found);
+  EXPECT_GE(loc.left.borrowed_matches, 10);  // measured: 28
+  EXPECT_TRUE(InScope(loc, c.k1_mm, c.k2_mm));
+  const double error_mm = (loc.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  std::printf("shared matches: grasp point %.3f mm from the truth, left %d inliers (%d borrowed)\n", error_mm,
+              loc.left.inliers, loc.left.borrowed_matches);
+  EXPECT_LT(error_mm, 0.6);  // measured: 0.26
+  const Json j = ToJson(loc);
+  EXPECT_TRUE(j.at("shared_matches").get<bool>());
+  EXPECT_GT(j.at("left").at("borrowed_matches").get<int>(), 0);
+  EXPECT_TRUE(j.at("one_view").is_null());
+}
+
+// The wrench 637 mm away, tilted 37 deg: found in the right image (11 inliers), not in the left
+// (4), and the left does not find it with the right's matches either. Both markers are in view:
+// measured in the right image where its transfer puts them, each one's partner is the left
+// image's one blob of its hue on the epipolar line.
+TEST(LocateRendered, MarkersFromOneViewWhenTheOtherImageFindsNothing) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const auto wrench = sim::MakeEmbeddedObject("wrench");
+  const recognition::ToolEntry entry = CapturedWrench(wrench);
+  const auto c = testing::RenderSimCase(wrench, rig, {637, 37, 203, -29, 2, 0.0, 31});
+  LocalizationOptions o;
+  o.markers_from_one_view = false;
+  const StereoLocalization two = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  EXPECT_FALSE(two.found);
+  EXPECT_TRUE(two.shared_matches);
+  EXPECT_FALSE(two.left.found);
+  EXPECT_TRUE(two.right.found);
+
+  const StereoLocalization loc =
+      Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, LocalizationOptions());
+  ASSERT_TRUE(loc.found) << loc.reason;
+  ASSERT_TRUE(loc.one_view.has_value());
+  EXPECT_EQ(*loc.one_view, StereoSide::kRight);
+  EXPECT_FALSE(loc.left.found);
+  EXPECT_TRUE(loc.keypoints_on_markers[0] && loc.keypoints_on_markers[1]);
+  EXPECT_FALSE(loc.has_full_pose);  // one image's matches give no plane
+  EXPECT_TRUE(InScope(loc, c.k1_mm, c.k2_mm));
+  const double error_mm = (loc.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  const double k_error_mm = std::max((loc.k1_mm - c.k1_mm).norm(), (loc.k2_mm - c.k2_mm).norm());
+  std::printf("one view: grasp point %.3f mm from the truth, key points within %.3f mm, sigma %.3f mm\n", error_mm,
+              k_error_mm, loc.sigma_position_mm);
+  EXPECT_LT(error_mm, 0.4);  // measured: 0.10
+  EXPECT_LT(k_error_mm, 1.0);
+  EXPECT_LT(loc.epipolar_error_px, o.max_epipolar_error_px);
+  EXPECT_EQ(ToJson(loc).at("one_view").get<std::string>(), "right");
+
+  // The left image's blue marker (k2) painted over: no partner on the epipolar line, no 3D point.
+  cv::Mat left = c.frame.left.image_bgr.clone();
+  const Eigen::Vector2d k2_left = rig.left.Project(c.k2_mm);
+  cv::circle(left, cv::Point(int(k2_left.x()), int(k2_left.y())), 14, cv::Scalar(90, 90, 90), cv::FILLED);
+  const StereoLocalization covered = Locate(entry, rig, left, c.frame.right.image_bgr, LocalizationOptions());
+  EXPECT_FALSE(covered.found);
+  EXPECT_NE(covered.reason.find("k2's marker: 0 blobs of its hue on the epipolar line in the left image"),
+            std::string::npos)
+      << covered.reason;
 }
 
 }  // namespace

@@ -871,7 +871,50 @@ void MarkerPass(const ToolEntry& tool, const std::vector<Match>& matches, const 
     r.found = true;
 }
 
+// The marker pass (RecognitionOptions::marker_pass) on `matches`, the last pass's: where the passes
+// before found nothing (`*r`), the tool has a marker under each key point and the scene is in
+// colour. An anchored result replaces *r (from `blank`, its record before any pass).
+void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std::vector<Match>& matches,
+                   const RecognitionOptions& o, const Recognition& blank, Recognition* r) {
+  if (r->found || !o.marker_pass || scene.scene_bgr.empty()) return;
+  const auto t0 = Clock::now();
+  if (const auto markers = ReferenceMarkers(tool)) {
+    const std::vector<std::vector<MarkerBlob>> blobs =
+        FindMarkerBlobs(scene.scene_bgr, {(*markers)[0].hue_deg, (*markers)[1].hue_deg}, o.marker_blobs);
+    Recognition anchored = blank;
+    MarkerPass(tool, matches, *markers, blobs, o, &anchored);
+    if (anchored.found) {
+      anchored.second_pass = r->second_pass;
+      anchored.time_ms = r->time_ms;
+      anchored.anchored_on_markers = true;
+      *r = std::move(anchored);
+    } else {
+      r->reason += "; " + anchored.reason;
+    }
+    r->marker_pass = true;
+  }
+  r->time_ms.match += MsSince(t0);
+}
+
+MatchSet ToMatchSet(const std::vector<Match>& matches) {
+  MatchSet out;
+  for (const Match& m : matches) out.Add(m.ref, m.scene, m.distance);
+  return out;
+}
+
+std::vector<Match> FromMatchSet(const MatchSet& set) {
+  std::vector<Match> out(set.size());
+  for (size_t i = 0; i < set.size(); ++i) out[i] = {set.reference_px[i], set.scene_px[i], set.distance[i]};
+  return out;
+}
+
 }  // namespace
+
+void MatchSet::Add(const Eigen::Vector2d& reference, const Eigen::Vector2d& scene, float d) {
+  reference_px.push_back(reference);
+  scene_px.push_back(scene);
+  distance.push_back(d);
+}
 
 Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const RecognitionOptions& o) {
   o.Check();
@@ -932,30 +975,48 @@ Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const R
   } else {
     joined = matches;
   }
-  // The marker pass (RecognitionOptions::marker_pass): where the passes before found nothing, the
-  // tool has a marker under each key point and the scene is in colour.
-  if (!r.found && o.marker_pass && ref_features != nullptr && o.method != Method::kAsift && !scene.scene_bgr.empty()) {
-    const auto t0 = Clock::now();
-    if (const auto markers = ReferenceMarkers(tool)) {
-      const std::vector<std::vector<MarkerBlob>> blobs =
-          FindMarkerBlobs(scene.scene_bgr, {(*markers)[0].hue_deg, (*markers)[1].hue_deg}, o.marker_blobs);
-      Recognition anchored = blank;
-      MarkerPass(tool, joined, *markers, blobs, o, &anchored);
-      if (anchored.found) {
-        anchored.second_pass = r.second_pass;
-        anchored.time_ms = r.time_ms;
-        anchored.anchored_on_markers = true;
-        r = std::move(anchored);
-      } else {
-        r.reason += "; " + anchored.reason;
-      }
-      r.marker_pass = true;
-    }
-    r.time_ms.match += MsSince(t0);
-  }
+  if (ref_features != nullptr && o.method != Method::kAsift) RunMarkerPass(tool, scene, joined, o, blank, &r);
+  r.candidates = ToMatchSet(joined);
 
   // Scene features may have been computed once for several tools; total counts them for this one.
   r.time_ms.total = scene.detect_ms + MsSince(t_total);
+  return r;
+}
+
+Recognition RecognizeWithBorrowedMatches(const ToolEntry& tool, const SceneFeatures& scene, const Recognition& previous,
+                                         const MatchSet& borrowed, const RecognitionOptions& o) {
+  o.Check();
+  GV_CHECK_ARG(o.method == Method::kAsiftRansac || o.method == Method::kSiftRansac,
+               "RecognizeWithBorrowedMatches: ", ToString(o.method), " has no passes to join matches to");
+  GV_CHECK_ARG(scene.method == o.method && scene.query_side == o.query_side && previous.method == o.method,
+               "RecognizeWithBorrowedMatches: the scene features and the previous result must come from ",
+               ToString(o.method));
+  GV_CHECK_ARG(previous.tool == tool.name, "RecognizeWithBorrowedMatches: the previous result is of '", previous.tool,
+               "', not of '", tool.name, "'");
+  GV_CHECK_ARG(borrowed.scene_px.size() == borrowed.size() && borrowed.distance.size() == borrowed.size(),
+               "RecognizeWithBorrowedMatches: borrowed matches have ", borrowed.size(), " reference, ",
+               borrowed.scene_px.size(), " scene points and ", borrowed.distance.size(), " distances");
+  const auto t0 = Clock::now();
+  std::vector<Match> joined = FromMatchSet(previous.candidates);
+  const size_t own = joined.size();
+  const std::vector<Match> more = FromMatchSet(borrowed);
+  joined.insert(joined.end(), more.begin(), more.end());
+  joined = OnePerScenePoint(MergeDuplicates(std::move(joined), o.merge_radius_px), o.merge_radius_px);
+  Recognition blank;
+  blank.tool = tool.name;
+  blank.method = o.method;
+  blank.model = o.model;
+  blank.second_pass = previous.second_pass;
+  Recognition r = blank;
+  EstimateAndDecide(tool, scene, o.method == Method::kSiftRansac ? &tool.SiftFeatures() : &tool.features, joined, o,
+                    &r);
+  RunMarkerPass(tool, scene, joined, o, blank, &r);
+  r.candidates = ToMatchSet(joined);
+  r.borrowed_matches = std::max(0, int(joined.size()) - int(own));
+  r.time_ms = previous.time_ms;
+  const double ms = MsSince(t0);
+  r.time_ms.estimate += ms;
+  r.time_ms.total += ms;
   return r;
 }
 
@@ -988,6 +1049,7 @@ Json ToJson(const Recognition& r) {
   j["second_pass"] = r.second_pass;
   j["marker_pass"] = r.marker_pass;
   j["anchored_on_markers"] = r.anchored_on_markers;
+  j["borrowed_matches"] = r.borrowed_matches;
   j["rmse_px"] = JsonNumber(r.rmse_px);
   j["keypoints_px"] = Json::array({JsonVector(r.keypoints_px[0]), JsonVector(r.keypoints_px[1])});
   Json c = Json::array();

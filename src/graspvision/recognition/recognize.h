@@ -200,6 +200,15 @@ struct StageTimesMs {
   double total = 0;
 };
 
+// Matches as positions: reference px, scene px, and the descriptor distance of each pair (the order
+// in which duplicates are thinned: closest first).
+struct MatchSet {
+  std::vector<Eigen::Vector2d> reference_px, scene_px;
+  std::vector<float> distance;
+  size_t size() const { return reference_px.size(); }
+  void Add(const Eigen::Vector2d& reference, const Eigen::Vector2d& scene, float d);
+};
+
 struct Recognition {
   std::string tool;
   bool found = false;
@@ -226,6 +235,13 @@ struct Recognition {
   // anchored_on_markers.
   bool marker_pass = false;
   bool anchored_on_markers = false;
+  // The matches of the last pass that ran (the second pass's union when it ran), whichever result
+  // was kept: what the marker pass searched, and what another image of the same scene can borrow
+  // (RecognizeWithBorrowedMatches). Not in the JSON.
+  MatchSet candidates;
+  // Matches borrowed from another image of the same scene that joined this result's candidates
+  // (RecognizeWithBorrowedMatches); 0 for a plain Recognize.
+  int borrowed_matches = 0;
   StageTimesMs time_ms;
 
   // The inlier pairs only.
@@ -237,13 +253,22 @@ Recognition Recognize(const ToolEntry& tool, const cv::Mat& scene, const Recogni
 // The same with precomputed scene features (must come from ComputeSceneFeatures with the same
 // method and query side, else InvalidArgument). time_ms.detect is then the scene's detect_ms.
 Recognition Recognize(const ToolEntry& tool, const SceneFeatures& scene, const RecognitionOptions& options);
+// Not in the paper (stereo localization's shared matches, localization/stereo_locate.h): decides
+// again on `previous`'s candidates (a Recognize result for this scene, same options) joined by
+// `borrowed`, matches found in another image of the same scene and carried into this one: merged
+// (duplicates and one match per scene point, as the second pass), estimated and decided as a pass,
+// then the marker pass when that finds nothing. Returns the new result (borrowed_matches set, the
+// times adding to previous's) whether found or not; the caller keeps the better. asift-ransac and
+// sift-ransac only (InvalidArgument otherwise).
+Recognition RecognizeWithBorrowedMatches(const ToolEntry& tool, const SceneFeatures& scene, const Recognition& previous,
+                                         const MatchSet& borrowed, const RecognitionOptions& options);
 // Every tool of the library against one scene (features computed once).
 std::vector<Recognition> RecognizeAll(const ToolLibrary& library, const cv::Mat& scene,
                                       const RecognitionOptions& options);
 
 // JSON per tool: tool, found, reason, method, model, transform (2x3 affine or 3x3 homography,
 // reference px -> scene px), matches, inliers, inlier_ratio, second_pass, marker_pass,
-// anchored_on_markers, rmse_px, keypoints_px, corners_px, time_ms {detect, match, estimate, total}.
+// anchored_on_markers, borrowed_matches, rmse_px, keypoints_px, corners_px, time_ms {detect, match, estimate, total}.
 Json ToJson(const Recognition& r);
 
 // The paper's Figure 12: reference (left) and scene (right) side by side, inlier matches green,

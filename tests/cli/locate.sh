@@ -53,6 +53,15 @@ jq -e '.left.marker_pass == false and .right.marker_pass == false' "$tmp/out.jso
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json --no-marker-pass \
   > /dev/null 2>&1; rc=$?
 [ $rc -eq 1 ] || fail "--no-marker-pass, tool absent: exit $rc, want 1"
+# Not located by the images' own recognitions: each borrowed the other's carried matches (none
+# found the tool), no one-view result; --no-shared-matches and --no-one-view leave both out.
+jq -e '.shared_matches == true and .one_view == null and .left.borrowed_matches == 0' "$tmp/out.json" > /dev/null \
+  || fail "shared matches: $(jq -c '{shared_matches, one_view, b: .left.borrowed_matches}' "$tmp/out.json")"
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json \
+  --no-shared-matches --no-one-view > "$tmp/own.json" 2> /dev/null; rc=$?
+[ $rc -eq 1 ] || fail "--no-shared-matches, tool absent: exit $rc, want 1"
+jq -e '.found == false and .shared_matches == false and .one_view == null' "$tmp/own.json" > /dev/null \
+  || fail "--no-shared-matches JSON: $(jq -c '{found, shared_matches, one_view}' "$tmp/own.json")"
 # Image size not matching the rig: bad input, exit 3, message names the file.
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/small.png" --right "$tmp/r.png" 2> "$tmp/err"; rc=$?
 [ $rc -eq 3 ] || fail "size mismatch: exit $rc, want 3"

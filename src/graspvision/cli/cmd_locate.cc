@@ -67,6 +67,14 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--no-marker-pass", no_marker_pass,
                "a view where no pass finds the tool is not tried anchored on the scene's blobs of the tool's two "
                "marker colours (docs/recognition.md)");
+  bool no_sharing = false;
+  app.add_flag("--no-shared-matches", no_sharing,
+               "when the two images' own recognitions do not locate the tool, do not let each borrow the other's "
+               "matches carried to their epipolar partners (docs/localization.md)");
+  bool no_one_view = false;
+  app.add_flag("--no-one-view", no_one_view,
+               "do not locate a tool found in one image only from the markers of both (the pair needs both "
+               "recognitions, as the paper; docs/localization.md)");
   app.add_flag("--retry", options.retry_reference_to_scene,
                "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
                "more wrong ones (docs/localization.md)");
@@ -74,6 +82,8 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--json", json, "print one JSON document on stdout");
   if (!Parse(app, argc, argv)) return kExitOk;
   options.refine_on_markers = !no_markers;
+  options.share_matches = !no_sharing;
+  options.markers_from_one_view = !no_one_view;
   options.recognition.second_pass = !single_pass;
   options.recognition.marker_pass = !no_marker_pass;
   options.transfer_model = geometry::Model2dFromString(model);

@@ -85,6 +85,7 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
     const Eigen::Vector3d truth_grasp = 0.5 * (truth_k[0] + truth_k[1]);
     const Eigen::Vector3d truth_dir = (truth_k[0] - truth_k[1]).normalized();
     const Eigen::Matrix3d truth_left = frame.left.truth.at(0).image_from_reference * TextureFromReference(subj);
+    const Eigen::Matrix3d truth_right = frame.right.truth.at(0).image_from_reference * TextureFromReference(subj);
     for (Method m : methods) {
       localization::LocalizationOptions lo;
       lo.recognition.method = m;
@@ -98,14 +99,20 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
         o.grasp_error_mm = (loc.grasp_point_mm - truth_grasp).norm();
         o.angle_error_deg =
             RadToDeg(std::acos(std::clamp((loc.k1_mm - loc.k2_mm).normalized().dot(truth_dir), -1.0, 1.0)));
-        // RMSE (paper A.4) of the left transfer against the truth, over the left inliers.
+        // RMSE (paper A.4) of the left transfer against the truth, over the left inliers; for a
+        // pair located from the right image's recognition alone (markers_from_one_view) the left
+        // image has no transfer, and the right one's is measured.
+        const bool right_only = loc.one_view && *loc.one_view == localization::StereoSide::kRight;
+        const recognition::Recognition& view = right_only ? loc.right : loc.left;
+        const Eigen::Matrix3d& transfer = right_only ? loc.right_transfer.undistorted_from_reference
+                                                     : loc.left_transfer.undistorted_from_reference;
+        const Eigen::Matrix3d& truth = right_only ? truth_right : truth_left;
         double sum = 0;
         int n = 0;
-        for (size_t i = 0; i < loc.left.reference_px.size(); ++i) {
-          if (!loc.left.inlier_mask.empty() && !loc.left.inlier_mask[i]) continue;
-          const Eigen::Vector2d& x = loc.left.reference_px[i];
-          sum += (geometry::Apply(loc.left_transfer.undistorted_from_reference, x) - geometry::Apply(truth_left, x))
-                     .squaredNorm();
+        for (size_t i = 0; i < view.reference_px.size(); ++i) {
+          if (!view.inlier_mask.empty() && !view.inlier_mask[i]) continue;
+          const Eigen::Vector2d& x = view.reference_px[i];
+          sum += (geometry::Apply(transfer, x) - geometry::Apply(truth, x)).squaredNorm();
           ++n;
         }
         o.rmse_px = n ? std::sqrt(sum / n) : std::nan("");

@@ -126,22 +126,6 @@ bool FitTransfer(geometry::Model2d model, const std::vector<Vec2>& ref, const st
   return true;
 }
 
-// Inlier pairs of a recognition, scene points undistorted. A recognition anchored on the tool's
-// markers (recognition's marker pass) has only 5-10 matches, often along one end of the tool: its
-// two anchors, k1 and k2 on the marker centres, join them, so that the re-fitted transfer does not
-// extrapolate to the key points it was anchored on.
-void UndistortedInliers(const recognition::Recognition& r, const recognition::ToolEntry& tool, const CameraModel& cam,
-                        std::vector<Vec2>* ref, std::vector<Vec2>* scene_undistorted) {
-  std::vector<Vec2> scene;
-  r.InlierPairs(ref, &scene);
-  if (r.anchored_on_markers)
-    for (int k = 0; k < 2; ++k) {
-      ref->push_back(tool.keypoints_px[k]);
-      scene.push_back(r.keypoints_px[k]);
-    }
-  *scene_undistorted = cam.UndistortPixels(scene);
-}
-
 // Where the transfer `h` (reference px -> undistorted px) puts the marker disc of `radius_px`
 // around `center_ref`: its image area and the offset of the image's centroid from the image of
 // the centre (the perspective bias a measured centroid carries), from a 64-gon.
@@ -193,6 +177,58 @@ void SetMeasuredCovariance(int k, double sigma_px, ViewTransfer* t) {
   t->keypoints_covariance_px2.block<2, 2>(2 * k, 2 * k) = sigma_px * sigma_px * Eigen::Matrix2d::Identity();
 }
 
+// Inlier pairs of a recognition, scene points undistorted. A recognition anchored on the tool's
+// markers (recognition's marker pass) has only 5-10 matches, often along one end of the tool: its
+// two anchors, k1 and k2 on the marker centres, join them, so that the re-fitted transfer does not
+// extrapolate to the key points it was anchored on.
+void UndistortedInliers(const recognition::Recognition& r, const recognition::ToolEntry& tool, const CameraModel& cam,
+                        std::vector<Vec2>* ref, std::vector<Vec2>* scene_undistorted) {
+  std::vector<Vec2> scene;
+  r.InlierPairs(ref, &scene);
+  if (r.anchored_on_markers)
+    for (int k = 0; k < 2; ++k) {
+      ref->push_back(tool.keypoints_px[k]);
+      scene.push_back(r.keypoints_px[k]);
+    }
+  *scene_undistorted = cam.UndistortPixels(scene);
+}
+
+// Key point k measured on its marker in one image: the blob of the marker's hue where the
+// transfer `t` puts it, of the area it predicts (FindMarkerNear's gates); its centre undistorted,
+// the perspective bias of a disc's centroid (predicted through `t`) removed. *bias_px receives that
+// bias when given. nullopt when the key point has no marker or the blob fails a gate.
+std::optional<Vec2> MeasureMarker(const recognition::ToolEntry& tool, int k, const ViewTransfer& t,
+                                  const CameraModel& cam, const cv::Mat& image, const MarkerSearchOptions& options,
+                                  double* area_px = nullptr, Vec2* bias_px = nullptr) {
+  const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
+  if (!marker || image.empty()) return std::nullopt;
+  double area = 0;
+  Vec2 bias;
+  PredictMarker(t.undistorted_from_reference, tool.keypoints_px[k], marker->radius_ref_px, &area, &bias);
+  if (area_px) *area_px = area;
+  if (bias_px) *bias_px = bias;
+  const Vec2 predicted =
+      cam.DistortNormalized((cam.camera_matrix.inverse() * t.keypoints_undistorted_px[k].homogeneous()).hnormalized());
+  const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, marker->hue_deg, options);
+  if (!c) return std::nullopt;
+  return cam.UndistortPixels({*c}).front() - bias;
+}
+
+// Why a recognition anchored on the markers cannot be trusted in `image` (empty when it can, is
+// not anchored, or there is no image): each anchor must be a whole marker, measured where the
+// view's re-fitted transfer `t` puts it (MeasureMarker). A partly covered marker still passes the
+// marker pass's shape test, but its centre is off, and so is every match chosen to agree with it:
+// on a bench pair with the pliers' blue marker a quarter under an awl, 4.4 px in the right image,
+// which put the grasp point 3.1 mm off (5.1 mm after shared matches).
+std::string UntrustedAnchor(const recognition::Recognition& r, const recognition::ToolEntry& tool, const ViewTransfer& t,
+                            const CameraModel& cam, const cv::Mat& image, const MarkerSearchOptions& options) {
+  if (!r.anchored_on_markers || image.empty()) return "";
+  for (int k = 0; k < 2; ++k)
+    if (MarkerUnder(tool, k) && !MeasureMarker(tool, k, t, cam, image, options))
+      return std::string("anchored on a marker that is not whole there (") + (k == 0 ? "k1" : "k2") + ")";
+  return "";
+}
+
 // LocalizationOptions::refine_on_markers, on out's two transfers (before the epipolar check).
 void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
                      const cv::Mat& right_image, const LocalizationOptions& o, StereoLocalization* out) {
@@ -200,21 +236,14 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
   for (int k = 0; k < 2; ++k) {
     const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
     if (!marker) continue;
-    const double radius_ref_px = marker->radius_ref_px;
     std::array<Vec2, 2> measured;
     bool both = true;
     for (int side = 0; side < 2 && both; ++side) {
-      const ViewTransfer& t = side == 0 ? out->left_transfer : out->right_transfer;
-      const CameraModel& cam = side == 0 ? rig.left : rig.right;
-      const cv::Mat& image = side == 0 ? left_image : right_image;
-      double area = 0;
-      Vec2 bias;
-      PredictMarker(t.undistorted_from_reference, tool.keypoints_px[k], radius_ref_px, &area, &bias);
-      const Vec2 predicted = cam.DistortNormalized(
-          (cam.camera_matrix.inverse() * t.keypoints_undistorted_px[k].homogeneous()).hnormalized());
-      const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, marker->hue_deg, o.markers);
+      const std::optional<Vec2> c =
+          MeasureMarker(tool, k, side == 0 ? out->left_transfer : out->right_transfer, side == 0 ? rig.left : rig.right,
+                        side == 0 ? left_image : right_image, o.markers);
       if (!c) both = false;
-      else measured[side] = cam.UndistortPixels({*c}).front() - bias;
+      else measured[side] = *c;
     }
     if (!both || !(geometry::EpipolarDistancePx(f, measured[0], measured[1]) <= o.max_epipolar_error_px)) continue;
     for (int side = 0; side < 2; ++side) {
@@ -248,12 +277,9 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
     if (!marker) return "the reference has no marker under " + kname;
     double area = 0;
     Vec2 bias;
-    PredictMarker(ta.undistorted_from_reference, tool.keypoints_px[k], marker->radius_ref_px, &area, &bias);
-    const Vec2 predicted =
-        cam_a.DistortNormalized((cam_a.camera_matrix.inverse() * ta.keypoints_undistorted_px[k].homogeneous()).hnormalized());
-    const std::optional<Vec2> c = FindMarkerNear(image_a, predicted, area, marker->hue_deg, o.markers);
-    if (!c) return kname + "'s marker is not where the " + a_name + " image's transfer puts it";
-    const Vec2 ua = cam_a.UndistortPixels({*c}).front() - bias;
+    const std::optional<Vec2> measured = MeasureMarker(tool, k, ta, cam_a, image_a, o.markers, &area, &bias);
+    if (!measured) return kname + "'s marker is not where the " + a_name + " image's transfer puts it";
+    const Vec2 ua = *measured;
     const Eigen::Vector3d line = a_left ? Eigen::Vector3d(f * ua.homogeneous()) : Eigen::Vector3d(f.transpose() * ua.homogeneous());
     recognition::MarkerBlobOptions blob_options = o.recognition.marker_blobs;
     blob_options.max_blobs = std::max(blob_options.max_blobs, 32);
@@ -396,9 +422,14 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     std::vector<Vec2>& ref = a_left ? ref_l : ref_r;
     std::vector<Vec2>& und = a_left ? und_l : und_r;
     UndistortedInliers(a, tool, a_left ? rig.left : rig.right, &ref, &und);
-    if (!FitTransfer(options.transfer_model, ref, und, tool.keypoints_px, a_left ? &out.left_transfer : &out.right_transfer))
+    ViewTransfer& ta = a_left ? out.left_transfer : out.right_transfer;
+    if (!FitTransfer(options.transfer_model, ref, und, tool.keypoints_px, &ta))
       return finish(std::string(a_left ? "left" : "right") + " image: the transfer model cannot be re-fitted on " +
                     std::to_string(ref.size()) + " inliers");
+    const std::string untrusted = UntrustedAnchor(a, tool, ta, a_left ? rig.left : rig.right,
+                                                  a_left ? left_image : right_image, options.markers);
+    if (!untrusted.empty())
+      return finish(std::string("the ") + (a_left ? "left" : "right") + " image's recognition is " + untrusted);
     const std::string why = MarkersFromOneView(tool, rig, *one_view, a_left ? left_image : right_image,
                                                a_left ? right_image : left_image, options, &out);
     if (!why.empty()) return finish(why);
@@ -414,6 +445,12 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     if (!FitTransfer(options.transfer_model, ref_r, und_r, tool.keypoints_px, &out.right_transfer))
       return finish("right image: the transfer model cannot be re-fitted on " + std::to_string(ref_r.size()) +
                     " inliers");
+    for (int side = 0; side < 2; ++side) {
+      const std::string why =
+          side == 0 ? UntrustedAnchor(left, tool, out.left_transfer, rig.left, left_image, options.markers)
+                    : UntrustedAnchor(right, tool, out.right_transfer, rig.right, right_image, options.markers);
+      if (!why.empty()) return finish(std::string(side == 0 ? "the left" : "the right") + " image's recognition is " + why);
+    }
     if (options.refine_on_markers && !left_image.empty() && !right_image.empty())
       RefineOnMarkers(tool, rig, left_image, right_image, options, &out);
   }

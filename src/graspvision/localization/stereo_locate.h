@@ -17,6 +17,12 @@
 //   6. Grasp point O' = (K1' + K2') / 2. Orientation (paper A.5): the rotation q taking the
 //      reference vector K2K1 to K2'K1' (the smallest such rotation, Eigen FromTwoVectors), as
 //      Euler Z-Y-X (psi, theta, phi).
+//   When steps 1-6 and the checks below do not locate the tool (not in the paper):
+//   7. [Shared matches, Locate only] each image borrows the other's candidate matches carried to
+//      their epipolar partners (cross_view.h) and is recognized again; steps 2-6 run again.
+//   8. [Markers from one view] the tool found in one image (or both, refused): its markers
+//      measured where its transfer puts them, their partners the one blob of each marker's hue on
+//      the epipolar line in the other image; K1', K2' triangulated from the marker centres.
 //
 // Reference vector K2K1 (the paper computes it from a reference stereo capture it does not
 // describe): here it comes from the tool's *frontal plane*, the reference image seen by a camera

@@ -123,5 +123,51 @@ INSTANTIATE_TEST_SUITE_P(Sweep, ViewpointTest,
                                            ViewCase{0, 0, 2.0, 135}    // large scale, rotation
                                            ));
 
+// RecognizeWithBorrowedMatches (stereo localization's shared matches): a scene without the box
+// finds nothing; 24 exact matches borrowed from "another image" join its candidates and the
+// decision finds the transform they describe.
+TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
+  const ToolEntry& box = BoxEntry();
+  const cv::Size size(640, 480);
+  const RecognitionOptions o;
+  const SceneFeatures scene = ComputeSceneFeatures(Background(size), o);
+  const Recognition own = Recognize(box, scene, o);
+  ASSERT_FALSE(own.found);
+  EXPECT_EQ(own.borrowed_matches, 0);
+  EXPECT_GT(own.candidates.size(), 0u);  // the second pass's union: what another image could borrow
+  EXPECT_EQ(own.candidates.distance.size(), own.candidates.size());
+
+  const Eigen::Matrix3d truth = ViewAffine(box.reference_size_px(), size, 20, 40, 0.9, 15);
+  MatchSet borrowed;
+  for (int i = 0; i < 24; ++i) {
+    const Eigen::Vector2d ref(20 + 12.0 * i, 30 + 160.0 * ((i * 7) % 24) / 24.0);
+    borrowed.Add(ref, geometry::Apply(truth, ref), 50.f);
+  }
+  const Recognition again = RecognizeWithBorrowedMatches(box, scene, own, borrowed, o);
+  ASSERT_TRUE(again.found) << again.reason;
+  EXPECT_EQ(again.borrowed_matches, 24);
+  EXPECT_GE(again.inliers, 24);
+  EXPECT_EQ(again.candidates.size(), size_t(again.matches));
+  EXPECT_LT(ErrorOverReference(again, truth, box.reference_size_px()), 0.05);
+  EXPECT_GE(again.time_ms.total, own.time_ms.total);
+  EXPECT_EQ(ToJson(again).at("borrowed_matches").get<int>(), 24);
+
+  // Too few to decide on: 5 borrowed matches are not 8 inliers.
+  MatchSet few;
+  for (int i = 0; i < 5; ++i) few.Add(borrowed.reference_px[i], borrowed.scene_px[i], 50.f);
+  EXPECT_FALSE(RecognizeWithBorrowedMatches(box, scene, own, few, o).found);
+
+  // Bad calls.
+  MatchSet broken = borrowed;
+  broken.distance.pop_back();
+  EXPECT_THROW(RecognizeWithBorrowedMatches(box, scene, own, broken, o), InvalidArgument);
+  Recognition other = own;
+  other.tool = "pliers";
+  EXPECT_THROW(RecognizeWithBorrowedMatches(box, scene, other, borrowed, o), InvalidArgument);
+  RecognitionOptions baseline = o;
+  baseline.method = Method::kAsift;
+  EXPECT_THROW(RecognizeWithBorrowedMatches(box, scene, own, borrowed, baseline), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace graspvision::recognition

@@ -6,6 +6,7 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/error.h"
 #include "graspvision/localization/stereo_locate.h"
@@ -307,6 +308,79 @@ TEST(LocateFromRecognitions, FrontalUprightToolHasIdentityOrientation) {
   for (const char* key : {"tool", "found", "left", "right", "k1_mm", "k2_mm", "grasp_point_mm", "euler_zyx_deg",
                           "cam_from_tool", "sigma", "epipolar_error_px", "scope", "time_ms"})
     EXPECT_TRUE(j.contains(key)) << key;
+}
+
+// The image of a tool whose reference is `tool.reference_bgr` at cam_from_object, on a dark gray
+// background, by ray casting through the distorted camera (nearest reference pixel).
+cv::Mat RenderTool(const CameraModel& cam, const Rigid3d& cam_from_object, const recognition::ToolEntry& tool) {
+  cv::Mat image(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(60, 60, 60));
+  std::vector<Vec2> px;
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) px.emplace_back(x, y);
+  const std::vector<Vec2> xy = cam.Undistort(px);
+  const Eigen::Matrix3d r = cam_from_object.rotation_matrix();
+  const Vec3 n = r.col(2), t = cam_from_object.translation_mm();
+  const double s = tool.size_mm.x() / tool.reference_bgr.cols;
+  for (size_t i = 0; i < px.size(); ++i) {
+    const Vec3 ray = xy[i].homogeneous();
+    const Vec3 in_object = r.transpose() * (ray * (n.dot(t) / n.dot(ray)) - t);
+    const int u = int(std::floor((in_object.x() + tool.size_mm.x() / 2) / s));
+    const int v = int(std::floor((in_object.y() + tool.size_mm.y() / 2) / s));
+    if (u >= 0 && v >= 0 && u < tool.reference_bgr.cols && v < tool.reference_bgr.rows)
+      image.at<cv::Vec3b>(int(px[i].y()), int(px[i].x())) = tool.reference_bgr.at<cv::Vec3b>(v, u);
+  }
+  return image;
+}
+
+// A view the recognition anchored on the markers is trusted only where each anchor is a whole
+// marker: a quarter of the right image's blue marker (k2) covered, that view is refused, and no
+// 3D point comes from it; the same view not anchored keeps its transferred k2.
+TEST(LocateFromRecognitions, AnAnchorThatIsNoWholeMarkerIsNotTrusted) {
+  const StereoRig rig = TestRig();
+  recognition::ToolEntry tool = TestTool();
+  tool.reference_bgr.setTo(cv::Scalar(150, 150, 150));
+  cv::circle(tool.reference_bgr, cv::Point(930, 104), 30, cv::Scalar(0, 0, 230), cv::FILLED);  // k1 red
+  cv::circle(tool.reference_bgr, cv::Point(150, 96), 30, cv::Scalar(230, 0, 0), cv::FILLED);   // k2 blue
+  ASSERT_EQ(tool.ReferenceMarkers().candidates.size(), 2u);
+  std::mt19937_64 rng(11);
+  Case c = MakeCase(rig, tool, &rng, 30, 0.3, 60);
+  const cv::Mat left = RenderTool(rig.left, c.cam_from_object, tool);
+  cv::Mat right = RenderTool(rig.right, rig.right_from_left * c.cam_from_object, tool);
+  const std::array<Vec2, 2> k_left = {rig.left.Project(c.k1_mm), rig.left.Project(c.k2_mm)};
+  const std::array<Vec2, 2> k_right = {rig.right.Project(rig.right_from_left * c.k1_mm),
+                                       rig.right.Project(rig.right_from_left * c.k2_mm)};
+  for (int side = 0; side < 2; ++side) {
+    recognition::Recognition& r = side == 0 ? c.left : c.right;
+    r.anchored_on_markers = true;
+    r.keypoints_px = side == 0 ? k_left : k_right;
+  }
+  LocalizationOptions o;
+  const StereoLocalization whole = LocateFromRecognitions(tool, rig, c.left, c.right, o, left, right);
+  ASSERT_TRUE(whole.found) << whole.reason;
+  EXPECT_TRUE(whole.keypoints_on_markers[0] && whole.keypoints_on_markers[1]);
+  EXPECT_LT((whole.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.3);
+
+  // A quarter of the right blue marker under a gray bar (its side towards +x).
+  const double radius = 30 * (rig.right.camera_matrix(0, 0) / (rig.right_from_left * c.k2_mm).z()) * 270.0 / 1080;
+  cv::rectangle(right, cv::Point(int(k_right[1].x() + 0.3 * radius), int(k_right[1].y() - 2 * radius)),
+                cv::Point(int(k_right[1].x() + 2 * radius), int(k_right[1].y() + 2 * radius)), cv::Scalar(60, 60, 60),
+                cv::FILLED);
+  c.right.keypoints_px[1] = k_right[1] - Vec2(0.3 * radius, 0);  // the centre of what is left of it
+  const StereoLocalization covered = LocateFromRecognitions(tool, rig, c.left, c.right, o, left, right);
+  EXPECT_FALSE(covered.found);
+  EXPECT_EQ(covered.grasp_point_mm, Vec3::Zero());
+  EXPECT_NE(covered.reason.find("the right image's recognition is anchored on a marker that is not whole there (k2)"),
+            std::string::npos)
+      << covered.reason;
+
+  // Not anchored: the right view's k2 stays transferred (the refinement needs the marker whole in
+  // both images), k1 is measured, the pair is located.
+  c.right.anchored_on_markers = false;
+  const StereoLocalization transferred = LocateFromRecognitions(tool, rig, c.left, c.right, o, left, right);
+  ASSERT_TRUE(transferred.found) << transferred.reason;
+  EXPECT_TRUE(transferred.keypoints_on_markers[0]);
+  EXPECT_FALSE(transferred.keypoints_on_markers[1]);
+  EXPECT_LT((transferred.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.5);
 }
 
 TEST(GraspScope, Contains) {

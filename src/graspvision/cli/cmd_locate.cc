@@ -122,7 +122,13 @@ int RunLocate(int argc, char** argv) {
                   "epipolar error %.2f px",
                   best.tool.c_str(), best.grasp_point_mm.x(), best.grasp_point_mm.y(), best.grasp_point_mm.z(),
                   best.sigma_position_mm, e.x(), e.y(), e.z(), best.sigma_rotation_deg, best.epipolar_error_px);
-    std::cout << buf << "\n";
+    std::cout << buf;
+    if (best.one_view)
+      std::cout << " (from the " << (*best.one_view == localization::StereoSide::kLeft ? "left" : "right")
+                << " image's recognition and both images' markers; no full 6-DoF pose)";
+    else if (best.shared_matches)
+      std::cout << " (the images shared their matches)";
+    std::cout << "\n";
   } else {
     std::cout << best.tool << ": not localized: " << best.reason << "\n";
   }

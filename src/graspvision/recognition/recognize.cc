@@ -246,6 +246,7 @@ std::vector<RawMatch> RatioMatch(const features::Features& query, cv::flann::Ind
 struct Match {
   Eigen::Vector2d ref, scene;
   float distance;
+  bool borrowed = false;  // from another image of the scene (RecognizeWithBorrowedMatches)
 };
 
 // Matching in the direction the options ask for (see MatchDirection in recognize.h).
@@ -904,7 +905,7 @@ MatchSet ToMatchSet(const std::vector<Match>& matches) {
 
 std::vector<Match> FromMatchSet(const MatchSet& set) {
   std::vector<Match> out(set.size());
-  for (size_t i = 0; i < set.size(); ++i) out[i] = {set.reference_px[i], set.scene_px[i], set.distance[i]};
+  for (size_t i = 0; i < set.size(); ++i) out[i] = {set.reference_px[i], set.scene_px[i], set.distance[i], false};
   return out;
 }
 
@@ -998,9 +999,10 @@ Recognition RecognizeWithBorrowedMatches(const ToolEntry& tool, const SceneFeatu
                borrowed.scene_px.size(), " scene points and ", borrowed.distance.size(), " distances");
   const auto t0 = Clock::now();
   std::vector<Match> joined = FromMatchSet(previous.candidates);
-  const size_t own = joined.size();
-  const std::vector<Match> more = FromMatchSet(borrowed);
-  joined.insert(joined.end(), more.begin(), more.end());
+  for (Match m : FromMatchSet(borrowed)) {
+    m.borrowed = true;
+    joined.push_back(m);
+  }
   joined = OnePerScenePoint(MergeDuplicates(std::move(joined), o.merge_radius_px), o.merge_radius_px);
   Recognition blank;
   blank.tool = tool.name;
@@ -1012,7 +1014,7 @@ Recognition RecognizeWithBorrowedMatches(const ToolEntry& tool, const SceneFeatu
                     &r);
   RunMarkerPass(tool, scene, joined, o, blank, &r);
   r.candidates = ToMatchSet(joined);
-  r.borrowed_matches = std::max(0, int(joined.size()) - int(own));
+  r.borrowed_matches = int(std::count_if(joined.begin(), joined.end(), [](const Match& m) { return m.borrowed; }));
   r.time_ms = previous.time_ms;
   const double ms = MsSince(t0);
   r.time_ms.estimate += ms;

@@ -23,6 +23,9 @@
 //   8. [Markers from one view] the tool found in one image (or both, refused): its markers
 //      measured where its transfer puts them, their partners the one blob of each marker's hue on
 //      the epipolar line in the other image; K1', K2' triangulated from the marker centres.
+//   A view the recognition anchored on the markers (its marker pass) is trusted only where each
+//   anchor is a whole marker where the view's re-fitted transfer puts it (the refinement's gates);
+//   a partly covered marker's centre is off, and so is every match chosen to agree with it.
 //
 // Reference vector K2K1 (the paper computes it from a reference stereo capture it does not
 // describe): here it comes from the tool's *frontal plane*, the reference image seen by a camera

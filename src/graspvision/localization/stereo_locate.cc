@@ -308,7 +308,7 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
     SetMeasuredCovariance(k, o.marker_sigma_px, &tb);
     out->keypoints_on_markers[k] = true;
   }
-  // B has no transfer of its own; the similarity through its two key points stands for it (drawing).
+  // B has no transfer of its own: identity, with only its two key points (and their covariance) set.
   tb.undistorted_from_reference = Eigen::Matrix3d::Identity();
   tb.residual_sigma_px = 0;
   return "";

@@ -155,7 +155,7 @@ TEST(LocateRendered, SharedMatchesFindTheViewThatHadTooFew) {
   EXPECT_TRUE(loc.shared_matches);
   EXPECT_FALSE(loc.one_view.has_value());
   EXPECT_TRUE(loc.left.found);
-  EXPECT_GE(loc.left.borrowed_matches, 10);  // measured: 28
+  EXPECT_GE(loc.left.borrowed_matches, 10);  // measured: 51 kept after merging
   EXPECT_TRUE(InScope(loc, c.k1_mm, c.k2_mm));
   const double error_mm = (loc.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
   std::printf("shared matches: grasp point %.3f mm from the truth, left %d inliers (%d borrowed)\n", error_mm,

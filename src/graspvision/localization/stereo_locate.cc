@@ -271,23 +271,34 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
   const CameraModel& cam_b = a_left ? rig.right : rig.left;
   const Eigen::Matrix3d f = rig.fundamental();  // x_right^T F x_left = 0
   const geometry::Matrix34d pl = rig.left_projection(), pr = rig.right_projection();
+  // Both markers measured in A first: B's blob search (both hues in one pass) only when they are.
+  std::array<KeypointMarker, 2> markers;
+  std::array<Vec2, 2> ua_of, bias_of;
+  std::array<double, 2> area_of{};
   for (int k = 0; k < 2; ++k) {
     const std::string kname = k == 0 ? "k1" : "k2";
     const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
     if (!marker) return "the reference has no marker under " + kname;
-    double area = 0;
-    Vec2 bias;
-    const std::optional<Vec2> measured = MeasureMarker(tool, k, ta, cam_a, image_a, o.markers, &area, &bias);
+    markers[k] = *marker;
+    const std::optional<Vec2> measured =
+        MeasureMarker(tool, k, ta, cam_a, image_a, o.markers, &area_of[k], &bias_of[k]);
     if (!measured) return kname + "'s marker is not where the " + a_name + " image's transfer puts it";
-    const Vec2 ua = *measured;
+    ua_of[k] = *measured;
+  }
+  if (image_b.type() != CV_8UC3) return std::string("the ") + b_name + " image is not in colour: no marker to pair";
+  recognition::MarkerBlobOptions blob_options = o.recognition.marker_blobs;
+  blob_options.max_blobs = std::max(blob_options.max_blobs, 32);
+  const std::vector<std::vector<recognition::MarkerBlob>> blobs_of =
+      recognition::FindMarkerBlobs(image_b, {markers[0].hue_deg, markers[1].hue_deg}, blob_options);
+  for (int k = 0; k < 2; ++k) {
+    const std::string kname = k == 0 ? "k1" : "k2";
+    const Vec2& ua = ua_of[k];
+    const Vec2& bias = bias_of[k];
+    const double area = area_of[k];
     const Eigen::Vector3d line = a_left ? Eigen::Vector3d(f * ua.homogeneous()) : Eigen::Vector3d(f.transpose() * ua.homogeneous());
-    recognition::MarkerBlobOptions blob_options = o.recognition.marker_blobs;
-    blob_options.max_blobs = std::max(blob_options.max_blobs, 32);
-    const std::vector<recognition::MarkerBlob> blobs =
-        recognition::FindMarkerBlobs(image_b, {marker->hue_deg}, blob_options).at(0);
     int hits = 0;
     Vec2 ub = Vec2::Zero();
-    for (const recognition::MarkerBlob& blob : blobs) {
+    for (const recognition::MarkerBlob& blob : blobs_of.at(k)) {
       // The two images see the marker from nearly one direction: A's centroid bias stands for B's.
       const Vec2 u = cam_b.UndistortPixels({blob.center_px}).front() - bias;
       if (std::abs(line.dot(u.homogeneous())) > o.max_epipolar_error_px * line.head<2>().norm()) continue;
@@ -616,28 +627,41 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   return finish("");
 }
 
-}  // namespace
-
-StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
-                                          const recognition::Recognition& left, const recognition::Recognition& right,
-                                          const LocalizationOptions& options, const cv::Mat& left_image,
-                                          const cv::Mat& right_image) {
-  StereoLocalization both = LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt);
+// `both`, the two-view result for these recognitions, or, when it is refused and
+// markers_from_one_view allows, the first one-view result that locates the tool (the image with
+// more inliers first: its key points are the better prediction of its markers).
+StereoLocalization FromOneViewIfRefused(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                        const recognition::Recognition& left, const recognition::Recognition& right,
+                                        const LocalizationOptions& options, const cv::Mat& left_image,
+                                        const cv::Mat& right_image, StereoLocalization both) {
   if (both.found || !options.markers_from_one_view || left_image.empty() || right_image.empty() ||
       (!left.found && !right.found))
     return both;
-  // The image with more inliers first (its key points are the better prediction of its markers).
   std::vector<StereoSide> order;
   if (left.found) order.push_back(StereoSide::kLeft);
   if (right.found) order.insert(right.inliers > left.inliers ? order.begin() : order.end(), StereoSide::kRight);
   std::string why;
   for (StereoSide side : order) {
     StereoLocalization one = LocateImpl(tool, rig, left, right, options, left_image, right_image, side);
-    if (one.found) return one;
+    if (one.found) {
+      one.shared_matches = both.shared_matches;
+      return one;
+    }
     why += std::string("; from the ") + (side == StereoSide::kLeft ? "left" : "right") + " image's markers: " + one.reason;
   }
   both.reason += why;
   return both;
+}
+
+}  // namespace
+
+StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                          const recognition::Recognition& left, const recognition::Recognition& right,
+                                          const LocalizationOptions& options, const cv::Mat& left_image,
+                                          const cv::Mat& right_image) {
+  return FromOneViewIfRefused(
+      tool, rig, left, right, options, left_image, right_image,
+      LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt));
 }
 
 StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
@@ -692,18 +716,24 @@ StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& r
       recognition::Recognition again = recognition::RecognizeWithBorrowedMatches(tool, features, *rec, borrowed, ro);
       again.time_ms.match += carry_ms / 2;
       again.time_ms.total += carry_ms / 2;
-      if (again.found && (!rec->found || again.inliers > rec->inliers)) *rec = std::move(again);
+      const bool better = again.found && (!rec->found || again.inliers > rec->inliers);
+      if (better) *rec = std::move(again);
       else rec->time_ms = again.time_ms;
+      return better;
     };
-    pick(left_features, to_left, &l);
-    pick(right_features, to_right, &r);
+    const bool left_changed = pick(left_features, to_left, &l);
+    const bool right_changed = pick(right_features, to_right, &r);
+    // The two-view attempt again only when a recognition changed (else it would repeat the refusal).
+    if (left_changed || right_changed) {
+      out = LocateImpl(tool, rig, l, r, options, left_image, right_image, std::nullopt);
+    } else {  // the records keep the time the attempt took
+      out.left.time_ms = l.time_ms;
+      out.right.time_ms = r.time_ms;
+      out.time_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    }
     out.shared_matches = true;
   }
-  if (!out.found) {
-    const bool shared = out.shared_matches;
-    out = LocateFromRecognitions(tool, rig, l, r, options, left_image, right_image);
-    out.shared_matches = shared;
-  }
+  out = FromOneViewIfRefused(tool, rig, l, r, options, left_image, right_image, std::move(out));
   out.left_retried = left_retried;
   out.right_retried = right_retried;
   return out;

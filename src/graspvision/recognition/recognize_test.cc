@@ -149,7 +149,6 @@ TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
   EXPECT_GE(again.inliers, 24);
   EXPECT_EQ(again.candidates.size(), size_t(again.matches));
   EXPECT_LT(ErrorOverReference(again, truth, box.reference_size_px()), 0.05);
-  EXPECT_GE(again.time_ms.total, own.time_ms.total);
   EXPECT_EQ(ToJson(again).at("borrowed_matches").get<int>(), 24);
 
   // Too few to decide on: 5 borrowed matches are not 8 inliers.

@@ -1,5 +1,6 @@
 // graspvision locate: recognize a library tool in a stereo pair and localize its grasp point,
 // orientation and grasp scope (localization/stereo_locate.h, METHOD.md A.5-A.6).
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -75,6 +76,10 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--no-one-view", no_one_view,
                "do not locate a tool found in one image only from the markers of both (the pair needs both "
                "recognitions, as the paper; docs/localization.md)");
+  bool no_markers_alone = false;
+  app.add_flag("--no-markers-alone", no_markers_alone,
+               "do not locate a tool no recognition finds from its two markers in both images, checked by the "
+               "tool's length and its edges (docs/localization.md)");
   app.add_flag("--retry", options.retry_reference_to_scene,
                "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
                "more wrong ones (docs/localization.md)");
@@ -84,6 +89,7 @@ int RunLocate(int argc, char** argv) {
   options.refine_on_markers = !no_markers;
   options.share_matches = !no_sharing;
   options.markers_from_one_view = !no_one_view;
+  options.markers_in_both_views = !no_markers_alone;
   options.recognition.second_pass = !single_pass;
   options.recognition.marker_pass = !no_marker_pass;
   options.transfer_model = geometry::Model2dFromString(model);
@@ -126,6 +132,9 @@ int RunLocate(int argc, char** argv) {
     if (best.one_view)
       std::cout << " (from the " << (*best.one_view == localization::StereoSide::kLeft ? "left" : "right")
                 << " image's recognition and both images' markers; no full 6-DoF pose)";
+    else if (best.markers_alone)
+      std::cout << " (from both images' markers alone, the tool's edges found in "
+                << static_cast<int>(std::lround(100 * best.marker_edge_support)) << " % of their places; no full 6-DoF pose)";
     else if (best.shared_matches)
       std::cout << " (the images shared their matches)";
     std::cout << "\n";

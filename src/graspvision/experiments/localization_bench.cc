@@ -109,12 +109,20 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
         const Eigen::Matrix3d& truth = right_only ? truth_right : truth_left;
         double sum = 0;
         int n = 0;
-        for (size_t i = 0; i < view.reference_px.size(); ++i) {
+        for (size_t i = 0; !loc.markers_alone && i < view.reference_px.size(); ++i) {
           if (!view.inlier_mask.empty() && !view.inlier_mask[i]) continue;
           const Eigen::Vector2d& x = view.reference_px[i];
           sum += (geometry::Apply(transfer, x) - geometry::Apply(truth, x)).squaredNorm();
           ++n;
         }
+        // A pair located from the markers alone has no matches: its transfer is measured at the two
+        // key points it stands on.
+        if (loc.markers_alone)
+          for (int k = 0; k < 2; ++k) {
+            const Eigen::Vector2d& x = subj.entry.keypoints_px[k];
+            sum += (loc.left_transfer.keypoints_undistorted_px[k] - geometry::Apply(truth_left, x)).squaredNorm();
+            ++n;
+          }
         o.rmse_px = n ? std::sqrt(sum / n) : std::nan("");
         o.accurate = n > 0 && o.rmse_px < lo.recognition.ransac.threshold_px &&
                      localization::InScope(loc, truth_k[0], truth_k[1], lo.scope);

@@ -1,11 +1,14 @@
 #include "graspvision/localization/marker_keypoints.h"
 
+#include <array>
 #include <cmath>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/error.h"
+#include "graspvision/core/transform.h"
+#include "graspvision/geometry/affine.h"
 
 namespace graspvision::localization {
 namespace {
@@ -81,6 +84,40 @@ std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Ei
   cv::drawContours(filled, contours, best, cv::Scalar(255), cv::FILLED);
   const cv::Moments m = cv::moments(filled, true);
   return Eigen::Vector2d(m.m10 / m.m00 + roi.x, m.m01 / m.m00 + roi.y);
+}
+
+void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, double radius_px, double* area_px,
+                   Eigen::Vector2d* centroid_bias_px) {
+  constexpr int kSides = 64;
+  std::array<Eigen::Vector2d, kSides> poly;
+  for (int i = 0; i < kSides; ++i) {
+    const double a = 2 * kPi * i / kSides;
+    poly[i] = geometry::Apply(h, center_ref + radius_px * Eigen::Vector2d(std::cos(a), std::sin(a)));
+  }
+  double area2 = 0;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (int i = 0; i < kSides; ++i) {
+    const Eigen::Vector2d& p = poly[i];
+    const Eigen::Vector2d& q = poly[(i + 1) % kSides];
+    const double cross = p.x() * q.y() - q.x() * p.y();
+    area2 += cross;
+    c += cross * (p + q);
+  }
+  *area_px = std::abs(area2) / 2;
+  *centroid_bias_px = (std::abs(area2) > 1e-12 ? Eigen::Vector2d(c / (3 * area2)) : geometry::Apply(h, center_ref)) -
+                      geometry::Apply(h, center_ref);
+}
+
+std::optional<KeypointMarker> MarkerUnder(const recognition::ToolEntry& tool, int k) {
+  if (tool.reference_bgr.empty()) return std::nullopt;
+  for (const recognition::Marker& m : tool.ReferenceMarkers().candidates)
+    if ((m.center_px - tool.keypoints_px[k]).norm() <= std::max(1.5, 0.2 * m.radius_px)) {
+      // The disc's area: the minimum enclosing circle's times the circularity is the pixel-centre
+      // contour's area, half a pixel short all round.
+      const double r = m.radius_px;
+      return KeypointMarker{m.hue_deg, std::sqrt(m.circularity * r * r + r)};
+    }
+  return std::nullopt;
 }
 
 }  // namespace graspvision::localization

@@ -14,6 +14,8 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "graspvision/recognition/tool_library.h"
+
 namespace graspvision::localization {
 
 struct MarkerSearchOptions {
@@ -33,5 +35,20 @@ struct MarkerSearchOptions {
 std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
                                               double predicted_area_px, double hue_deg,
                                               const MarkerSearchOptions& options = {});
+
+// The reference's own marker centred on key point k (paper A.1's segmentation,
+// recognition/markers.h): its hue and the radius of its disc, whatever the tool's marker size;
+// nullopt for a key point with no marker centred on it (or no reference image).
+struct KeypointMarker {
+  double hue_deg = 0;
+  double radius_ref_px = 0;
+};
+std::optional<KeypointMarker> MarkerUnder(const recognition::ToolEntry& tool, int k);
+
+// Where the transfer `h` (reference px -> undistorted px) puts the marker disc of `radius_px`
+// around `center_ref`: its image area and the offset of the image's centroid from the image of
+// the centre (the perspective bias a measured centroid carries), from a 64-gon.
+void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, double radius_px, double* area_px,
+                   Eigen::Vector2d* centroid_bias_px);
 
 }  // namespace graspvision::localization

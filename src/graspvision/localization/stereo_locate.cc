@@ -126,50 +126,6 @@ bool FitTransfer(geometry::Model2d model, const std::vector<Vec2>& ref, const st
   return true;
 }
 
-// Where the transfer `h` (reference px -> undistorted px) puts the marker disc of `radius_px`
-// around `center_ref`: its image area and the offset of the image's centroid from the image of
-// the centre (the perspective bias a measured centroid carries), from a 64-gon.
-void PredictMarker(const Eigen::Matrix3d& h, const Vec2& center_ref, double radius_px, double* area_px,
-                   Vec2* centroid_bias_px) {
-  constexpr int kSides = 64;
-  std::array<Vec2, kSides> poly;
-  for (int i = 0; i < kSides; ++i) {
-    const double a = 2 * kPi * i / kSides;
-    poly[i] = geometry::Apply(h, center_ref + radius_px * Vec2(std::cos(a), std::sin(a)));
-  }
-  double area2 = 0;
-  Vec2 c = Vec2::Zero();
-  for (int i = 0; i < kSides; ++i) {
-    const Vec2& p = poly[i];
-    const Vec2& q = poly[(i + 1) % kSides];
-    const double cross = p.x() * q.y() - q.x() * p.y();
-    area2 += cross;
-    c += cross * (p + q);
-  }
-  *area_px = std::abs(area2) / 2;
-  *centroid_bias_px = (std::abs(area2) > 1e-12 ? Vec2(c / (3 * area2)) : geometry::Apply(h, center_ref)) -
-                      geometry::Apply(h, center_ref);
-}
-
-// The reference's own marker centred on key point k (paper A.1's segmentation,
-// recognition/markers.h): its hue and the radius of its disc, whatever the tool's marker size;
-// nullopt for a key point with no marker centred on it (or no reference image).
-struct KeypointMarker {
-  double hue_deg = 0;
-  double radius_ref_px = 0;
-};
-std::optional<KeypointMarker> MarkerUnder(const recognition::ToolEntry& tool, int k) {
-  if (tool.reference_bgr.empty()) return std::nullopt;
-  for (const recognition::Marker& m : tool.ReferenceMarkers().candidates)
-    if ((m.center_px - tool.keypoints_px[k]).norm() <= std::max(1.5, 0.2 * m.radius_px)) {
-      // The disc's area: the minimum enclosing circle's times the circularity is the pixel-centre
-      // contour's area, half a pixel short all round.
-      const double r = m.radius_px;
-      return KeypointMarker{m.hue_deg, std::sqrt(m.circularity * r * r + r)};
-    }
-  return std::nullopt;
-}
-
 // A key point measured on a marker: its own isotropic error, independent of the other key point's.
 void SetMeasuredCovariance(int k, double sigma_px, ViewTransfer* t) {
   t->keypoints_covariance_px2.block<2, 4>(2 * k, 0).setZero();
@@ -356,6 +312,9 @@ void LocalizationOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(one_view_max_area_ratio) && one_view_max_area_ratio >= 1,
                "LocalizationOptions: one_view_max_area_ratio must be >= 1, got ", one_view_max_area_ratio);
   cross_view.Check();
+  GV_CHECK_ARG(std::isfinite(markers_alone_sigma_px) && markers_alone_sigma_px > 0,
+               "LocalizationOptions: markers_alone_sigma_px must be positive, got ", markers_alone_sigma_px);
+  marker_stereo.Check();
 }
 
 bool GraspScope::Contains(const Vec3& p_mm) const {
@@ -400,11 +359,13 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
 namespace {
 
 // LocateFromRecognitions from both images' recognitions, or, with `one_view`, from that image's
-// recognition and the markers of both images (LocalizationOptions::markers_from_one_view).
+// recognition and the markers of both images (LocalizationOptions::markers_from_one_view), or,
+// with `on_markers`, from both images' markers alone (LocalizationOptions::markers_in_both_views).
 StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRig& rig,
                               const recognition::Recognition& left, const recognition::Recognition& right,
                               const LocalizationOptions& options, const cv::Mat& left_image, const cv::Mat& right_image,
-                              const std::optional<StereoSide>& one_view) {
+                              const std::optional<StereoSide>& one_view,
+                              const MarkerStereoHypothesis* on_markers = nullptr) {
   const auto t0 = std::chrono::steady_clock::now();
   options.Check();
   rig.Check();
@@ -425,7 +386,20 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     return out;
   };
   std::vector<Vec2> ref_l, und_l, ref_r, und_r;
-  if (one_view) {
+  if (on_markers) {
+    out.markers_alone = true;
+    out.marker_edge_support = on_markers->edge_support();
+    for (int side = 0; side < 2; ++side) {
+      ViewTransfer& t = side == 0 ? out.left_transfer : out.right_transfer;
+      t.undistorted_from_reference = side == 0 ? on_markers->left_from_reference : on_markers->right_from_reference;
+      t.residual_sigma_px = 0;
+      for (int k = 0; k < 2; ++k) {
+        t.keypoints_undistorted_px[k] = side == 0 ? on_markers->left_px[k] : on_markers->right_px[k];
+        SetMeasuredCovariance(k, options.markers_alone_sigma_px, &t);
+      }
+    }
+    out.keypoints_on_markers = {true, true};
+  } else if (one_view) {
     const bool a_left = *one_view == StereoSide::kLeft;
     const recognition::Recognition& a = a_left ? left : right;
     GV_CHECK_ARG(a.found && !left_image.empty() && !right_image.empty(), "LocateImpl: one view needs its recognition and both images");
@@ -563,8 +537,9 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     }
   }
 
-  // One image's matches and two marker centres give no plane: no full pose.
-  if (one_view) return finish("");
+  // One image's matches and two marker centres give no plane, the markers alone only a coarse one
+  // (the best roll on the edges): no full pose.
+  if (one_view || on_markers) return finish("");
   // Tool plane from the inlier matches common to both images (same reference point).
   std::vector<Vec3> plane_pts;
   {
@@ -627,19 +602,20 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   return finish("");
 }
 
-// `both`, the two-view result for these recognitions, or, when it is refused and
-// markers_from_one_view allows, the first one-view result that locates the tool (the image with
-// more inliers first: its key points are the better prediction of its markers).
-StereoLocalization FromOneViewIfRefused(const recognition::ToolEntry& tool, const StereoRig& rig,
+// `both`, the two-view result for these recognitions, or, when it is refused: with
+// markers_from_one_view, the first one-view result that locates the tool (the image with more
+// inliers first: its key points are the better prediction of its markers); then, with
+// markers_in_both_views, the result from both images' markers alone.
+StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig,
                                         const recognition::Recognition& left, const recognition::Recognition& right,
                                         const LocalizationOptions& options, const cv::Mat& left_image,
                                         const cv::Mat& right_image, StereoLocalization both) {
-  if (both.found || !options.markers_from_one_view || left_image.empty() || right_image.empty() ||
-      (!left.found && !right.found))
-    return both;
+  if (both.found || left_image.empty() || right_image.empty()) return both;
   std::vector<StereoSide> order;
-  if (left.found) order.push_back(StereoSide::kLeft);
-  if (right.found) order.insert(right.inliers > left.inliers ? order.begin() : order.end(), StereoSide::kRight);
+  if (options.markers_from_one_view) {
+    if (left.found) order.push_back(StereoSide::kLeft);
+    if (right.found) order.insert(right.inliers > left.inliers ? order.begin() : order.end(), StereoSide::kRight);
+  }
   std::string why;
   for (StereoSide side : order) {
     StereoLocalization one = LocateImpl(tool, rig, left, right, options, left_image, right_image, side);
@@ -648,6 +624,23 @@ StereoLocalization FromOneViewIfRefused(const recognition::ToolEntry& tool, cons
       return one;
     }
     why += std::string("; from the ") + (side == StereoSide::kLeft ? "left" : "right") + " image's markers: " + one.reason;
+  }
+  if (options.markers_in_both_views) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const MarkerStereoResult m = LocateOnMarkers(tool, rig, left_image, right_image, options.marker_stereo);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (m.best) {
+      StereoLocalization alone = LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, &*m.best);
+      alone.time_ms += ms;
+      if (alone.found) {
+        alone.shared_matches = both.shared_matches;
+        return alone;
+      }
+      why += "; from both images' markers alone: " + alone.reason;
+    } else {
+      why += "; from both images' markers alone: " + m.reason;
+    }
+    both.time_ms += ms;
   }
   both.reason += why;
   return both;
@@ -659,7 +652,7 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
                                           const recognition::Recognition& left, const recognition::Recognition& right,
                                           const LocalizationOptions& options, const cv::Mat& left_image,
                                           const cv::Mat& right_image) {
-  return FromOneViewIfRefused(
+  return FallBackOnMarkers(
       tool, rig, left, right, options, left_image, right_image,
       LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt));
 }
@@ -733,7 +726,7 @@ StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& r
     }
     out.shared_matches = true;
   }
-  out = FromOneViewIfRefused(tool, rig, l, r, options, left_image, right_image, std::move(out));
+  out = FallBackOnMarkers(tool, rig, l, r, options, left_image, right_image, std::move(out));
   out.left_retried = left_retried;
   out.right_retried = right_retried;
   return out;
@@ -749,6 +742,8 @@ Json ToJson(const StereoLocalization& loc) {
   j["retried_reference_to_scene"] = {{"left", loc.left_retried}, {"right", loc.right_retried}};
   j["shared_matches"] = loc.shared_matches;
   j["one_view"] = loc.one_view ? Json(*loc.one_view == StereoSide::kLeft ? "left" : "right") : Json(nullptr);
+  j["markers_alone"] = loc.markers_alone;
+  j["marker_edge_support"] = loc.markers_alone ? Json(loc.marker_edge_support) : Json(nullptr);
   const bool f = loc.found;
   auto vec = [&](const Vec3& v) { return f ? JsonVector(v) : Json(nullptr); };
   j["k1_mm"] = vec(loc.k1_mm);

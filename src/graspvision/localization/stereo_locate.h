@@ -65,6 +65,7 @@
 #include "graspvision/core/camera.h"
 #include "graspvision/localization/cross_view.h"
 #include "graspvision/localization/marker_keypoints.h"
+#include "graspvision/localization/marker_stereo.h"
 #include "graspvision/core/json.h"
 #include "graspvision/core/transform.h"
 #include "graspvision/geometry/affine.h"
@@ -145,6 +146,18 @@ struct LocalizationOptions {
   // (has_full_pose false). Needs the images. false = both images must find the tool.
   bool markers_from_one_view = true;
   double one_view_max_area_ratio = 1.5;
+  // Not in the paper (localization/marker_stereo.h): when nothing above locates the tool, its two
+  // markers are looked for in both images without a recognition: blob pairs on each other's
+  // epipolar line at a marker's size, a k1 and a k2 candidate |K2K1| apart (marker_stereo's own
+  // max_length_error, 2 %), and the reference's edges found in both images on the tool plane
+  // through them (the best roll about K2'K1'). K1', K2' are the marker centres, then the length and
+  // confidence checks above; no full pose (has_full_pose false). Each centre's error is taken as
+  // markers_alone_sigma_px: 0.15 px RMS per coordinate measured on the 48 bench localization pairs
+  // this step locates on its own, against 0.11 (marker_sigma_px) where a transfer predicts the
+  // marker. Needs colour images and a tool with both markers and size_mm. false = off.
+  bool markers_in_both_views = true;
+  double markers_alone_sigma_px = 0.15;
+  MarkerStereoOptions marker_stereo;
   void Check() const;  // InvalidArgument naming the field
 };
 
@@ -180,6 +193,9 @@ struct StereoLocalization {
   // Located from this image's recognition and the markers of both (markers_from_one_view); the other
   // image's transfer then holds only its two key points.
   std::optional<StereoSide> one_view;
+  // Located from both images' markers alone (markers_in_both_views); no recognition found the tool.
+  bool markers_alone = false;
+  double marker_edge_support = 0;  // the smaller of the two images' edge support, when markers_alone
   std::array<bool, 2> keypoints_on_markers{false, false};  // k1, k2 measured on markers (refine_on_markers)
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's

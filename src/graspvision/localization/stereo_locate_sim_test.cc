@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
 #include "graspvision/geometry/affine.h"
 #include "graspvision/localization/sim_scenes.h"
@@ -85,6 +86,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   o.recognition.marker_pass = false;
   o.share_matches = false;  // the left view's matches would find the right view (stereo_locate.h)
   o.markers_from_one_view = false;
+  o.markers_in_both_views = false;
   const StereoLocalization first = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(first.found);
   EXPECT_TRUE(first.left.found) << first.left.reason;
@@ -143,6 +145,7 @@ TEST(LocateRendered, SharedMatchesFindTheViewThatHadTooFew) {
   LocalizationOptions o;
   o.share_matches = false;
   o.markers_from_one_view = false;
+  o.markers_in_both_views = false;
   const StereoLocalization own = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(own.found);
   EXPECT_FALSE(own.left.found);
@@ -178,6 +181,7 @@ TEST(LocateRendered, MarkersFromOneViewWhenTheOtherImageFindsNothing) {
   const auto c = testing::RenderSimCase(wrench, rig, {637, 37, 203, -29, 2, 0.0, 31});
   LocalizationOptions o;
   o.markers_from_one_view = false;
+  o.markers_in_both_views = false;
   const StereoLocalization two = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(two.found);
   EXPECT_TRUE(two.shared_matches);
@@ -211,6 +215,91 @@ TEST(LocateRendered, MarkersFromOneViewWhenTheOtherImageFindsNothing) {
   EXPECT_NE(covered.reason.find("k2's marker: 0 blobs of its hue on the epipolar line in the left image"),
             std::string::npos)
       << covered.reason;
+}
+
+}  // namespace
+}  // namespace graspvision::localization
+
+namespace graspvision::localization {
+namespace {
+
+// The wrench 640 mm away, tilted 45 deg, under level 2: the right image's recognition does not find
+// it, even with shared matches, and the left one's puts k1's marker where it is not, so markers
+// from one view refuse it; both markers are plain in both images (marker_stereo.h).
+TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const auto wrench = sim::MakeEmbeddedObject("wrench");
+  const recognition::ToolEntry entry = CapturedWrench(wrench);
+  const auto c = testing::RenderSimCase(wrench, rig, {640, 45, 111, 69, 2, 0.0, 3});
+  LocalizationOptions o;
+  o.markers_in_both_views = false;
+  const StereoLocalization without = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  EXPECT_FALSE(without.found);
+  EXPECT_FALSE(without.right.found) << without.reason;
+  EXPECT_NE(without.reason.find("from the left image's markers: k1's marker is not where"), std::string::npos)
+      << without.reason;
+
+  const StereoLocalization loc =
+      Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, LocalizationOptions());
+  ASSERT_TRUE(loc.found) << loc.reason;
+  EXPECT_TRUE(loc.markers_alone);
+  EXPECT_FALSE(loc.one_view.has_value());
+  EXPECT_FALSE(loc.has_full_pose);
+  EXPECT_TRUE(InScope(loc, c.k1_mm, c.k2_mm));
+  const double error_mm = (loc.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  const double k_error_mm = std::max((loc.k1_mm - c.k1_mm).norm(), (loc.k2_mm - c.k2_mm).norm());
+  std::printf("markers alone: grasp point %.3f mm from the truth, key points within %.3f mm, edge support %.2f\n",
+              error_mm, k_error_mm, loc.marker_edge_support);
+  EXPECT_LT(error_mm, 0.3);  // measured: 0.07
+  EXPECT_LT(k_error_mm, 1.0);
+  EXPECT_GE(loc.marker_edge_support, 0.6);  // measured: 0.82
+  const Json j = ToJson(loc);
+  EXPECT_TRUE(j.at("markers_alone").get<bool>());
+  EXPECT_NEAR(j.at("marker_edge_support").get<double>(), loc.marker_edge_support, 1e-12);
+  // The best roll's plane maps the key points where the truth does (within a px).
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector2d truth = (rig.left.camera_matrix * (k == 0 ? c.k1_mm : c.k2_mm)).hnormalized();
+    EXPECT_LT((geometry::Apply(loc.left_transfer.undistorted_from_reference, entry.keypoints_px[k]) - truth).norm(), 1.0);
+  }
+
+  // The pliers carry the same two marker colours, 102 mm apart against the wrench's 118: no pair.
+  const auto pliers = sim::MakeEmbeddedObject("pliers");
+  const sim::ReferenceCapture pc = sim::CaptureReference(pliers, 560.0 / std::max(pliers->width_mm, pliers->height_mm));
+  const recognition::ToolEntry pliers_entry =
+      recognition::MakeToolEntry("pliers", pc.image_bgr, {pc.keypoints_px.at(0), pc.keypoints_px.at(1)}, pc.size_mm);
+  const MarkerStereoResult other = LocateOnMarkers(pliers_entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr);
+  EXPECT_FALSE(other.best.has_value());
+  EXPECT_EQ(other.hypotheses, 0);
+
+  // The wrench's body painted over in both images, its two markers left as they were: the markers
+  // still pair at the right length, but the tool's edges are gone.
+  std::array<cv::Mat, 2> painted;
+  for (int side = 0; side < 2; ++side) {
+    const cv::Mat& img = side == 0 ? c.frame.left.image_bgr : c.frame.right.image_bgr;
+    const CameraModel& cam = side == 0 ? rig.left : rig.right;
+    const Rigid3d cam_from_left = side == 0 ? Rigid3d() : rig.right_from_left;
+    const Eigen::Vector2d a = cam.Project(cam_from_left * c.k1_mm), b = cam.Project(cam_from_left * c.k2_mm);
+    painted[side] = img.clone();
+    const Eigen::Vector2d p = a + 0.6 * (a - b), q = b + 0.6 * (b - a);
+    cv::line(painted[side], cv::Point(int(p.x()), int(p.y())), cv::Point(int(q.x()), int(q.y())), cv::Scalar(80, 90, 100),
+             60);
+    cv::Mat disc(img.size(), CV_8U, cv::Scalar(0));
+    for (const Eigen::Vector2d& m : {a, b}) cv::circle(disc, cv::Point(int(m.x()), int(m.y())), 11, cv::Scalar(255), cv::FILLED);
+    img.copyTo(painted[side], disc);
+  }
+  const MarkerStereoResult bare = LocateOnMarkers(entry, rig, painted[0], painted[1]);
+  EXPECT_FALSE(bare.best.has_value());
+  EXPECT_EQ(bare.hypotheses, 1);
+  EXPECT_LT(bare.best_support, 0.3) << bare.reason;
+  EXPECT_NE(bare.reason.find("the tool's edges in only"), std::string::npos) << bare.reason;
+  const StereoLocalization bare_loc = Locate(entry, rig, painted[0], painted[1], LocalizationOptions());
+  EXPECT_FALSE(bare_loc.found);
+
+  MarkerStereoOptions bad;
+  bad.min_edge_support = 0;
+  EXPECT_THROW(LocateOnMarkers(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, bad), InvalidArgument);
+  EXPECT_THROW(LocateOnMarkers(entry, rig, c.frame.left.image_bgr(cv::Rect(0, 0, 400, 300)), c.frame.right.image_bgr),
+               InvalidArgument);
 }
 
 }  // namespace

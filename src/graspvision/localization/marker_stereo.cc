@@ -1,0 +1,395 @@
+#include "graspvision/localization/marker_stereo.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "graspvision/core/error.h"
+#include "graspvision/geometry/affine.h"
+#include "graspvision/geometry/triangulation.h"
+#include "graspvision/localization/marker_keypoints.h"
+
+namespace graspvision::localization {
+namespace {
+
+using Vec2 = Eigen::Vector2d;
+using Vec3 = Eigen::Vector3d;
+
+// The reference's edge points: position (reference px) and unit edge tangent (reference px).
+struct EdgeTemplate {
+  std::vector<Vec2> px, tangent;
+};
+
+// Edge points of the reference seen at `scale` (scene px per reference px, at most 1): the
+// reference shrunk to that resolution first, so that only edges the scene can show are asked for
+// (a 560 px reference's fine engraving is gone in a 250 px image of the tool). Gradient >=
+// 2 * min_gradient and a local maximum across the edge; the strongest per 3 px cell of the shrunk
+// image, thinned evenly to max_edge_points; none within 1.5 marker radii of a key point (the
+// markers are found already, their rims would support any roll).
+EdgeTemplate MakeEdgeTemplate(const recognition::ToolEntry& tool, double scale, const MarkerStereoOptions& o,
+                              const std::array<double, 2>& marker_radius_ref_px) {
+  cv::Mat gray;
+  cv::cvtColor(tool.reference_bgr, gray, cv::COLOR_BGR2GRAY);
+  const double f = std::clamp(scale, 0.05, 1.0);
+  cv::Mat small;
+  if (f < 0.999) cv::resize(gray, small, cv::Size(), f, f, cv::INTER_AREA);
+  else small = gray;
+  cv::Mat gx, gy;
+  cv::Sobel(small, gx, CV_32F, 1, 0, 3, 1.0 / 8);
+  cv::Sobel(small, gy, CV_32F, 0, 1, 3, 1.0 / 8);
+  cv::Mat mask;
+  if (!tool.reference_mask.empty()) cv::resize(tool.reference_mask, mask, small.size(), 0, 0, cv::INTER_NEAREST);
+  constexpr int kCell = 3;
+  struct Best {
+    float mag = 0;
+    Vec2 px, tangent;
+  };
+  std::map<std::pair<int, int>, Best> cells;
+  const float thr = static_cast<float>(2 * o.min_gradient);
+  for (int y = 1; y + 1 < small.rows; ++y)
+    for (int x = 1; x + 1 < small.cols; ++x) {
+      if (!mask.empty() && mask.at<uchar>(y, x) == 0) continue;
+      const float ux = gx.at<float>(y, x), uy = gy.at<float>(y, x);
+      const float mag = std::hypot(ux, uy);
+      if (mag < thr) continue;
+      // Non-maximum suppression along the gradient (nearest neighbour in its direction).
+      const int dx = static_cast<int>(std::lround(ux / mag)), dy = static_cast<int>(std::lround(uy / mag));
+      auto m_at = [&](int xx, int yy) { return std::hypot(gx.at<float>(yy, xx), gy.at<float>(yy, xx)); };
+      if (m_at(x + dx, y + dy) > mag || m_at(x - dx, y - dy) > mag) continue;
+      const Vec2 ref_px((x + 0.5) / f - 0.5, (y + 0.5) / f - 0.5);
+      bool on_marker = false;
+      for (int k = 0; k < 2; ++k)
+        if ((ref_px - tool.keypoints_px[k]).norm() < 1.5 * marker_radius_ref_px[k]) on_marker = true;
+      if (on_marker) continue;
+      Best& b = cells[{x / kCell, y / kCell}];
+      if (mag > b.mag) b = Best{mag, ref_px, Vec2(-uy, ux) / mag};
+    }
+  EdgeTemplate t;
+  const size_t n = cells.size();
+  const size_t step = std::max<size_t>(1, (n + o.max_edge_points - 1) / o.max_edge_points);
+  size_t i = 0;
+  for (const auto& [key, b] : cells) {
+    if (i++ % step) continue;
+    t.px.push_back(b.px);
+    t.tangent.push_back(b.tangent);
+  }
+  return t;
+}
+
+// An image's gradient (gray levels per px, central difference) for the support test.
+struct Gradient {
+  cv::Mat gx, gy;
+};
+// Scaled to a mean gray level of 128: the fixed exposure of a dim scene leaves its edges weak in
+// gray levels though as clear against the noise (on bench scenes at the two dimmest lamp levels
+// the tool's edges reached 12 gray levels per px at only 5-45 % of its edge points).
+Gradient ImageGradient(const cv::Mat& image) {
+  cv::Mat gray;
+  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else gray = image;
+  const double gain = std::clamp(128.0 / std::max(1.0, cv::mean(gray)[0]), 0.5, 8.0);
+  Gradient g;
+  cv::Sobel(gray, g.gx, CV_32F, 1, 0, 3, gain / 8);
+  cv::Sobel(gray, g.gy, CV_32F, 0, 1, 3, gain / 8);
+  return g;
+}
+
+double Support(const EdgeTemplate& t, const CameraModel& cam, const Gradient& g, const Eigen::Matrix3d& h,
+               const MarkerStereoOptions& o) {
+  if (t.px.empty()) return 0;
+  const Eigen::Matrix3d k_inv = cam.camera_matrix.inverse();
+  const double cos_max = std::cos(o.edge_angle_deg * kPi / 180);
+  const double min_g2 = o.min_gradient * o.min_gradient;
+  int supported = 0;
+  for (size_t i = 0; i < t.px.size(); ++i) {
+    const Vec2& x = t.px[i];
+    const Vec3 hx = h * x.homogeneous();
+    if (!(hx.z() > 0)) continue;
+    const Vec2 u = hx.hnormalized();
+    // Jacobian of the homography at x, applied to the tangent; the lens distortion's turn of
+    // directions is a few deg at most on the rigs here, inside edge_angle_deg.
+    Eigen::Matrix<double, 2, 3> jd;
+    jd << 1 / hx.z(), 0, -hx.x() / (hx.z() * hx.z()), 0, 1 / hx.z(), -hx.y() / (hx.z() * hx.z());
+    const Vec2 tan = jd * h.leftCols<2>() * t.tangent[i];
+    if (!(tan.norm() > 1e-12)) continue;
+    const Vec2 normal = Vec2(-tan.y(), tan.x()).normalized();
+    const Vec2 p = cam.DistortNormalized((k_inv * u.homogeneous()).hnormalized());
+    const int cx = static_cast<int>(std::lround(p.x())), cy = static_cast<int>(std::lround(p.y()));
+    if (cx < 1 || cy < 1 || cx + 1 >= g.gx.cols || cy + 1 >= g.gx.rows) continue;
+    bool ok = false;
+    for (int dy = -1; dy <= 1 && !ok; ++dy)
+      for (int dx = -1; dx <= 1 && !ok; ++dx) {
+        const double ux = g.gx.at<float>(cy + dy, cx + dx), uy = g.gy.at<float>(cy + dy, cx + dx);
+        const double m2 = ux * ux + uy * uy;
+        if (m2 < min_g2) continue;
+        ok = std::abs(ux * normal.x() + uy * normal.y()) >= cos_max * std::sqrt(m2);
+      }
+    supported += ok;
+  }
+  return static_cast<double>(supported) / static_cast<double>(t.px.size());
+}
+
+// Undistorted px from reference px of the tool plane through K1' = k1_mm, K2' = k2_mm (left camera
+// frame), turned by `roll_rad` about K2'K1' from the plane facing the camera; in the camera
+// `cam_from_left` (identity for the left one) with intrinsics `k`.
+Eigen::Matrix3d PlaneHomography(const recognition::ToolEntry& tool, double mm_per_px, const Vec3& k1_mm,
+                                const Vec3& k2_mm, double roll_rad, const Rigid3d& cam_from_left,
+                                const Eigen::Matrix3d& k) {
+  const Vec2 axis_ref = (tool.keypoints_px[0] - tool.keypoints_px[1]).normalized();
+  Eigen::Matrix3d tool_basis;  // columns e1 (along K2K1), e2, e3 = +z (into the reference)
+  tool_basis.col(0) = Vec3(axis_ref.x(), axis_ref.y(), 0);
+  tool_basis.col(2) = Vec3::UnitZ();
+  tool_basis.col(1) = tool_basis.col(2).cross(tool_basis.col(0));
+  const Vec3 e1 = (k1_mm - k2_mm).normalized();
+  const Vec3 view = (0.5 * (k1_mm + k2_mm)).normalized();  // line of sight, away from the camera
+  Vec3 z0 = view - view.dot(e1) * e1;
+  if (!(z0.norm() > 1e-9)) z0 = e1.unitOrthogonal();  // looking along the axis: any roll
+  z0.normalize();
+  const Vec3 z = std::cos(roll_rad) * z0 + std::sin(roll_rad) * e1.cross(z0);
+  Eigen::Matrix3d cam_basis;
+  cam_basis.col(0) = e1;
+  cam_basis.col(2) = z;
+  cam_basis.col(1) = z.cross(e1);
+  const Eigen::Matrix3d r = cam_from_left.rotation_matrix() * cam_basis * tool_basis.transpose();
+  const Vec3 origin = cam_from_left * k2_mm;  // reference k2
+  Eigen::Matrix3d m;
+  m.col(0) = r.col(0) * mm_per_px;
+  m.col(1) = r.col(1) * mm_per_px;
+  m.col(2) = origin - m.leftCols<2>() * tool.keypoints_px[1];
+  return k * m;
+}
+
+// The roll of the tool plane through K1', K2' with the most edge support (the smaller of the two
+// images'), when it beats `beat`: the plane's normal within max_tilt of the line of sight, so
+// |roll| <= max_tilt. Fills roll, both homographies and supports.
+bool BestRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const EdgeTemplate& t, const Gradient& grad_l,
+              const Gradient& grad_r, double mm_per_px, const Vec3& k1_mm, const Vec3& k2_mm,
+              const MarkerStereoOptions& o, double cos_tilt_seen, double beat, MarkerStereoHypothesis* out) {
+  const double max_roll = o.max_tilt_deg * kPi / 180, step = o.roll_step_deg * kPi / 180;
+  bool any = false;
+  for (double roll = -max_roll; roll <= max_roll + 1e-9; roll += step) {
+    // The plane's tilt against the line of sight is |roll| (roll 0 faces the camera as far as the
+    // axis allows) combined with the axis's own tilt; its cosine against the markers' ellipses.
+    if (cos_tilt_seen >= 0) {
+      const Eigen::Matrix3d h0 = PlaneHomography(tool, mm_per_px, k1_mm, k2_mm, roll, Rigid3d(), Eigen::Matrix3d::Identity());
+      const Vec3 normal = h0.col(0).cross(h0.col(1)).normalized();
+      const double cos_tilt = std::abs(normal.dot((0.5 * (k1_mm + k2_mm)).normalized()));
+      if (std::abs(cos_tilt - cos_tilt_seen) > o.max_tilt_cos_error) continue;
+    }
+    const Eigen::Matrix3d hl = PlaneHomography(tool, mm_per_px, k1_mm, k2_mm, roll, Rigid3d(), rig.left.camera_matrix);
+    const double sl = Support(t, rig.left, grad_l, hl, o);
+    if (sl <= beat) continue;  // the smaller of the two decides
+    const Eigen::Matrix3d hr =
+        PlaneHomography(tool, mm_per_px, k1_mm, k2_mm, roll, rig.right_from_left, rig.right.camera_matrix);
+    const double sr = Support(t, rig.right, grad_r, hr, o);
+    if (std::min(sl, sr) <= beat) continue;
+    beat = std::min(sl, sr);
+    out->left_from_reference = hl;
+    out->right_from_reference = hr;
+    out->roll_deg = roll * 180 / kPi;
+    out->edge_support_left = sl;
+    out->edge_support_right = sr;
+    any = true;
+  }
+  return any;
+}
+
+// Edge templates are made at quarter-octave steps of the scale (at most 1).
+int ScaleBucket(double scale) { return static_cast<int>(std::lround(4 * std::log2(std::clamp(scale, 0.05, 1.0)))); }
+
+struct Candidate3d {
+  Vec2 left_px, right_px;  // undistorted blob centroids
+  Vec3 point_mm;
+  double axis_ratio_l = 1, axis_ratio_r = 1;  // minor / major semi-axis: cos of the disc's tilt
+};
+
+}  // namespace
+
+void MarkerStereoOptions::Check() const {
+  GV_CHECK_ARG(std::isfinite(max_epipolar_px) && max_epipolar_px > 0, "MarkerStereoOptions: max_epipolar_px must be positive");
+  GV_CHECK_ARG(std::isfinite(min_depth_mm) && std::isfinite(max_depth_mm) && min_depth_mm > 0 && max_depth_mm > min_depth_mm,
+               "MarkerStereoOptions: need 0 < min_depth_mm < max_depth_mm");
+  GV_CHECK_ARG(std::isfinite(max_size_ratio) && max_size_ratio > 1, "MarkerStereoOptions: max_size_ratio must be > 1");
+  GV_CHECK_ARG(std::isfinite(max_length_error) && max_length_error > 0 && max_length_error < 1,
+               "MarkerStereoOptions: max_length_error must be in (0, 1)");
+  GV_CHECK_ARG(std::isfinite(roll_step_deg) && roll_step_deg > 0 && roll_step_deg <= 30,
+               "MarkerStereoOptions: roll_step_deg must be in (0, 30]");
+  GV_CHECK_ARG(std::isfinite(max_tilt_deg) && max_tilt_deg >= 0 && max_tilt_deg < 90,
+               "MarkerStereoOptions: max_tilt_deg must be in [0, 90)");
+  GV_CHECK_ARG(std::isfinite(max_tilt_cos_error) && max_tilt_cos_error > 0,
+               "MarkerStereoOptions: max_tilt_cos_error must be positive");
+  GV_CHECK_ARG(max_edge_points >= 10, "MarkerStereoOptions: max_edge_points must be at least 10");
+  GV_CHECK_ARG(std::isfinite(min_gradient) && min_gradient > 0, "MarkerStereoOptions: min_gradient must be positive");
+  GV_CHECK_ARG(std::isfinite(edge_angle_deg) && edge_angle_deg > 0 && edge_angle_deg < 90,
+               "MarkerStereoOptions: edge_angle_deg must be in (0, 90)");
+  GV_CHECK_ARG(std::isfinite(min_edge_support) && min_edge_support > 0 && min_edge_support <= 1,
+               "MarkerStereoOptions: min_edge_support must be in (0, 1]");
+  markers.Check();
+  blobs.Check();
+}
+
+double EdgeSupport(const recognition::ToolEntry& tool, const CameraModel& camera, const cv::Mat& image,
+                   const Eigen::Matrix3d& undistorted_from_reference, const MarkerStereoOptions& options) {
+  options.Check();
+  GV_CHECK_ARG(!tool.reference_bgr.empty() && !image.empty(), "EdgeSupport: needs the reference and the image");
+  std::array<double, 2> radius{0, 0};
+  for (int k = 0; k < 2; ++k)
+    if (const auto m = MarkerUnder(tool, k)) radius[k] = m->radius_ref_px;
+  const double scale = std::sqrt(std::abs(undistorted_from_reference.topLeftCorner<2, 2>().determinant()) /
+                                 std::pow(undistorted_from_reference(2, 2), 2));
+  return Support(MakeEdgeTemplate(tool, scale, options, radius), camera, ImageGradient(image),
+                 undistorted_from_reference, options);
+}
+
+MarkerStereoHypothesis SearchRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
+                                  const cv::Mat& right_bgr, const Eigen::Vector3d& k1_mm, const Eigen::Vector3d& k2_mm,
+                                  const MarkerStereoOptions& o) {
+  o.Check();
+  GV_CHECK_ARG(tool.size_mm.x() > 0 && !tool.reference_bgr.empty() && !left_bgr.empty() && !right_bgr.empty(),
+               "SearchRoll: needs a tool of known size with its reference, and both images");
+  std::array<double, 2> radius{0, 0};
+  for (int k = 0; k < 2; ++k)
+    if (const auto m = MarkerUnder(tool, k)) radius[k] = m->radius_ref_px;
+  const double mm_per_px = tool.size_mm.x() / tool.reference_bgr.cols;
+  const double focal = 0.5 * (rig.left.camera_matrix(0, 0) + rig.left.camera_matrix(1, 1));
+  const double scale = focal * mm_per_px / (0.5 * (k1_mm.z() + k2_mm.z()));
+  const EdgeTemplate t = MakeEdgeTemplate(tool, std::exp2(ScaleBucket(scale) / 4.0), o, radius);
+  MarkerStereoHypothesis h;
+  BestRoll(tool, rig, t, ImageGradient(left_bgr), ImageGradient(right_bgr), mm_per_px, k1_mm, k2_mm, o, -1, -1, &h);
+  h.length_mm = (k1_mm - k2_mm).norm();
+  return h;
+}
+
+MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
+                                   const cv::Mat& right_bgr, const MarkerStereoOptions& o) {
+  o.Check();
+  rig.Check();
+  GV_CHECK_ARG(left_bgr.cols == rig.left.image_width && left_bgr.rows == rig.left.image_height &&
+                   right_bgr.cols == rig.right.image_width && right_bgr.rows == rig.right.image_height,
+               "LocateOnMarkers: the images are not the rig's size");
+  MarkerStereoResult out;
+  if (left_bgr.type() != CV_8UC3 || right_bgr.type() != CV_8UC3) {
+    out.reason = "the images are not in colour: no markers";
+    return out;
+  }
+  std::array<KeypointMarker, 2> markers;
+  for (int k = 0; k < 2; ++k) {
+    const std::optional<KeypointMarker> m = MarkerUnder(tool, k);
+    if (!m) {
+      out.reason = std::string("the reference has no marker under ") + (k == 0 ? "k1" : "k2");
+      return out;
+    }
+    markers[k] = *m;
+  }
+  if (!(tool.size_mm.x() > 0)) {
+    out.reason = "the tool's size_mm is unknown: no key-point distance to check";
+    return out;
+  }
+  const double mm_per_px = tool.size_mm.x() / tool.reference_bgr.cols;
+  const double length_mm = (tool.keypoints_px[0] - tool.keypoints_px[1]).norm() * mm_per_px;
+  const std::vector<double> hues = {markers[0].hue_deg, markers[1].hue_deg};
+  const auto blobs_l = recognition::FindMarkerBlobs(left_bgr, hues, o.blobs);
+  const auto blobs_r = recognition::FindMarkerBlobs(right_bgr, hues, o.blobs);
+  const Eigen::Matrix3d fm = rig.fundamental();
+  const geometry::Matrix34d pl = rig.left_projection(), pr = rig.right_projection();
+  const double focal = 0.5 * (rig.left.camera_matrix(0, 0) + rig.left.camera_matrix(1, 1));
+
+  // Step 1: 3D marker candidates per key point.
+  std::array<std::vector<Candidate3d>, 2> cands;
+  for (int k = 0; k < 2; ++k) {
+    const double r_mm = markers[k].radius_ref_px * mm_per_px;
+    for (const auto& bl : blobs_l[k]) {
+      const Vec2 ul = rig.left.UndistortPixels({bl.center_px}).front();
+      for (const auto& br : blobs_r[k]) {
+        const Vec2 ur = rig.right.UndistortPixels({br.center_px}).front();
+        if (!(geometry::EpipolarDistancePx(fm, ul, ur) <= o.max_epipolar_px)) continue;
+        const geometry::TriangulatedPoint p = geometry::Triangulate(pl, pr, ul, ur);
+        if (!p.valid) continue;
+        const double zl = p.point.z(), zr = (rig.right_from_left * p.point).z();
+        if (!(zl >= o.min_depth_mm && zl <= o.max_depth_mm && zr >= o.min_depth_mm && zr <= o.max_depth_mm)) continue;
+        const double expect_l = focal * r_mm / zl, expect_r = focal * r_mm / zr;
+        auto size_ok = [&](double a, double b) { return a <= o.max_size_ratio * b && b <= o.max_size_ratio * a; };
+        if (!size_ok(bl.semi_major_px, expect_l) || !size_ok(br.semi_major_px, expect_r)) continue;
+        cands[k].push_back({ul, ur, p.point, bl.semi_minor_px / bl.semi_major_px, br.semi_minor_px / br.semi_major_px});
+      }
+    }
+  }
+  if (cands[0].empty() || cands[1].empty()) {
+    const int k = cands[0].empty() ? 0 : 1;
+    out.reason = std::string(k == 0 ? "k1" : "k2") + "'s marker: no blob pair on each other's epipolar line at its size (" +
+                 std::to_string(blobs_l[k].size()) + " left, " + std::to_string(blobs_r[k].size()) + " right blobs)";
+    return out;
+  }
+
+  // Steps 2-3.
+  const Gradient grad_l = ImageGradient(left_bgr), grad_r = ImageGradient(right_bgr);
+  std::map<int, EdgeTemplate> templates;  // by scale bucket (quarter octaves)
+  const std::array<double, 2> radius = {markers[0].radius_ref_px, markers[1].radius_ref_px};
+  MarkerStereoHypothesis best;
+  double best_support = -1;
+  for (const Candidate3d& c1 : cands[0])
+    for (const Candidate3d& c2 : cands[1]) {
+      const double len = (c1.point_mm - c2.point_mm).norm();
+      if (!(std::abs(len / length_mm - 1) <= o.max_length_error)) continue;
+      ++out.hypotheses;
+      const double scale = focal * mm_per_px / (0.5 * (c1.point_mm.z() + c2.point_mm.z()));
+      const int bucket = ScaleBucket(scale);
+      auto it = templates.find(bucket);
+      if (it == templates.end())
+        it = templates.emplace(bucket, MakeEdgeTemplate(tool, std::exp2(bucket / 4.0), o, radius)).first;
+      MarkerStereoHypothesis h;
+      const double cos_tilt_seen = 0.25 * (c1.axis_ratio_l + c1.axis_ratio_r + c2.axis_ratio_l + c2.axis_ratio_r);
+      if (!BestRoll(tool, rig, it->second, grad_l, grad_r, mm_per_px, c1.point_mm, c2.point_mm, o, cos_tilt_seen,
+                    best_support, &h))
+        continue;
+      best = h;
+      best_support = h.edge_support();
+      best.left_px = {c1.left_px, c2.left_px};
+      best.right_px = {c1.right_px, c2.right_px};
+      best.length_mm = len;
+    }
+  if (out.hypotheses == 0) {
+    out.reason = detail::Concat("no k1 and k2 marker pair ", length_mm, " mm apart within ",
+                                100 * o.max_length_error, " % (", cands[0].size(), " k1 and ", cands[1].size(),
+                                " k2 marker candidates)");
+    return out;
+  }
+  out.best_support = best_support;
+  if (!(best_support >= o.min_edge_support)) {
+    out.reason = detail::Concat("the best of ", out.hypotheses, " marker pairs has the tool's edges in only ",
+                                std::lround(100 * best_support), " % of their places in one image (",
+                                std::lround(100 * o.min_edge_support), " % needed)");
+    return out;
+  }
+  // Step 4: each marker measured again where the best roll's plane puts it, with the gates of the
+  // marker refinement (MarkerSearchOptions: the area the plane predicts; a partly covered marker's
+  // centroid is off, and the blob search above does not see it), its centroid's perspective bias
+  // removed.
+  for (int side = 0; side < 2; ++side) {
+    const bool left = side == 0;
+    const Eigen::Matrix3d& h = left ? best.left_from_reference : best.right_from_reference;
+    const CameraModel& cam = left ? rig.left : rig.right;
+    for (int k = 0; k < 2; ++k) {
+      double area = 0;
+      Vec2 bias;
+      PredictMarker(h, tool.keypoints_px[k], radius[k], &area, &bias);
+      const Vec2 at = (left ? best.left_px : best.right_px)[k];
+      const Vec2 predicted = cam.DistortNormalized((cam.camera_matrix.inverse() * at.homogeneous()).hnormalized());
+      const std::optional<Vec2> c =
+          FindMarkerNear(left ? left_bgr : right_bgr, predicted, area, markers[k].hue_deg, o.markers);
+      if (!c) {
+        out.reason = detail::Concat(k == 0 ? "k1" : "k2", "'s marker is not whole in the ", left ? "left" : "right",
+                                    " image (its blob is not the disc the tool's plane predicts there)");
+        return out;
+      }
+      (left ? best.left_px : best.right_px)[k] = cam.UndistortPixels({*c}).front() - bias;
+    }
+  }
+  out.best = best;
+  return out;
+}
+
+}  // namespace graspvision::localization

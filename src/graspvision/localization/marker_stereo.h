@@ -1,0 +1,107 @@
+// The tool located from its two markers in both images of a calibrated stereo rig, without a
+// recognition (not in the paper).
+//
+// Where the tool is small, tilted, dim or partly covered, each image may hold 0-3 true feature
+// matches among 60-90 (bench localization), so no recognizer finds it, while both of its coloured
+// markers (paper A.1: the circles under k1 and k2) are plainly visible in both images. A marker
+// pair alone is weak evidence in a cluttered scene; in a calibrated stereo pair it is strong:
+//   1. Blobs of each marker's hue in both images (recognition::FindMarkerBlobs). A left and a right
+//      blob of one hue are a 3D marker candidate when they lie on each other's epipolar line
+//      (max_epipolar_px), triangulate in front of both cameras within [min_depth_mm,
+//      max_depth_mm], and their major semi-axes are the size a disc of the marker's radius has at
+//      that depth, f * r_mm / Z, within max_size_ratio (the major axis is not foreshortened).
+//   2. A k1 candidate and a k2 candidate are a tool hypothesis when their distance is the tool's
+//      key-point distance |K2K1| (from the entry's size_mm) within max_length_error.
+//   3. The two points fix the tool's axis, not its roll about it. For each roll (roll_step_deg, the
+//      plane's normal within max_tilt_deg of the line of sight, its tilt's cosine within
+//      max_tilt_cos_error of the four marker ellipses' mean axis ratio) the tool plane's pose maps the
+//      reference into both images (a homography each), and the reference's edges must be edges of
+//      both images there: the *edge support* of an image is the fraction of the reference's edge
+//      points (strong gradients, at most max_edge_points spread over the tool) that find an image
+//      gradient of at least min_gradient within 1 px, turned within edge_angle_deg of the mapped
+//      one (orientation only: the background behind the tool differs from the reference's). The
+//      hypothesis's support is the smaller of its two images', at its best roll.
+//   4. The best hypothesis is the tool when its support is at least min_edge_support.
+// The marker centres are then the key points: each marker measured again where the best roll's
+// plane puts it, with the marker refinement's gates (marker_keypoints.h: the area the plane
+// predicts; a partly covered marker fails), its centroid corrected for the perspective bias of a
+// disc's centroid under that plane.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "graspvision/core/camera.h"
+#include "graspvision/core/transform.h"
+#include "graspvision/localization/marker_keypoints.h"
+#include "graspvision/recognition/markers.h"
+#include "graspvision/recognition/tool_library.h"
+
+namespace graspvision::localization {
+
+struct MarkerStereoOptions {
+  double max_epipolar_px = 2.0;
+  double min_depth_mm = 50.0;
+  double max_depth_mm = 20000.0;
+  double max_size_ratio = 1.5;
+  double max_length_error = 0.02;
+  double roll_step_deg = 3.0;
+  double max_tilt_deg = 75.0;
+  // Step 3 tries only rolls whose plane tilt's cosine is within this of the markers' mean axis
+  // ratio (minor / major semi-axis of the four blobs: a disc's ellipse is cos(tilt) as wide as long).
+  double max_tilt_cos_error = 0.15;
+  int max_edge_points = 400;
+  double min_gradient = 12.0;  // gray levels per px (central difference)
+  double edge_angle_deg = 20.0;
+  double min_edge_support = 0.5;
+  MarkerSearchOptions markers;  // step 4's gates
+  recognition::MarkerBlobOptions blobs = [] {
+    recognition::MarkerBlobOptions b;
+    b.max_blobs = 32;
+    return b;
+  }();
+  void Check() const;  // InvalidArgument naming the field
+};
+
+struct MarkerStereoHypothesis {
+  // Marker centres, undistorted px, the centroid bias removed: [k] = key point k.
+  std::array<Eigen::Vector2d, 2> left_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+  std::array<Eigen::Vector2d, 2> right_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+  // The best roll's tool plane: undistorted px from reference px, in each image.
+  Eigen::Matrix3d left_from_reference = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d right_from_reference = Eigen::Matrix3d::Identity();
+  double roll_deg = 0;  // 0: the plane turned most towards the camera
+  double length_mm = 0;
+  double edge_support_left = 0, edge_support_right = 0;
+  double edge_support() const { return std::min(edge_support_left, edge_support_right); }
+};
+
+struct MarkerStereoResult {
+  std::optional<MarkerStereoHypothesis> best;  // set when the tool is located this way
+  std::string reason;                          // why not
+  int hypotheses = 0;                          // marker pairs that passed steps 1-2
+  double best_support = 0;                     // of the best hypothesis, accepted or not
+};
+
+// Steps 1-4 on the raw (distorted) colour images. Needs a tool whose reference has a marker under
+// each key point and a known size_mm; else a result with the reason. InvalidArgument for bad
+// options or images that are not the rig's size.
+MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
+                                   const cv::Mat& right_bgr, const MarkerStereoOptions& options = {});
+
+// Step 3's edge support of one image for the tool plane `undistorted_from_reference` (exposed for
+// tests and experiments): the fraction of the reference's edge points supported in `image`.
+double EdgeSupport(const recognition::ToolEntry& tool, const CameraModel& camera, const cv::Mat& image,
+                   const Eigen::Matrix3d& undistorted_from_reference, const MarkerStereoOptions& options = {});
+
+// Step 3 alone for given K1', K2' (left camera frame, mm): the best roll, its homographies and
+// edge supports (marker centres not set). For tests and experiments.
+MarkerStereoHypothesis SearchRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
+                                  const cv::Mat& right_bgr, const Eigen::Vector3d& k1_mm, const Eigen::Vector3d& k2_mm,
+                                  const MarkerStereoOptions& options = {});
+
+}  // namespace graspvision::localization

@@ -62,6 +62,16 @@ jq -e '.shared_matches == true and .one_view == null and .left.borrowed_matches 
 [ $rc -eq 1 ] || fail "--no-shared-matches, tool absent: exit $rc, want 1"
 jq -e '.found == false and .shared_matches == false and .one_view == null' "$tmp/own.json" > /dev/null \
   || fail "--no-shared-matches JSON: $(jq -c '{found, shared_matches, one_view}' "$tmp/own.json")"
+# The box has no markers: the step from both images' markers alone runs last and says why it
+# cannot; --no-markers-alone leaves it out.
+jq -e '.markers_alone == false and .marker_edge_support == null and
+       (.reason | contains("from both images\u0027 markers alone: the reference has no marker under k1"))' \
+  "$tmp/out.json" > /dev/null || fail "markers alone: $(jq -c '{markers_alone, reason}' "$tmp/out.json")"
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json \
+  --no-markers-alone > "$tmp/nm.json" 2> /dev/null; rc=$?
+[ $rc -eq 1 ] || fail "--no-markers-alone, tool absent: exit $rc, want 1"
+jq -e '.found == false and .markers_alone == false and (.reason | contains("markers alone") | not)' "$tmp/nm.json" \
+  > /dev/null || fail "--no-markers-alone JSON: $(jq -c '{found, reason}' "$tmp/nm.json")"
 # Image size not matching the rig: bad input, exit 3, message names the file.
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/small.png" --right "$tmp/r.png" 2> "$tmp/err"; rc=$?
 [ $rc -eq 3 ] || fail "size mismatch: exit $rc, want 3"

@@ -23,6 +23,9 @@
 //   8. [Markers from one view] the tool found in one image (or both, refused): its markers
 //      measured where its transfer puts them, their partners the one blob of each marker's hue on
 //      the epipolar line in the other image; K1', K2' triangulated from the marker centres.
+//   9. [Markers alone] no recognition locates it: both markers found in both images on their own,
+//      checked by the tool's length and by its edges on the best roll's plane (marker_stereo.h);
+//      K1', K2' triangulated from the marker centres.
 //   A view the recognition anchored on the markers (its marker pass) is trusted only where each
 //   anchor is a whole marker where the view's re-fitted transfer puts it (the refinement's gates);
 //   a partly covered marker's centre is off, and so is every match chosen to agree with it.
@@ -253,7 +256,8 @@ bool InScope(const StereoLocalization& loc, const Eigen::Vector3d& expected_k1_m
 Eigen::Vector3d ReferenceVectorMm(const recognition::ToolEntry& tool);
 
 // JSON: tool, found, reason, left, right (recognition records), shared_matches, one_view ("left",
-// "right" or null), k1_mm, k2_mm, grasp_point_mm,
+// "right" or null), markers_alone, marker_edge_support (null unless markers_alone), k1_mm, k2_mm,
+// grasp_point_mm,
 // euler_zyx_deg, quaternion_xyzw, cam_from_tool {R, t_mm, ...} (null without a plane), sigma
 // {position_mm, rotation_deg, grasp_point_covariance_mm2}, epipolar_error_px, reprojection_rms_px,
 // plane {points, from_common_matches, rms_mm}, scope {center_mm, axis, height_mm, radius_mm},

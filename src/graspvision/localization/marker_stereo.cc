@@ -301,10 +301,16 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
   std::array<std::vector<Candidate3d>, 2> cands;
   for (int k = 0; k < 2; ++k) {
     const double r_mm = markers[k].radius_ref_px * mm_per_px;
-    for (const auto& bl : blobs_l[k]) {
-      const Vec2 ul = rig.left.UndistortPixels({bl.center_px}).front();
-      for (const auto& br : blobs_r[k]) {
-        const Vec2 ur = rig.right.UndistortPixels({br.center_px}).front();
+    std::vector<Vec2> centers_l, centers_r;
+    for (const auto& b : blobs_l[k]) centers_l.push_back(b.center_px);
+    for (const auto& b : blobs_r[k]) centers_r.push_back(b.center_px);
+    const std::vector<Vec2> und_l = rig.left.UndistortPixels(centers_l), und_r = rig.right.UndistortPixels(centers_r);
+    for (size_t i = 0; i < blobs_l[k].size(); ++i) {
+      const auto& bl = blobs_l[k][i];
+      const Vec2& ul = und_l[i];
+      for (size_t j = 0; j < blobs_r[k].size(); ++j) {
+        const auto& br = blobs_r[k][j];
+        const Vec2& ur = und_r[j];
         if (!(geometry::EpipolarDistancePx(fm, ul, ur) <= o.max_epipolar_px)) continue;
         const geometry::TriangulatedPoint p = geometry::Triangulate(pl, pr, ul, ur);
         if (!p.valid) continue;

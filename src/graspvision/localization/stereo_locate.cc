@@ -607,9 +607,9 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
 // inliers first: its key points are the better prediction of its markers); then, with
 // markers_in_both_views, the result from both images' markers alone.
 StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig,
-                                        const recognition::Recognition& left, const recognition::Recognition& right,
-                                        const LocalizationOptions& options, const cv::Mat& left_image,
-                                        const cv::Mat& right_image, StereoLocalization both) {
+                                     const recognition::Recognition& left, const recognition::Recognition& right,
+                                     const LocalizationOptions& options, const cv::Mat& left_image,
+                                     const cv::Mat& right_image, StereoLocalization both) {
   if (both.found || left_image.empty() || right_image.empty()) return both;
   std::vector<StereoSide> order;
   if (options.markers_from_one_view) {

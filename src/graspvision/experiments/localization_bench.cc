@@ -33,6 +33,7 @@ struct MethodOutcome {
   double angle_error_deg = std::nan("");
   double rmse_px = std::nan("");
   double ms = 0;
+  std::string path;  // how it was located: "own", "shared", "one view", "markers alone"; "" when not
 };
 
 // Frame plan of Table 2's three rows.
@@ -95,6 +96,8 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
       MethodOutcome o;
       o.found = loc.found;
       o.ms = loc.time_ms;
+      if (loc.found)
+        o.path = loc.markers_alone ? "markers alone" : loc.one_view ? "one view" : loc.shared_matches ? "shared" : "own";
       if (loc.found) {
         o.grasp_error_mm = (loc.grasp_point_mm - truth_grasp).norm();
         o.angle_error_deg =
@@ -229,6 +232,31 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
     tools.rows.push_back({name, std::to_string(hits.size()), Fixed(100 * Fraction(hits), 2)});
   }
   report.tables.push_back(tools);
+  // How asift-ransac located its frames (stereo_locate.h steps 1-9): the fallbacks' share and
+  // their accuracy.
+  Table paths{"table2_paths",
+              "asift-ransac: how the located frames were located",
+              {"condition", "frames", "own recognitions", "shared matches", "one view", "markers alone",
+               "not located", "accurate of located (%)"},
+              {},
+              "own recognitions: both images' recognitions (steps 1-6); shared matches: after borrowing each "
+              "other's matches (7); one view: one image's recognition and both images' markers (8); markers "
+              "alone: both images' markers, no recognition (9)."};
+  for (const std::string& c : conditions) {
+    std::map<std::string, int> n;
+    std::vector<bool> acc;
+    const auto& outs = by[c][Method::kAsiftRansac];
+    for (const auto& o : outs) {
+      ++n[o.path];
+      if (o.found) acc.push_back(o.accurate);
+    }
+    paths.rows.push_back({c, std::to_string(outs.size()), std::to_string(n["own"]), std::to_string(n["shared"]),
+                          std::to_string(n["one view"]), std::to_string(n["markers alone"]), std::to_string(n[""]),
+                          acc.empty() ? std::string("-") : Fixed(100 * Fraction(acc), 2)});
+    for (const char* key : {"own", "shared", "one view", "markers alone"})
+      report.summary["located_by"][c][key] = n[key];
+  }
+  report.tables.push_back(paths);
   acc_fig.caption = "Share of stereo frames localized inside the grasp scope with RMSE < 4 px.";
   err_fig.caption = "Median distance between the estimated and the true grasp point (found frames).";
   report.figures.push_back(acc_fig);

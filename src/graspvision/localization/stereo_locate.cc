@@ -859,7 +859,13 @@ cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const 
       cv::drawMarker(canvas, ToCv(project(loc.grasp_point_mm)) + off, green, cv::MARKER_CROSS, 14, 2);
     }
   }
-  const std::string label = loc.tool + (loc.found ? ": found" : ": not found - " + loc.reason);
+  const std::string how = loc.markers_alone ? " (from both images' markers alone)"
+                          : loc.one_view     ? std::string(" (from the ") +
+                                               (*loc.one_view == StereoSide::kLeft ? "left" : "right") +
+                                               " image's recognition and both images' markers)"
+                          : loc.shared_matches ? " (with shared matches)"
+                                               : "";
+  const std::string label = loc.tool + (loc.found ? ": found" + how : ": not found - " + loc.reason);
   cv::putText(canvas, label, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
   cv::putText(canvas, label, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6,
               loc.found ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 0, 255), 1, cv::LINE_AA);

@@ -155,11 +155,11 @@ struct LocalizationOptions {
   // max_length_error, 2 %), and the reference's edges found in both images on the tool plane
   // through them (the best roll about K2'K1'). K1', K2' are the marker centres, then the length and
   // confidence checks above; no full pose (has_full_pose false). Each centre's error is taken as
-  // markers_alone_sigma_px: 0.15 px RMS per coordinate measured on the 48 bench localization pairs
+  // markers_alone_sigma_px: 0.16 px RMS per coordinate measured on the 50 bench localization pairs
   // this step locates on its own, against 0.11 (marker_sigma_px) where a transfer predicts the
   // marker. Needs colour images and a tool with both markers and size_mm. false = off.
   bool markers_in_both_views = true;
-  double markers_alone_sigma_px = 0.15;
+  double markers_alone_sigma_px = 0.16;
   MarkerStereoOptions marker_stereo;
   void Check() const;  // InvalidArgument naming the field
 };

@@ -56,10 +56,9 @@ MarkerResult FindMarkerKeypoints(const cv::Mat& image_bgr, const MarkerOptions& 
 struct MarkerBlobOptions {
   int min_saturation = 100;  // HSV S, 0..255 (lower than MarkerOptions': shaded scene markers)
   int min_value = 40;        // HSV V, 0..255
-  // 12 (localization::MarkerSearchOptions, which looks only where a marker is predicted, takes
-  // 20): the bench scenes' markers lie within 4 deg of the reference's (red 1-4, blue 214-218
-  // deg), their wood and cardboard at 28-41 deg, whose thousands of speckles within 20 deg of red
-  // made the search 10-20 ms per frame.
+  // 12 (as localization::MarkerSearchOptions): the bench scenes' markers lie within 4 deg of the
+  // reference's (red 1-4, blue 214-218 deg), their wood and cardboard at 28-41 deg, whose
+  // thousands of speckles within 20 deg of red made the search 10-20 ms per frame.
   double max_hue_diff_deg = 12;
   double min_semi_minor_px = 1.5;
   double min_fill = 0.8;

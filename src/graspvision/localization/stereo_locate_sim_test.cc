@@ -250,7 +250,7 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   const double k_error_mm = std::max((loc.k1_mm - c.k1_mm).norm(), (loc.k2_mm - c.k2_mm).norm());
   std::printf("markers alone: grasp point %.3f mm from the truth, key points within %.3f mm, edge support %.2f\n",
               error_mm, k_error_mm, loc.marker_edge_support);
-  EXPECT_LT(error_mm, 0.3);  // measured: 0.07
+  EXPECT_LT(error_mm, 0.3);  // measured: 0.08
   EXPECT_LT(k_error_mm, 1.0);
   EXPECT_GE(loc.marker_edge_support, 0.6);  // measured: 0.82
   const Json j = ToJson(loc);

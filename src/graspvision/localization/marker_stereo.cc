@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -101,7 +102,7 @@ double Support(const EdgeTemplate& t, const CameraModel& cam, const Gradient& g,
                const MarkerStereoOptions& o) {
   if (t.px.empty()) return 0;
   const Eigen::Matrix3d k_inv = cam.camera_matrix.inverse();
-  const double cos_max = std::cos(o.edge_angle_deg * kPi / 180);
+  const double cos_max = std::cos(DegToRad(o.edge_angle_deg));
   const double min_g2 = o.min_gradient * o.min_gradient;
   int supported = 0;
   for (size_t i = 0; i < t.px.size(); ++i) {
@@ -168,7 +169,7 @@ Eigen::Matrix3d PlaneHomography(const recognition::ToolEntry& tool, double mm_pe
 bool BestRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const EdgeTemplate& t, const Gradient& grad_l,
               const Gradient& grad_r, double mm_per_px, const Vec3& k1_mm, const Vec3& k2_mm,
               const MarkerStereoOptions& o, double cos_tilt_seen, double beat, MarkerStereoHypothesis* out) {
-  const double max_roll = o.max_tilt_deg * kPi / 180, step = o.roll_step_deg * kPi / 180;
+  const double max_roll = DegToRad(o.max_tilt_deg), step = DegToRad(o.roll_step_deg);
   bool any = false;
   for (double roll = -max_roll; roll <= max_roll + 1e-9; roll += step) {
     // The plane's tilt against the line of sight is |roll| (roll 0 faces the camera as far as the
@@ -189,7 +190,7 @@ bool BestRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const Ed
     beat = std::min(sl, sr);
     out->left_from_reference = hl;
     out->right_from_reference = hr;
-    out->roll_deg = roll * 180 / kPi;
+    out->roll_deg = RadToDeg(roll);
     out->edge_support_left = sl;
     out->edge_support_right = sr;
     any = true;
@@ -231,19 +232,6 @@ void MarkerStereoOptions::Check() const {
   blobs.Check();
 }
 
-double EdgeSupport(const recognition::ToolEntry& tool, const CameraModel& camera, const cv::Mat& image,
-                   const Eigen::Matrix3d& undistorted_from_reference, const MarkerStereoOptions& options) {
-  options.Check();
-  GV_CHECK_ARG(!tool.reference_bgr.empty() && !image.empty(), "EdgeSupport: needs the reference and the image");
-  std::array<double, 2> radius{0, 0};
-  for (int k = 0; k < 2; ++k)
-    if (const auto m = MarkerUnder(tool, k)) radius[k] = m->radius_ref_px;
-  const double scale = std::sqrt(std::abs(undistorted_from_reference.topLeftCorner<2, 2>().determinant()) /
-                                 std::pow(undistorted_from_reference(2, 2), 2));
-  return Support(MakeEdgeTemplate(tool, scale, options, radius), camera, ImageGradient(image),
-                 undistorted_from_reference, options);
-}
-
 MarkerStereoHypothesis SearchRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
                                   const cv::Mat& right_bgr, const Eigen::Vector3d& k1_mm, const Eigen::Vector3d& k2_mm,
                                   const MarkerStereoOptions& o) {
@@ -259,7 +247,6 @@ MarkerStereoHypothesis SearchRoll(const recognition::ToolEntry& tool, const Ster
   const EdgeTemplate t = MakeEdgeTemplate(tool, std::exp2(ScaleBucket(scale) / 4.0), o, radius);
   MarkerStereoHypothesis h;
   BestRoll(tool, rig, t, ImageGradient(left_bgr), ImageGradient(right_bgr), mm_per_px, k1_mm, k2_mm, o, -1, -1, &h);
-  h.length_mm = (k1_mm - k2_mm).norm();
   return h;
 }
 
@@ -331,7 +318,8 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
   }
 
   // Steps 2-3.
-  const Gradient grad_l = ImageGradient(left_bgr), grad_r = ImageGradient(right_bgr);
+  // The gradients only once a marker pair has the tool's length (most frames have none).
+  std::optional<Gradient> grad_l, grad_r;
   std::map<int, EdgeTemplate> templates;  // by scale bucket (quarter octaves)
   const std::array<double, 2> radius = {markers[0].radius_ref_px, markers[1].radius_ref_px};
   MarkerStereoHypothesis best;
@@ -341,6 +329,10 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
       const double len = (c1.point_mm - c2.point_mm).norm();
       if (!(std::abs(len / length_mm - 1) <= o.max_length_error)) continue;
       ++out.hypotheses;
+      if (!grad_l) {
+        grad_l = ImageGradient(left_bgr);
+        grad_r = ImageGradient(right_bgr);
+      }
       const double scale = focal * mm_per_px / (0.5 * (c1.point_mm.z() + c2.point_mm.z()));
       const int bucket = ScaleBucket(scale);
       auto it = templates.find(bucket);
@@ -348,14 +340,13 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
         it = templates.emplace(bucket, MakeEdgeTemplate(tool, std::exp2(bucket / 4.0), o, radius)).first;
       MarkerStereoHypothesis h;
       const double cos_tilt_seen = 0.25 * (c1.axis_ratio_l + c1.axis_ratio_r + c2.axis_ratio_l + c2.axis_ratio_r);
-      if (!BestRoll(tool, rig, it->second, grad_l, grad_r, mm_per_px, c1.point_mm, c2.point_mm, o, cos_tilt_seen,
+      if (!BestRoll(tool, rig, it->second, *grad_l, *grad_r, mm_per_px, c1.point_mm, c2.point_mm, o, cos_tilt_seen,
                     best_support, &h))
         continue;
       best = h;
       best_support = h.edge_support();
       best.left_px = {c1.left_px, c2.left_px};
       best.right_px = {c1.right_px, c2.right_px};
-      best.length_mm = len;
     }
   if (out.hypotheses == 0) {
     out.reason = detail::Concat("no k1 and k2 marker pair ", length_mm, " mm apart within ",

@@ -75,7 +75,6 @@ struct MarkerStereoHypothesis {
   Eigen::Matrix3d left_from_reference = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d right_from_reference = Eigen::Matrix3d::Identity();
   double roll_deg = 0;  // 0: the plane turned most towards the camera
-  double length_mm = 0;
   double edge_support_left = 0, edge_support_right = 0;
   double edge_support() const { return std::min(edge_support_left, edge_support_right); }
 };
@@ -92,11 +91,6 @@ struct MarkerStereoResult {
 // options or images that are not the rig's size.
 MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
                                    const cv::Mat& right_bgr, const MarkerStereoOptions& options = {});
-
-// Step 3's edge support of one image for the tool plane `undistorted_from_reference` (exposed for
-// tests and experiments): the fraction of the reference's edge points supported in `image`.
-double EdgeSupport(const recognition::ToolEntry& tool, const CameraModel& camera, const cv::Mat& image,
-                   const Eigen::Matrix3d& undistorted_from_reference, const MarkerStereoOptions& options = {});
 
 // Step 3 alone for given K1', K2' (left camera frame, mm): the best roll, its homographies and
 // edge supports (marker centres not set). For tests and experiments.

@@ -251,7 +251,7 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   std::printf("markers alone: grasp point %.3f mm from the truth, key points within %.3f mm, edge support %.2f\n",
               error_mm, k_error_mm, loc.marker_edge_support);
   EXPECT_LT(error_mm, 0.3);  // measured: 0.08
-  EXPECT_LT(k_error_mm, 1.0);
+  EXPECT_LT(k_error_mm, 0.5);                 // measured: 0.19
   EXPECT_GE(loc.marker_edge_support, 0.6);  // measured: 0.82
   const Json j = ToJson(loc);
   EXPECT_TRUE(j.at("markers_alone").get<bool>());
@@ -261,6 +261,18 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
     const Eigen::Vector2d truth = (rig.left.camera_matrix * (k == 0 ? c.k1_mm : c.k2_mm)).hnormalized();
     EXPECT_LT((geometry::Apply(loc.left_transfer.undistorted_from_reference, entry.keypoints_px[k]) - truth).norm(), 1.0);
   }
+
+  // The roll search on the true key points finds the tool's edges; moved 40 mm sideways (the
+  // same length, onto the table) it does not.
+  const MarkerStereoHypothesis at_truth =
+      SearchRoll(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, c.k1_mm, c.k2_mm);
+  const Eigen::Vector3d side =
+      (c.k1_mm - c.k2_mm).cross(0.5 * (c.k1_mm + c.k2_mm)).normalized() * 40.0;
+  const MarkerStereoHypothesis moved =
+      SearchRoll(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, c.k1_mm + side, c.k2_mm + side);
+  std::printf("edge support: true key points %.2f, moved 40 mm %.2f\n", at_truth.edge_support(), moved.edge_support());
+  EXPECT_GE(at_truth.edge_support(), 0.6);  // measured: 0.81
+  EXPECT_LT(moved.edge_support(), 0.3);     // measured: 0.00 (the blurred table beside it)
 
   // The pliers carry the same two marker colours, 102 mm apart against the wrench's 118: no pair.
   const auto pliers = sim::MakeEmbeddedObject("pliers");
@@ -290,7 +302,8 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   const MarkerStereoResult bare = LocateOnMarkers(entry, rig, painted[0], painted[1]);
   EXPECT_FALSE(bare.best.has_value());
   EXPECT_EQ(bare.hypotheses, 1);
-  EXPECT_LT(bare.best_support, 0.3) << bare.reason;
+  std::printf("body painted over: edge support %.2f\n", bare.best_support);
+  EXPECT_LT(bare.best_support, 0.3) << bare.reason;  // measured: 0.02
   EXPECT_NE(bare.reason.find("the tool's edges in only"), std::string::npos) << bare.reason;
   const StereoLocalization bare_loc = Locate(entry, rig, painted[0], painted[1], LocalizationOptions());
   EXPECT_FALSE(bare_loc.found);

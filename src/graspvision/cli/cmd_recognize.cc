@@ -1,6 +1,7 @@
 // graspvision recognize: find library tools (or one reference image) in a scene image and
 // estimate reference px -> scene px (method A steps 2-4). Exit 0 when every requested tool is
 // found, 1 when one is not (a negative result).
+#include <cmath>
 #include <iomanip>
 #include <iostream>
 
@@ -41,6 +42,10 @@ int RunRecognize(int argc, char** argv) {
   app.add_flag("--no-marker-pass", no_marker_pass,
                "asift-ransac / sift-ransac: when no pass finds the tool, do not anchor the estimate on the scene's "
                "blobs of the tool's two marker colours (docs/recognition.md)");
+  bool no_edge_pass = false;
+  app.add_flag("--no-edge-pass", no_edge_pass,
+               "asift-ransac / sift-ransac: when the marker pass finds nothing either, do not take the transform "
+               "from the two marker blobs alone, checked on the tool's edges (docs/recognition.md)");
   app.add_option("--query", side, "one-sided (plain SIFT on the scene) | two-sided (ASIFT on the scene too)");
   app.add_option("--scene-tilts", scene_tilts,
                  "one-sided query: simulate scene tilts up to sqrt(2)^N (0 = plain SIFT, 5 = all 43 views)")
@@ -69,6 +74,7 @@ int RunRecognize(int argc, char** argv) {
   o.perspective_upgrade = !affine_only;
   o.second_pass = !single_pass;
   o.marker_pass = !no_marker_pass;
+  o.edge_pass = !no_edge_pass;
   o.ransac.threshold_px = threshold_px;
   o.ransac.iterations = iterations;
   o.ransac.seed = seed;
@@ -130,7 +136,12 @@ int RunRecognize(int argc, char** argv) {
         std::cout << "found, " << r.inliers << "/" << r.matches << " inliers, rmse " << std::fixed
                   << std::setprecision(2) << r.rmse_px << " px, k1 (" << std::setprecision(1) << r.keypoints_px[0].x()
                   << ", " << r.keypoints_px[0].y() << "), k2 (" << r.keypoints_px[1].x() << ", "
-                  << r.keypoints_px[1].y() << "), " << std::setprecision(0) << r.time_ms.total << " ms\n";
+                  << r.keypoints_px[1].y() << "), " << std::setprecision(0) << r.time_ms.total << " ms"
+                  << (r.edge_verified ? ", from the markers and edges (edge support " +
+                                            std::to_string(static_cast<int>(std::lround(100 * r.edge_support))) + " %)"
+                      : r.anchored_on_markers ? ", anchored on the markers"
+                                              : "")
+                  << "\n";
       else
         std::cout << "not found (" << r.reason << ")\n";
     }

@@ -82,6 +82,12 @@ Outcome Evaluate(const recognition::Recognition& r, const Eigen::Matrix3d& truth
                  .squaredNorm();
       ++n;
     }
+    // An edge-verified result (recognize.h, edge pass) rests on the reference's edge points it put
+    // onto scene edges rather than on matches: they are its retained evidence.
+    for (const Eigen::Vector2d& p : r.edge_reference_px) {
+      sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(truth, p)).squaredNorm();
+      ++n;
+    }
     o.rmse_px = n ? std::sqrt(sum / n) : std::nan("");
     o.rmse_ok = n > 0 && o.rmse_px < th;
     o.keypoint_error_px = 0;

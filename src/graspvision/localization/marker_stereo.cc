@@ -19,119 +19,9 @@ namespace {
 using Vec2 = Eigen::Vector2d;
 using Vec3 = Eigen::Vector3d;
 
-// The reference's edge points: position (reference px) and unit edge tangent (reference px).
-struct EdgeTemplate {
-  std::vector<Vec2> px, tangent;
-};
-
-// Edge points of the reference seen at `scale` (scene px per reference px, at most 1): the
-// reference shrunk to that resolution first, so that only edges the scene can show are asked for
-// (a 560 px reference's fine engraving is gone in a 250 px image of the tool). Gradient >=
-// 2 * min_gradient and a local maximum across the edge; the strongest per 3 px cell of the shrunk
-// image, thinned evenly to max_edge_points; none within 1.5 marker radii of a key point (the
-// markers are found already, their rims would support any roll).
-EdgeTemplate MakeEdgeTemplate(const recognition::ToolEntry& tool, double scale, const MarkerStereoOptions& o,
-                              const std::array<double, 2>& marker_radius_ref_px) {
-  cv::Mat gray;
-  cv::cvtColor(tool.reference_bgr, gray, cv::COLOR_BGR2GRAY);
-  const double f = std::clamp(scale, 0.05, 1.0);
-  cv::Mat small;
-  if (f < 0.999) cv::resize(gray, small, cv::Size(), f, f, cv::INTER_AREA);
-  else small = gray;
-  cv::Mat gx, gy;
-  cv::Sobel(small, gx, CV_32F, 1, 0, 3, 1.0 / 8);
-  cv::Sobel(small, gy, CV_32F, 0, 1, 3, 1.0 / 8);
-  cv::Mat mask;
-  if (!tool.reference_mask.empty()) cv::resize(tool.reference_mask, mask, small.size(), 0, 0, cv::INTER_NEAREST);
-  constexpr int kCell = 3;
-  struct Best {
-    float mag = 0;
-    Vec2 px, tangent;
-  };
-  std::map<std::pair<int, int>, Best> cells;
-  const float thr = static_cast<float>(2 * o.min_gradient);
-  for (int y = 1; y + 1 < small.rows; ++y)
-    for (int x = 1; x + 1 < small.cols; ++x) {
-      if (!mask.empty() && mask.at<uchar>(y, x) == 0) continue;
-      const float ux = gx.at<float>(y, x), uy = gy.at<float>(y, x);
-      const float mag = std::hypot(ux, uy);
-      if (mag < thr) continue;
-      // Non-maximum suppression along the gradient (nearest neighbour in its direction).
-      const int dx = static_cast<int>(std::lround(ux / mag)), dy = static_cast<int>(std::lround(uy / mag));
-      auto m_at = [&](int xx, int yy) { return std::hypot(gx.at<float>(yy, xx), gy.at<float>(yy, xx)); };
-      if (m_at(x + dx, y + dy) > mag || m_at(x - dx, y - dy) > mag) continue;
-      const Vec2 ref_px((x + 0.5) / f - 0.5, (y + 0.5) / f - 0.5);
-      bool on_marker = false;
-      for (int k = 0; k < 2; ++k)
-        if ((ref_px - tool.keypoints_px[k]).norm() < 1.5 * marker_radius_ref_px[k]) on_marker = true;
-      if (on_marker) continue;
-      Best& b = cells[{x / kCell, y / kCell}];
-      if (mag > b.mag) b = Best{mag, ref_px, Vec2(-uy, ux) / mag};
-    }
-  EdgeTemplate t;
-  const size_t n = cells.size();
-  const size_t step = std::max<size_t>(1, (n + o.max_edge_points - 1) / o.max_edge_points);
-  size_t i = 0;
-  for (const auto& [key, b] : cells) {
-    if (i++ % step) continue;
-    t.px.push_back(b.px);
-    t.tangent.push_back(b.tangent);
-  }
-  return t;
-}
-
-// An image's gradient (gray levels per px, central difference) for the support test.
-struct Gradient {
-  cv::Mat gx, gy;
-};
-// Scaled to a mean gray level of 128: the fixed exposure of a dim scene leaves its edges weak in
-// gray levels though as clear against the noise (on bench scenes at the two dimmest lamp levels
-// the tool's edges reached 12 gray levels per px at only 5-45 % of its edge points).
-Gradient ImageGradient(const cv::Mat& image) {
-  cv::Mat gray;
-  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else gray = image;
-  const double gain = std::clamp(128.0 / std::max(1.0, cv::mean(gray)[0]), 0.5, 8.0);
-  Gradient g;
-  cv::Sobel(gray, g.gx, CV_32F, 1, 0, 3, gain / 8);
-  cv::Sobel(gray, g.gy, CV_32F, 0, 1, 3, gain / 8);
-  return g;
-}
-
-double Support(const EdgeTemplate& t, const CameraModel& cam, const Gradient& g, const Eigen::Matrix3d& h,
-               const MarkerStereoOptions& o) {
-  if (t.px.empty()) return 0;
-  const Eigen::Matrix3d k_inv = cam.camera_matrix.inverse();
-  const double cos_max = std::cos(DegToRad(o.edge_angle_deg));
-  const double min_g2 = o.min_gradient * o.min_gradient;
-  int supported = 0;
-  for (size_t i = 0; i < t.px.size(); ++i) {
-    const Vec2& x = t.px[i];
-    const Vec3 hx = h * x.homogeneous();
-    if (!(hx.z() > 0)) continue;
-    const Vec2 u = hx.hnormalized();
-    // Jacobian of the homography at x, applied to the tangent; the lens distortion's turn of
-    // directions is a few deg at most on the rigs here, inside edge_angle_deg.
-    Eigen::Matrix<double, 2, 3> jd;
-    jd << 1 / hx.z(), 0, -hx.x() / (hx.z() * hx.z()), 0, 1 / hx.z(), -hx.y() / (hx.z() * hx.z());
-    const Vec2 tan = jd * h.leftCols<2>() * t.tangent[i];
-    if (!(tan.norm() > 1e-12)) continue;
-    const Vec2 normal = Vec2(-tan.y(), tan.x()).normalized();
-    const Vec2 p = cam.DistortNormalized((k_inv * u.homogeneous()).hnormalized());
-    const int cx = static_cast<int>(std::lround(p.x())), cy = static_cast<int>(std::lround(p.y()));
-    if (cx < 1 || cy < 1 || cx + 1 >= g.gx.cols || cy + 1 >= g.gx.rows) continue;
-    bool ok = false;
-    for (int dy = -1; dy <= 1 && !ok; ++dy)
-      for (int dx = -1; dx <= 1 && !ok; ++dx) {
-        const double ux = g.gx.at<float>(cy + dy, cx + dx), uy = g.gy.at<float>(cy + dy, cx + dx);
-        const double m2 = ux * ux + uy * uy;
-        if (m2 < min_g2) continue;
-        ok = std::abs(ux * normal.x() + uy * normal.y()) >= cos_max * std::sqrt(m2);
-      }
-    supported += ok;
-  }
-  return static_cast<double>(supported) / static_cast<double>(t.px.size());
-}
+using recognition::EdgeTemplate;
+using recognition::Gradient;
+using recognition::ImageGradient;
 
 // Undistorted px from reference px of the tool plane through K1' = k1_mm, K2' = k2_mm (left camera
 // frame), turned by `roll_rad` about K2'K1' from the plane facing the camera; in the camera
@@ -181,11 +71,11 @@ bool BestRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const Ed
       if (std::abs(cos_tilt - cos_tilt_seen) > o.max_tilt_cos_error) continue;
     }
     const Eigen::Matrix3d hl = PlaneHomography(tool, mm_per_px, k1_mm, k2_mm, roll, Rigid3d(), rig.left.camera_matrix);
-    const double sl = Support(t, rig.left, grad_l, hl, o);
+    const double sl = recognition::EdgeSupport(t, grad_l, hl, o.edges, &rig.left);
     if (sl <= beat) continue;  // the smaller of the two decides
     const Eigen::Matrix3d hr =
         PlaneHomography(tool, mm_per_px, k1_mm, k2_mm, roll, rig.right_from_left, rig.right.camera_matrix);
-    const double sr = Support(t, rig.right, grad_r, hr, o);
+    const double sr = recognition::EdgeSupport(t, grad_r, hr, o.edges, &rig.right);
     if (std::min(sl, sr) <= beat) continue;
     beat = std::min(sl, sr);
     out->left_from_reference = hl;
@@ -197,9 +87,6 @@ bool BestRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const Ed
   }
   return any;
 }
-
-// Edge templates are made at quarter-octave steps of the scale (at most 1).
-int ScaleBucket(double scale) { return static_cast<int>(std::lround(4 * std::log2(std::clamp(scale, 0.05, 1.0)))); }
 
 struct Candidate3d {
   Vec2 left_px, right_px;  // undistorted blob centroids
@@ -222,12 +109,9 @@ void MarkerStereoOptions::Check() const {
                "MarkerStereoOptions: max_tilt_deg must be in [0, 90)");
   GV_CHECK_ARG(std::isfinite(max_tilt_cos_error) && max_tilt_cos_error > 0,
                "MarkerStereoOptions: max_tilt_cos_error must be positive");
-  GV_CHECK_ARG(max_edge_points >= 10, "MarkerStereoOptions: max_edge_points must be at least 10");
-  GV_CHECK_ARG(std::isfinite(min_gradient) && min_gradient > 0, "MarkerStereoOptions: min_gradient must be positive");
-  GV_CHECK_ARG(std::isfinite(edge_angle_deg) && edge_angle_deg > 0 && edge_angle_deg < 90,
-               "MarkerStereoOptions: edge_angle_deg must be in (0, 90)");
   GV_CHECK_ARG(std::isfinite(min_edge_support) && min_edge_support > 0 && min_edge_support <= 1,
                "MarkerStereoOptions: min_edge_support must be in (0, 1]");
+  edges.Check();
   markers.Check();
   blobs.Check();
 }
@@ -244,7 +128,7 @@ MarkerStereoHypothesis SearchRoll(const recognition::ToolEntry& tool, const Ster
   const double mm_per_px = tool.size_mm.x() / tool.reference_bgr.cols;
   const double focal = 0.5 * (rig.left.camera_matrix(0, 0) + rig.left.camera_matrix(1, 1));
   const double scale = focal * mm_per_px / (0.5 * (k1_mm.z() + k2_mm.z()));
-  const EdgeTemplate t = MakeEdgeTemplate(tool, std::exp2(ScaleBucket(scale) / 4.0), o, radius);
+  const EdgeTemplate t = recognition::MakeEdgeTemplate(tool, recognition::EdgeBucketScale(recognition::EdgeScaleBucket(scale)), o.edges, radius);
   MarkerStereoHypothesis h;
   BestRoll(tool, rig, t, ImageGradient(left_bgr), ImageGradient(right_bgr), mm_per_px, k1_mm, k2_mm, o, -1, -1, &h);
   return h;
@@ -334,10 +218,10 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
         grad_r = ImageGradient(right_bgr);
       }
       const double scale = focal * mm_per_px / (0.5 * (c1.point_mm.z() + c2.point_mm.z()));
-      const int bucket = ScaleBucket(scale);
+      const int bucket = recognition::EdgeScaleBucket(scale);
       auto it = templates.find(bucket);
       if (it == templates.end())
-        it = templates.emplace(bucket, MakeEdgeTemplate(tool, std::exp2(bucket / 4.0), o, radius)).first;
+        it = templates.emplace(bucket, recognition::MakeEdgeTemplate(tool, recognition::EdgeBucketScale(bucket), o.edges, radius)).first;
       MarkerStereoHypothesis h;
       const double cos_tilt_seen = 0.25 * (c1.axis_ratio_l + c1.axis_ratio_r + c2.axis_ratio_l + c2.axis_ratio_r);
       if (!BestRoll(tool, rig, it->second, *grad_l, *grad_r, mm_per_px, c1.point_mm, c2.point_mm, o, cos_tilt_seen,

@@ -17,9 +17,9 @@
 //      max_tilt_cos_error of the four marker ellipses' mean axis ratio) the tool plane's pose maps the
 //      reference into both images (a homography each), and the reference's edges must be edges of
 //      both images there: the *edge support* of an image is the fraction of the reference's edge
-//      points (strong gradients, at most max_edge_points spread over the tool) that find an image
-//      gradient of at least min_gradient within 1 px, turned within edge_angle_deg of the mapped
-//      one (orientation only: the background behind the tool differs from the reference's). The
+//      points (recognition/edge_support.h: strong gradients, at most edges.max_edge_points spread
+//      over the tool) that find an image gradient of at least edges.min_gradient within 1 px, turned
+//      within edges.edge_angle_deg of the mapped one (orientation only). The
 //      hypothesis's support is the smaller of its two images', at its best roll.
 //   4. The best hypothesis is the tool when its support is at least min_edge_support.
 // The marker centres are then the key points: each marker measured again where the best roll's
@@ -38,6 +38,7 @@
 #include "graspvision/core/camera.h"
 #include "graspvision/core/transform.h"
 #include "graspvision/localization/marker_keypoints.h"
+#include "graspvision/recognition/edge_support.h"
 #include "graspvision/recognition/markers.h"
 #include "graspvision/recognition/tool_library.h"
 
@@ -54,9 +55,7 @@ struct MarkerStereoOptions {
   // Step 3 tries only rolls whose plane tilt's cosine is within this of the markers' mean axis
   // ratio (minor / major semi-axis of the four blobs: a disc's ellipse is cos(tilt) as wide as long).
   double max_tilt_cos_error = 0.15;
-  int max_edge_points = 400;
-  double min_gradient = 12.0;  // gray levels per px (central difference)
-  double edge_angle_deg = 20.0;
+  recognition::EdgeSupportOptions edges;  // step 3's edge points and their test
   double min_edge_support = 0.5;
   MarkerSearchOptions markers;  // step 4's gates
   recognition::MarkerBlobOptions blobs = [] {

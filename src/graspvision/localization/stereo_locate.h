@@ -85,7 +85,14 @@ struct GraspScopeOptions {
 };
 
 struct LocalizationOptions {
-  recognition::RecognitionOptions recognition;
+  // The recognitions of both views. Their edge pass (recognize.h) is off: a tool that only the two
+  // markers give is located by markers_in_both_views below, which checks the markers and the edges
+  // in both images of the calibrated pair at once.
+  recognition::RecognitionOptions recognition = [] {
+    recognition::RecognitionOptions r;
+    r.edge_pass = false;
+    return r;
+  }();
   // Model of the key-point transfer, re-fitted on undistorted inliers. The paper uses the affine
   // model; the homography is exact for a planar tool under perspective and measured better on
   // rendered scenes (docs/localization.md), so it is the default.

@@ -165,6 +165,7 @@ std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, c
       mb.center_px = Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00);
       mb.semi_major_px = a;
       mb.semi_minor_px = b;
+      mb.major_axis_rad = 0.5 * std::atan2(2 * cxy, cxx - cyy);
       mb.area_px = area;
       blobs.push_back(mb);
     }

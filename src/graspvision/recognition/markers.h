@@ -70,7 +70,8 @@ struct MarkerBlobOptions {
 struct MarkerBlob {
   Eigen::Vector2d center_px;
   double semi_major_px = 0, semi_minor_px = 0;
-  double area_px = 0;  // filled blob, px
+  double major_axis_rad = 0;  // direction of the major axis, from image x towards y, in (-pi/2, pi/2]
+  double area_px = 0;         // filled blob, px
 };
 
 std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, const std::vector<double>& hues_deg,

@@ -4,9 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <optional>
 #include <unordered_map>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
@@ -15,6 +18,7 @@
 
 #include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
+#include "graspvision/core/transform.h"
 #include "graspvision/recognition/markers.h"
 
 namespace graspvision::recognition {
@@ -107,6 +111,11 @@ void RecognitionOptions::Check() const {
                second_pass_below_inliers);
   GV_CHECK_ARG(marker_pass_min_inliers >= 2, "marker_pass_min_inliers must be >= 2, got ", marker_pass_min_inliers);
   marker_blobs.Check();
+  GV_CHECK_ARG(std::isfinite(edge_pass_min_support) && edge_pass_min_support > 0 && edge_pass_min_support <= 1,
+               "edge_pass_min_support must be in (0, 1], got ", edge_pass_min_support);
+  GV_CHECK_ARG(std::isfinite(edge_pass_max_tilt_deg) && edge_pass_max_tilt_deg > 0 && edge_pass_max_tilt_deg < 90,
+               "edge_pass_max_tilt_deg must be in (0, 90), got ", edge_pass_max_tilt_deg);
+  edges.Check();
   GV_CHECK_ARG(perspective_min_f >= 0 && std::isfinite(perspective_min_f),
                "perspective_min_f must be finite and >= 0, got ", perspective_min_f);
 }
@@ -872,6 +881,236 @@ void MarkerPass(const ToolEntry& tool, const std::vector<Match>& matches, const 
     r.found = true;
 }
 
+// ---- The edge pass (RecognitionOptions::edge_pass) ----
+
+// The affine transform that takes k1, k2 onto the blob centres and each reference marker disc onto
+// its blob's ellipse, in closed form. With u = k2 - k1 (length l) and w its perpendicular (same
+// length), the linear part L maps u to d = b2 - b1 and w to an unknown v; a disc of radius r maps to
+// the ellipse of matrix r^2 L L^T = r^2 (d d^T + v v^T) / l^2. So v v^T = l^2 S - d d^T, S the two
+// blobs' ellipse matrices over their discs' r^2, averaged: v is the top eigenvector of the right side
+// scaled by the root of its eigenvalue, its sign the one that does not mirror. Empty when the blobs'
+// ellipses leave no room across the axis (the top eigenvalue is not positive).
+std::optional<Eigen::Vector2d> AcrossAxisFromEllipses(const Eigen::Vector2d& k1, const Eigen::Vector2d& k2,
+                                                       const std::array<ReferenceMarker, 2>& markers,
+                                                       const MarkerBlob& b1, const MarkerBlob& b2) {
+  const double l2 = (k2 - k1).squaredNorm();
+  const Eigen::Vector2d d = b2.center_px - b1.center_px;
+  auto ellipse = [](const MarkerBlob& b, double r) {
+    const Eigen::Vector2d e(std::cos(b.major_axis_rad), std::sin(b.major_axis_rad)), f(-e.y(), e.x());
+    return Eigen::Matrix2d((b.semi_major_px * b.semi_major_px * e * e.transpose() +
+                            b.semi_minor_px * b.semi_minor_px * f * f.transpose()) /
+                           (r * r));
+  };
+  const Eigen::Matrix2d s = 0.5 * (ellipse(b1, markers[0].radius_px) + ellipse(b2, markers[1].radius_px));
+  const Eigen::Matrix2d p = l2 * s - d * d.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(p);
+  const double top = es.eigenvalues()(1);
+  if (!(top > 0)) return std::nullopt;
+  Eigen::Vector2d v = std::sqrt(top) * es.eigenvectors().col(1);
+  if (d.x() * v.y() - d.y() * v.x() < 0) v = -v;
+  return v;
+}
+
+// The affine transform with k1 -> c1, k2 -> c2 and the perpendicular w of k2 - k1 -> v.
+Eigen::Matrix3d AffineOnAxis(const Eigen::Vector2d& k1, const Eigen::Vector2d& k2, const Eigen::Vector2d& c1,
+                             const Eigen::Vector2d& c2, const Eigen::Vector2d& v) {
+  const Eigen::Vector2d u = k2 - k1, w(-u.y(), u.x());
+  Eigen::Matrix2d from, to;
+  from << u, w;
+  to << c2 - c1, v;
+  const Eigen::Matrix2d lin = to * from.inverse();
+  Eigen::Matrix3d a = Eigen::Matrix3d::Identity();
+  a.topLeftCorner<2, 2>() = lin;
+  a.topRightCorner<2, 1>() = c1 - lin * k1;
+  return a;
+}
+
+// Refines the edge pass's transform into a homography on the scene's edges (Gauss-Newton, 5 rounds
+// at most): each reference edge point looks along its mapped normal (up to kReach px each way) for
+// the strongest scene gradient turned like it (EdgeSupportOptions' gates), and its residual is its
+// offset along that normal, Huber-weighted at 1 px; the two key points are held on the marker
+// centres with weight kMarkerWeight each (against hundreds of edge points of weight <= 1). Why a
+// homography: an affine transform through both markers misses the tool's rim by 2-4 px on the 0.6x,
+// 60 deg bench frames (the tool's depth changes by 12 % along it), and its grid in v is coarser than
+// the scene's edges.
+Eigen::Matrix3d RefineOnEdges(const EdgeTemplate& t, const Gradient& g, const std::array<Eigen::Vector2d, 2>& k,
+                              const std::array<Eigen::Vector2d, 2>& c, Eigen::Matrix3d h, const EdgeSupportOptions& o) {
+  constexpr int kReach = 4;
+  constexpr double kMarkerWeight = 50;
+  const double cos_max = std::cos(DegToRad(o.edge_angle_deg));
+  h /= h(2, 2);
+  using Vec8 = Eigen::Matrix<double, 8, 1>;
+  // Image point of x and its Jacobian in the 8 entries h00..h21 (h22 = 1).
+  auto project = [](const Eigen::Matrix3d& m, const Eigen::Vector2d& x, Eigen::Matrix<double, 2, 8>* jac) {
+    const Eigen::Vector3d hx = m * x.homogeneous();
+    const double iw = 1 / hx.z();
+    const Eigen::Vector2d p = hx.head<2>() * iw;
+    jac->setZero();
+    jac->block<1, 3>(0, 0) = x.homogeneous().transpose() * iw;
+    jac->block<1, 3>(1, 3) = x.homogeneous().transpose() * iw;
+    jac->block<1, 2>(0, 6) = -p.x() * iw * x.transpose();
+    jac->block<1, 2>(1, 6) = -p.y() * iw * x.transpose();
+    return p;
+  };
+  for (int round = 0; round < 5; ++round) {
+    Eigen::Matrix<double, 8, 8> ata = Eigen::Matrix<double, 8, 8>::Zero();
+    Vec8 atb = Vec8::Zero();
+    int used = 0;
+    Eigen::Matrix<double, 2, 8> jac;
+    for (size_t i = 0; i < t.px.size(); ++i) {
+      const Eigen::Vector3d hx = h * t.px[i].homogeneous();
+      if (!(hx.z() > 0)) continue;
+      const Eigen::Vector2d p = project(h, t.px[i], &jac);
+      Eigen::Matrix<double, 2, 3> jd;
+      jd << 1 / hx.z(), 0, -hx.x() / (hx.z() * hx.z()), 0, 1 / hx.z(), -hx.y() / (hx.z() * hx.z());
+      const Eigen::Vector2d tan = jd * h.leftCols<2>() * t.tangent[i];
+      if (!(tan.norm() > 1e-12)) continue;
+      const Eigen::Vector2d n = Eigen::Vector2d(-tan.y(), tan.x()).normalized();
+      double best = 0, best_off = 0;
+      for (int step = -kReach; step <= kReach; ++step) {
+        const Eigen::Vector2d q = p + step * n;
+        const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+        if (x < 0 || y < 0 || x >= g.gx.cols || y >= g.gx.rows) continue;
+        const double gx = g.gx.at<float>(y, x), gy = g.gy.at<float>(y, x);
+        const double m = std::hypot(gx, gy), along = std::abs(gx * n.x() + gy * n.y());
+        if (m < o.min_gradient || along < cos_max * m) continue;
+        if (along > best) best = along, best_off = step;
+      }
+      if (best <= 0) continue;
+      const double res = -best_off;  // n . (p - q), q = p + best_off n
+      const double weight = std::abs(res) <= 1 ? 1.0 : 1.0 / std::abs(res);
+      const Eigen::Matrix<double, 1, 8> row = n.transpose() * jac;
+      ata += weight * row.transpose() * row;
+      atb -= weight * row.transpose() * res;
+      ++used;
+    }
+    if (used < 20) break;
+    for (int j = 0; j < 2; ++j) {
+      const Eigen::Vector2d p = project(h, k[j], &jac);
+      ata += kMarkerWeight * jac.transpose() * jac;
+      atb -= kMarkerWeight * jac.transpose() * (p - c[j]);
+    }
+    ata.diagonal() *= 1.0 + 1e-6;
+    const Vec8 step = ata.ldlt().solve(atb);
+    if (!step.allFinite()) break;
+    Eigen::Matrix3d next = h;
+    for (int j = 0; j < 8; ++j) next(j / 3, j % 3) += step(j);
+    h = next;
+    if (step.norm() < 1e-9 * h.norm()) break;
+  }
+  return h;
+}
+
+// The affine transform that agrees with the homography h to first order at x.
+Eigen::Matrix3d LocalAffine(const Eigen::Matrix3d& h, const Eigen::Vector2d& x) {
+  const Eigen::Vector3d hx = h * x.homogeneous();
+  Eigen::Matrix<double, 2, 3> jd;
+  jd << 1 / hx.z(), 0, -hx.x() / (hx.z() * hx.z()), 0, 1 / hx.z(), -hx.y() / (hx.z() * hx.z());
+  Eigen::Matrix3d a = Eigen::Matrix3d::Identity();
+  a.topLeftCorner<2, 2>() = jd * h.leftCols<2>();
+  a.topRightCorner<2, 1>() = hx.hnormalized() - a.topLeftCorner<2, 2>() * x;
+  return a;
+}
+
+// The edge pass: every blob pair that the marker pass would pair (sizes that agree with each other
+// and with their distance) gives the transform of AcrossAxisFromEllipses; around it, v is searched
+// over scale x {0.8 ... 1.25} and turn {-12 ... 12 deg} (the ellipses of discs a few px across are
+// coarse), and the transform whose edge support is largest wins, when the markers still fit their
+// ellipses. Found with support >= edge_pass_min_support and the outline and scale checks.
+void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const std::array<ReferenceMarker, 2>& markers,
+              const std::vector<std::vector<MarkerBlob>>& blobs, const cv::Mat& scene_bgr, const RecognitionOptions& o,
+              Recognition* out) {
+  Recognition& r = *out;
+  r.model = geometry::Model2d::kAffine;
+  std::vector<Eigen::Vector2d> ref, sc;
+  for (const Match& m : matches) {
+    ref.push_back(m.ref);
+    sc.push_back(m.scene);
+  }
+  r.matches = int(matches.size());
+  r.reference_px = ref;
+  r.scene_px = sc;
+  r.inlier_mask.assign(matches.size(), 0);
+  const Eigen::Vector2d k1 = tool.keypoints_px[0], k2 = tool.keypoints_px[1];
+  const double length = (k2 - k1).norm();
+  constexpr double kShapeTol = 1.4;
+  const double min_axis_ratio = std::cos(DegToRad(o.edge_pass_max_tilt_deg));
+  const std::array<double, 2> radius{markers[0].radius_px, markers[1].radius_px};
+  std::optional<Gradient> grad;  // computed once a pair qualifies
+  std::map<int, EdgeTemplate> templates;
+  double best_support = -1;
+  Eigen::Matrix3d best_a = Eigen::Matrix3d::Identity();
+  const MarkerBlob* best1 = nullptr;
+  const MarkerBlob* best2 = nullptr;
+  const EdgeTemplate* best_t = nullptr;
+  for (const MarkerBlob& b1 : blobs.at(0))
+    for (const MarkerBlob& b2 : blobs.at(1)) {
+      if ((b1.center_px - b2.center_px).norm() < 1e-9) continue;
+      const double s1 = b1.semi_major_px / markers[0].radius_px, s2 = b2.semi_major_px / markers[1].radius_px;
+      if (std::max(s1, s2) > 1.5 * std::min(s1, s2)) continue;
+      const double s = std::sqrt(s1 * s2), d = (b1.center_px - b2.center_px).norm();
+      if (d > 1.3 * s * length || d < 0.15 * s * length) continue;
+      if (b1.semi_minor_px < min_axis_ratio * b1.semi_major_px || b2.semi_minor_px < min_axis_ratio * b2.semi_major_px)
+        continue;
+      const std::optional<Eigen::Vector2d> v0 = AcrossAxisFromEllipses(k1, k2, markers, b1, b2);
+      if (!v0) continue;
+      if (!grad) grad = ImageGradient(scene_bgr);
+      const int bucket = EdgeScaleBucket(s);
+      auto it = templates.find(bucket);
+      if (it == templates.end())
+        it = templates.emplace(bucket, MakeEdgeTemplate(tool, EdgeBucketScale(bucket), o.edges, radius)).first;
+      for (const double f : {0.8, 0.9, 1.0, 1.1, 1.25})
+        for (int turn = -12; turn <= 12; turn += 6) {
+          const Eigen::Vector2d v = f * (Eigen::Rotation2Dd(DegToRad(turn)) * *v0);
+          const Eigen::Matrix3d a = AffineOnAxis(k1, k2, b1.center_px, b2.center_px, v);
+          if (!ShapeAgrees(a, markers[0], b1, kShapeTol) || !ShapeAgrees(a, markers[1], b2, kShapeTol)) continue;
+          const double support = EdgeSupport(it->second, *grad, a, o.edges);
+          if (support > best_support) {
+            best_support = support;
+            best_a = a;
+            best1 = &b1;
+            best2 = &b2;
+            best_t = &it->second;
+          }
+        }
+    }
+  if (best1) {
+    // Refined on the scene's edges; kept when the markers still fit and the support stays (within 0.02).
+    const Eigen::Matrix3d h = RefineOnEdges(*best_t, *grad, {k1, k2}, {best1->center_px, best2->center_px}, best_a,
+                                            o.edges);
+    const double support = h.allFinite() ? EdgeSupport(*best_t, *grad, h, o.edges) : 0.0;
+    if (support >= best_support - 0.02 && ShapeAgrees(LocalAffine(h, k1), markers[0], *best1, kShapeTol) &&
+        ShapeAgrees(LocalAffine(h, k2), markers[1], *best2, kShapeTol)) {
+      best_a = h;
+      best_support = support;
+      r.model = geometry::Model2d::kHomography;
+    }
+  }
+  if (!best1) {
+    r.reason = detail::Concat("edge pass: no marker pair whose ellipses fit, from ", blobs.at(0).size(), " + ",
+                              blobs.at(1).size(), " marker-coloured blobs");
+    return;
+  }
+  r.scene_from_reference = best_a;
+  r.edge_support = best_support;
+  const AnchoredFit f = Score(best_a, ref, sc, o.ransac.threshold_px);
+  r.inlier_mask = f.inlier_mask;
+  r.inliers = f.inliers;
+  r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
+  r.rmse_px = f.inliers > 0 ? std::sqrt(f.sse / f.inliers) : 0.0;  // the markers lie on it exactly
+  r.keypoints_px = {best1->center_px, best2->center_px};
+  const std::string outline = MapOutline(tool, o.decision, &r);
+  if (best_support < o.edge_pass_min_support)
+    r.reason = detail::Concat("edge pass: edge support ", best_support, " < ", o.edge_pass_min_support);
+  else if (!outline.empty())
+    r.reason = "edge pass: " + outline;
+  else {
+    r.found = true;
+    r.edge_verified = true;
+    r.edge_reference_px = SupportedEdgePoints(*best_t, *grad, best_a, o.edges);
+  }
+}
+
 // The marker pass (RecognitionOptions::marker_pass) on `matches`, the last pass's: where the passes
 // before found nothing (`*r`), the tool has a marker under each key point and the scene is in
 // colour. An anchored result replaces *r (from `blank`, its record before any pass).
@@ -884,6 +1123,13 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
         FindMarkerBlobs(scene.scene_bgr, {(*markers)[0].hue_deg, (*markers)[1].hue_deg}, o.marker_blobs);
     Recognition anchored = blank;
     MarkerPass(tool, matches, *markers, blobs, o, &anchored);
+    bool edge_pass = false;
+    if (!anchored.found && o.edge_pass) {
+      r->reason += "; " + anchored.reason;
+      anchored = blank;
+      EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &anchored);
+      edge_pass = true;
+    }
     if (anchored.found) {
       anchored.second_pass = r->second_pass;
       anchored.time_ms = r->time_ms;
@@ -891,8 +1137,10 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
       *r = std::move(anchored);
     } else {
       r->reason += "; " + anchored.reason;
+      if (edge_pass) r->edge_support = anchored.edge_support;  // the best, below the bar
     }
     r->marker_pass = true;
+    r->edge_pass = edge_pass;
   }
   r->time_ms.match += MsSince(t0);
 }
@@ -1051,6 +1299,9 @@ Json ToJson(const Recognition& r) {
   j["second_pass"] = r.second_pass;
   j["marker_pass"] = r.marker_pass;
   j["anchored_on_markers"] = r.anchored_on_markers;
+  j["edge_pass"] = r.edge_pass;
+  j["edge_verified"] = r.edge_verified;
+  j["edge_support"] = r.edge_support;
   j["borrowed_matches"] = r.borrowed_matches;
   j["rmse_px"] = JsonNumber(r.rmse_px);
   j["keypoints_px"] = Json::array({JsonVector(r.keypoints_px[0]), JsonVector(r.keypoints_px[1])});

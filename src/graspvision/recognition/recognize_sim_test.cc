@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
+#include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
 #include "graspvision/recognition/recognize.h"
 #include "graspvision/sim/scene.h"
@@ -377,8 +378,9 @@ TEST(SimRecognition, MarkerPassFindsTheWrenchFromFewMatches) {
   const Json j = ToJson(r);
   EXPECT_TRUE(j.at("anchored_on_markers").get<bool>());
   EXPECT_TRUE(j.at("marker_pass").get<bool>());
-  // One more match required than it has: not found.
+  // One more match required than it has: not found (by this pass: the edge pass after it is off).
   o.marker_pass_min_inliers = r.inliers + 1;
+  o.edge_pass = false;
   EXPECT_FALSE(Recognize(w.entry, f.image_bgr, o).found);
   // A gray scene has no colours to anchor on: the passes before it decide.
   cv::Mat gray;
@@ -387,6 +389,61 @@ TEST(SimRecognition, MarkerPassFindsTheWrenchFromFewMatches) {
   const Recognition from_gray = Recognize(w.entry, gray, o);
   EXPECT_FALSE(from_gray.marker_pass);
   EXPECT_FALSE(from_gray.found);
+}
+
+// The edge pass: the wrench at 0.6x, tilted 60 deg about its long axis's perpendicular (the bench's
+// H4), in dim lamp light, where the passes before find nothing (a handful of matches, almost none
+// true) while both markers are plain blobs. From the two blobs alone, checked on the tool's edges,
+// its key points land on the truth and the refined homography follows the tool.
+TEST(SimRecognition, EdgePassFindsTheWrenchFromItsMarkersAlone) {
+  const WrenchFixture& w = Wrench();
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d rot =
+      (Eigen::AngleAxisd(60 * d, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(200 * d, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  const WrenchView v = RenderWrench(rot, 0, 0, 1 / 0.6, 1, 61);
+  const sim::Frame& f = v.frame;
+  RecognitionOptions o;
+  o.edge_pass = false;
+  const Recognition before = Recognize(w.entry, f.image_bgr, o);
+  EXPECT_FALSE(before.found) << before.inliers << " inliers";
+  EXPECT_FALSE(before.edge_pass);
+  o.edge_pass = true;
+  const Recognition r = Recognize(w.entry, f.image_bgr, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_TRUE(r.edge_pass);
+  EXPECT_TRUE(r.edge_verified);
+  EXPECT_TRUE(r.anchored_on_markers);
+  EXPECT_GE(r.edge_support, o.edge_pass_min_support);
+  EXPECT_EQ(r.model, geometry::Model2d::kHomography);
+  EXPECT_LT(v.KeypointErrorPx(r), 0.5);
+  // The transform over the tool: the reference's supported edge points and its outline corners
+  // against the exact homography.
+  ASSERT_GE(r.edge_reference_px.size(), 50u);
+  double sum = 0;
+  for (const Eigen::Vector2d& p : r.edge_reference_px)
+    sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(v.truth, p)).squaredNorm();
+  const double rmse = std::sqrt(sum / r.edge_reference_px.size());
+  EXPECT_LT(rmse, 2.5);
+  double corner = 0;
+  const double wr = w.entry.reference_bgr.cols - 1, hr = w.entry.reference_bgr.rows - 1;
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d(0, 0), Eigen::Vector2d(wr, 0), Eigen::Vector2d(wr, hr),
+                                   Eigen::Vector2d(0, hr)})
+    corner = std::max(corner, (geometry::Apply(r.scene_from_reference, c) - geometry::Apply(v.truth, c)).norm());
+  EXPECT_LT(corner, 10.0);  // the reference's corners lie off the tool: extrapolated
+  std::printf("edge pass: %d inliers before it, support %.2f, key points %.2f px, edge points %.2f px RMS, "
+              "corners %.2f px from the truth\n",
+              before.inliers, r.edge_support, v.KeypointErrorPx(r), rmse, corner);
+  const Json j = ToJson(r);
+  EXPECT_TRUE(j.at("edge_verified").get<bool>());
+  EXPECT_NEAR(j.at("edge_support").get<double>(), r.edge_support, 1e-12);
+  // Asking for more support than the edges give: not found, with the reason.
+  o.edge_pass_min_support = std::min(1.0, r.edge_support + 0.05);
+  const Recognition strict = Recognize(w.entry, f.image_bgr, o);
+  EXPECT_FALSE(strict.found);
+  EXPECT_NE(strict.reason.find("edge support"), std::string::npos) << strict.reason;
+  o.edge_pass_min_support = 0;
+  EXPECT_THROW(o.Check(), InvalidArgument);
 }
 
 // Guided matching (opt-in): the transform of a first RANSAC brings back correct matches the
@@ -428,7 +485,8 @@ TEST(SimRecognition, WrenchIsNotFoundInScenesOfThePliers) {
   for (MatchDirection dir : {MatchDirection::kSceneToReference, MatchDirection::kReferenceToScene}) {
     RecognitionOptions o;
     o.match_direction = dir;
-    int worst = 0;
+    int worst = 0, edge_passes = 0;
+    double worst_support = 0;
     for (int level = 1; level <= 6; ++level) {
       const Eigen::Matrix3d rot = (Eigen::AngleAxisd(8.0 * level * d, Eigen::Vector3d(1, level % 2, 0).normalized()) *
                                    Eigen::AngleAxisd(55.0 * level * d, Eigen::Vector3d::UnitZ()))
@@ -441,8 +499,17 @@ TEST(SimRecognition, WrenchIsNotFoundInScenesOfThePliers) {
       const Recognition r = Recognize(w.entry, sim::RenderMono(scene, cam).image_bgr, o);
       EXPECT_FALSE(r.found) << ToString(dir) << " level " << level << ": " << r.inliers << " inliers of " << r.matches;
       worst = std::max(worst, r.inliers);
+      // The pliers carry red and blue markers too: the edge pass tries the wrench on them.
+      if (r.edge_pass) {
+        ++edge_passes;
+        worst_support = std::max(worst_support, r.edge_support);
+      }
     }
     EXPECT_LT(worst, o.decision.min_inliers) << ToString(dir);
+    std::printf("%s: edge pass on %d of 6 scenes, best support %.2f\n", ToString(dir), edge_passes,
+                worst_support);
+    EXPECT_GE(edge_passes, 1);
+    EXPECT_LT(worst_support, 0.5);
   }
 }
 

@@ -46,6 +46,10 @@ int RunRecognize(int argc, char** argv) {
   app.add_flag("--no-edge-pass", no_edge_pass,
                "asift-ransac / sift-ransac: when the marker pass finds nothing either, do not take the transform "
                "from the two marker blobs alone, checked on the tool's edges (docs/recognition.md)");
+  bool no_edge_check = false;
+  app.add_flag("--no-edge-check", no_edge_check,
+               "asift-ransac / sift-ransac: do not set a weak result (fewer than 20 inliers) against the edge "
+               "pass's own (docs/recognition.md)");
   app.add_option("--query", side, "one-sided (plain SIFT on the scene) | two-sided (ASIFT on the scene too)");
   app.add_option("--scene-tilts", scene_tilts,
                  "one-sided query: simulate scene tilts up to sqrt(2)^N (0 = plain SIFT, 5 = all 43 views)")
@@ -75,6 +79,7 @@ int RunRecognize(int argc, char** argv) {
   o.second_pass = !single_pass;
   o.marker_pass = !no_marker_pass;
   o.edge_pass = !no_edge_pass;
+  o.edge_check = !no_edge_check;
   o.ransac.threshold_px = threshold_px;
   o.ransac.iterations = iterations;
   o.ransac.seed = seed;

@@ -113,6 +113,8 @@ void RecognitionOptions::Check() const {
   marker_blobs.Check();
   GV_CHECK_ARG(std::isfinite(edge_pass_min_support) && edge_pass_min_support > 0 && edge_pass_min_support <= 1,
                "edge_pass_min_support must be in (0, 1], got ", edge_pass_min_support);
+  GV_CHECK_ARG(std::isfinite(edge_check_margin) && edge_check_margin >= 0 && edge_check_margin < 1,
+               "edge_check_margin must be in [0, 1), got ", edge_check_margin);
   GV_CHECK_ARG(std::isfinite(edge_pass_max_tilt_deg) && edge_pass_max_tilt_deg > 0 && edge_pass_max_tilt_deg < 90,
                "edge_pass_max_tilt_deg must be in (0, 90), got ", edge_pass_max_tilt_deg);
   edges.Check();
@@ -1019,7 +1021,7 @@ Eigen::Matrix3d LocalAffine(const Eigen::Matrix3d& h, const Eigen::Vector2d& x) 
 // ellipses. Found with support >= edge_pass_min_support and the outline and scale checks.
 void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const std::array<ReferenceMarker, 2>& markers,
               const std::vector<std::vector<MarkerBlob>>& blobs, const cv::Mat& scene_bgr, const RecognitionOptions& o,
-              Recognition* out) {
+              Recognition* out, const Eigen::Matrix3d* rival = nullptr, double* rival_support = nullptr) {
   Recognition& r = *out;
   r.model = geometry::Model2d::kAffine;
   std::vector<Eigen::Vector2d> ref, sc;
@@ -1097,7 +1099,10 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   r.inlier_mask = f.inlier_mask;
   r.inliers = f.inliers;
   r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
-  r.rmse_px = f.inliers > 0 ? std::sqrt(f.sse / f.inliers) : 0.0;  // the markers lie on it exactly
+  // Over the matches within th and the two marker centres (as the marker pass).
+  const double e1 = (geometry::Apply(best_a, k1) - best1->center_px).squaredNorm();
+  const double e2 = (geometry::Apply(best_a, k2) - best2->center_px).squaredNorm();
+  r.rmse_px = std::sqrt((f.sse + e1 + e2) / (f.inliers + 2));
   r.keypoints_px = {best1->center_px, best2->center_px};
   const std::string outline = MapOutline(tool, o.decision, &r);
   if (best_support < o.edge_pass_min_support)
@@ -1108,15 +1113,43 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
     r.found = true;
     r.edge_verified = true;
     r.edge_reference_px = SupportedEdgePoints(*best_t, *grad, best_a, o.edges);
+    if (rival && rival_support) *rival_support = EdgeSupport(*best_t, *grad, *rival, o.edges);
   }
 }
 
 // The marker pass (RecognitionOptions::marker_pass) on `matches`, the last pass's: where the passes
 // before found nothing (`*r`), the tool has a marker under each key point and the scene is in
 // colour. An anchored result replaces *r (from `blank`, its record before any pass).
+// On a found result that is weak, not the markers' own, the edge check instead.
 void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std::vector<Match>& matches,
                    const RecognitionOptions& o, const Recognition& blank, Recognition* r) {
-  if (r->found || !o.marker_pass || scene.scene_bgr.empty()) return;
+  if (!o.marker_pass || scene.scene_bgr.empty()) return;
+  if (r->found) {
+    // The edge check (RecognitionOptions::edge_check) of a weak result.
+    if (!o.edge_pass || !o.edge_check || r->anchored_on_markers || r->inliers >= o.second_pass_below_inliers) return;
+    const auto markers = ReferenceMarkers(tool);
+    if (!markers) return;
+    const auto t0 = Clock::now();
+    const std::vector<std::vector<MarkerBlob>> blobs =
+        FindMarkerBlobs(scene.scene_bgr, {(*markers)[0].hue_deg, (*markers)[1].hue_deg}, o.marker_blobs);
+    Recognition e = blank;
+    double kept_support = 0;
+    EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &e, &r->scene_from_reference, &kept_support);
+    double moved = 0;
+    for (int k = 0; k < 2; ++k) moved = std::max(moved, (e.keypoints_px[k] - r->keypoints_px[k]).norm());
+    r->edge_check = true;
+    if (e.found && moved > 2 * o.ransac.threshold_px && e.edge_support > kept_support + o.edge_check_margin) {
+      e.second_pass = r->second_pass;
+      e.time_ms = r->time_ms;
+      e.anchored_on_markers = true;
+      e.marker_pass = true;
+      e.edge_pass = true;
+      e.edge_check = true;
+      *r = std::move(e);
+    }
+    r->time_ms.match += MsSince(t0);
+    return;
+  }
   const auto t0 = Clock::now();
   if (const auto markers = ReferenceMarkers(tool)) {
     const std::vector<std::vector<MarkerBlob>> blobs =
@@ -1301,6 +1334,7 @@ Json ToJson(const Recognition& r) {
   j["anchored_on_markers"] = r.anchored_on_markers;
   j["edge_pass"] = r.edge_pass;
   j["edge_verified"] = r.edge_verified;
+  j["edge_check"] = r.edge_check;
   j["edge_support"] = r.edge_support;
   j["borrowed_matches"] = r.borrowed_matches;
   j["rmse_px"] = JsonNumber(r.rmse_px);

@@ -194,6 +194,16 @@ struct RecognitionOptions {
   // are not used: at 80 deg the tool's image is a sixth as wide as long and the transform across it
   // is guessed (bench viewpoint frames at 80 deg: key points within 0.9 px, but 4.6-8.6 px RMSE).
   double edge_pass_max_tilt_deg = 75;
+  // The edge check (with the edge pass, not in the paper): a result of the passes before the marker
+  // pass with fewer than second_pass_below_inliers inliers is set against the edge pass's own result
+  // on the same scene. When that one is found, puts a key point more than 2 th away, and its edge
+  // support exceeds the support of the kept transform (same edge points) by more than
+  // edge_check_margin, it replaces the kept one. Why: a consensus of 8-20 matches can sit on one
+  // part of the tool or on clutter, with the key points 28-40 px off (bench frames: one affine, one
+  // viewpoint frame), where both markers are in plain view. Measured on the bench's 978 frames: those
+  // two put right, none of the others changed (docs/recognition.md step 8).
+  bool edge_check = true;
+  double edge_check_margin = 0.1;
   EdgeSupportOptions edges;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field
@@ -260,6 +270,7 @@ struct Recognition {
   // px: the evidence the result rests on, as the inlier matches are for the other passes).
   bool edge_pass = false;
   bool edge_verified = false;
+  bool edge_check = false;  // the edge check ran on this scene (RecognitionOptions::edge_check)
   double edge_support = 0;
   std::vector<Eigen::Vector2d> edge_reference_px;
   // The matches of the last pass that ran (the second pass's union when it ran), whichever result
@@ -295,7 +306,7 @@ std::vector<Recognition> RecognizeAll(const ToolLibrary& library, const cv::Mat&
 
 // JSON per tool: tool, found, reason, method, model, transform (2x3 affine or 3x3 homography,
 // reference px -> scene px), matches, inliers, inlier_ratio, second_pass, marker_pass,
-// anchored_on_markers, edge_pass, edge_verified, edge_support, borrowed_matches, rmse_px, keypoints_px, corners_px, time_ms {detect, match, estimate, total}.
+// anchored_on_markers, edge_pass, edge_verified, edge_check, edge_support, borrowed_matches, rmse_px, keypoints_px, corners_px, time_ms {detect, match, estimate, total}.
 Json ToJson(const Recognition& r);
 
 // The paper's Figure 12: reference (left) and scene (right) side by side, inlier matches green,

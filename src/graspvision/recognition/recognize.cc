@@ -1018,7 +1018,9 @@ Eigen::Matrix3d LocalAffine(const Eigen::Matrix3d& h, const Eigen::Vector2d& x) 
 // and with their distance) gives the transform of AcrossAxisFromEllipses; around it, v is searched
 // over scale x {0.8 ... 1.25} and turn {-12 ... 12 deg} (the ellipses of discs a few px across are
 // coarse), and the transform whose edge support is largest wins, when the markers still fit their
-// ellipses. Found with support >= edge_pass_min_support and the outline and scale checks.
+// ellipses. The winner is refined into a homography on the scene's edges (RefineOnEdges). Found with
+// support >= edge_pass_min_support and the outline and scale checks. With `rival` (the edge check),
+// a found result also gives that transform's support on the same edge points.
 void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const std::array<ReferenceMarker, 2>& markers,
               const std::vector<std::vector<MarkerBlob>>& blobs, const cv::Mat& scene_bgr, const RecognitionOptions& o,
               Recognition* out, const Eigen::Matrix3d* rival = nullptr, double* rival_support = nullptr) {
@@ -1076,7 +1078,12 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
           }
         }
     }
-  if (best1) {
+  if (!best1) {
+    r.reason = detail::Concat("edge pass: no marker pair whose ellipses fit, from ", blobs.at(0).size(), " + ",
+                              blobs.at(1).size(), " marker-coloured blobs");
+    return;
+  }
+  {
     // Refined on the scene's edges; kept when the markers still fit and the support stays (within 0.02).
     const Eigen::Matrix3d h = RefineOnEdges(*best_t, *grad, {k1, k2}, {best1->center_px, best2->center_px}, best_a,
                                             o.edges);
@@ -1087,11 +1094,6 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
       best_support = support;
       r.model = geometry::Model2d::kHomography;
     }
-  }
-  if (!best1) {
-    r.reason = detail::Concat("edge pass: no marker pair whose ellipses fit, from ", blobs.at(0).size(), " + ",
-                              blobs.at(1).size(), " marker-coloured blobs");
-    return;
   }
   r.scene_from_reference = best_a;
   r.edge_support = best_support;

@@ -128,7 +128,8 @@ MarkerStereoHypothesis SearchRoll(const recognition::ToolEntry& tool, const Ster
   const double mm_per_px = tool.size_mm.x() / tool.reference_bgr.cols;
   const double focal = 0.5 * (rig.left.camera_matrix(0, 0) + rig.left.camera_matrix(1, 1));
   const double scale = focal * mm_per_px / (0.5 * (k1_mm.z() + k2_mm.z()));
-  const EdgeTemplate t = recognition::MakeEdgeTemplate(tool, recognition::EdgeBucketScale(recognition::EdgeScaleBucket(scale)), o.edges, radius);
+  const EdgeTemplate t = recognition::MakeEdgeTemplate(
+      tool, recognition::EdgeBucketScale(recognition::EdgeScaleBucket(scale)), o.edges, radius);
   MarkerStereoHypothesis h;
   BestRoll(tool, rig, t, ImageGradient(left_bgr), ImageGradient(right_bgr), mm_per_px, k1_mm, k2_mm, o, -1, -1, &h);
   return h;
@@ -221,7 +222,10 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
       const int bucket = recognition::EdgeScaleBucket(scale);
       auto it = templates.find(bucket);
       if (it == templates.end())
-        it = templates.emplace(bucket, recognition::MakeEdgeTemplate(tool, recognition::EdgeBucketScale(bucket), o.edges, radius)).first;
+        it = templates
+                 .emplace(bucket,
+                          recognition::MakeEdgeTemplate(tool, recognition::EdgeBucketScale(bucket), o.edges, radius))
+                 .first;
       MarkerStereoHypothesis h;
       const double cos_tilt_seen = 0.25 * (c1.axis_ratio_l + c1.axis_ratio_r + c2.axis_ratio_l + c2.axis_ratio_r);
       if (!BestRoll(tool, rig, it->second, *grad_l, *grad_r, mm_per_px, c1.point_mm, c2.point_mm, o, cos_tilt_seen,

@@ -178,13 +178,14 @@ struct RecognitionOptions {
   bool marker_pass = true;
   int marker_pass_min_inliers = 5;
   MarkerBlobOptions marker_blobs;
-  // asift-ransac / sift-ransac (not in the paper): when the marker pass finds nothing either, the
-  // two marker blobs alone give the transform, and the tool's edges decide (docs/recognition.md
-  // step 8). A blob pair of sizes that agree fixes k1 and k2; the two ellipses (a disc's image under
-  // the transform's linear part) fix the rest of the affine transform in closed form, searched
-  // around it in scale and direction across the tool's axis; the reference's edge points must then
-  // be edges of the scene (edge_support.h): supported fraction >= edge_pass_min_support, the
-  // markers still on their ellipses (1.4x), and the usual outline and scale checks. No match is
+  // asift-ransac / sift-ransac, with the marker pass (not in the paper): when the marker pass finds
+  // nothing either, the two marker blobs alone give the transform, and the tool's edges decide
+  // (docs/recognition.md step 8). A blob pair of sizes that agree fixes k1 and k2; the two ellipses
+  // (a disc's image under the transform's linear part) fix the rest of the affine transform in
+  // closed form, searched around it in scale and direction across the tool's axis, the best then
+  // refined into a homography on the scene's edges; the reference's edge points must be edges of
+  // the scene (edge_support.h): supported fraction >= edge_pass_min_support, the markers still on
+  // their ellipses (1.4x), and the usual outline and scale checks. No match is
   // needed: on the bench frames this pass is for, the last pass's matches hold 0-3 true ones while
   // both markers are plain blobs within 0.8 px of the truth. The matches within th of the result
   // are reported as its inliers. false = no edge pass.
@@ -265,9 +266,9 @@ struct Recognition {
   bool anchored_on_markers = false;
   // The edge pass ran (RecognitionOptions::edge_pass); the result is its own when edge_verified
   // (anchored_on_markers is then true as well: the key points are the marker centres), with the
-  // fraction of the reference's edge points it put onto scene edges (when not found: the best
-  // support it reached, 0 without a hypothesis), and those points (reference
-  // px: the evidence the result rests on, as the inlier matches are for the other passes).
+  // fraction of the reference's edge points it put onto scene edges (when nothing is found: the best
+  // support it reached; 0 without a hypothesis and for a result of another pass), and those points
+  // (reference px: the evidence the result rests on, as the inlier matches are for the other passes).
   bool edge_pass = false;
   bool edge_verified = false;
   bool edge_check = false;  // the edge check ran on this scene (RecognitionOptions::edge_check)
@@ -306,7 +307,8 @@ std::vector<Recognition> RecognizeAll(const ToolLibrary& library, const cv::Mat&
 
 // JSON per tool: tool, found, reason, method, model, transform (2x3 affine or 3x3 homography,
 // reference px -> scene px), matches, inliers, inlier_ratio, second_pass, marker_pass,
-// anchored_on_markers, edge_pass, edge_verified, edge_check, edge_support, borrowed_matches, rmse_px, keypoints_px, corners_px, time_ms {detect, match, estimate, total}.
+// anchored_on_markers, edge_pass, edge_verified, edge_check, edge_support, borrowed_matches, rmse_px,
+// keypoints_px, corners_px, time_ms {detect, match, estimate, total}.
 Json ToJson(const Recognition& r);
 
 // The paper's Figure 12: reference (left) and scene (right) side by side, inlier matches green,

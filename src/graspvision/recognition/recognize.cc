@@ -780,6 +780,36 @@ AnchoredFit Score(const Eigen::Matrix3d& a, const std::vector<Eigen::Vector2d>& 
   return f;
 }
 
+// The record of an anchored pass (marker or edge pass) before its estimate: every match, none an
+// inlier yet, the affine model.
+void StartAnchoredRecord(const std::vector<Match>& matches, Recognition* r) {
+  r->model = geometry::Model2d::kAffine;
+  r->reference_px.clear();
+  r->scene_px.clear();
+  for (const Match& m : matches) {
+    r->reference_px.push_back(m.ref);
+    r->scene_px.push_back(m.scene);
+  }
+  r->matches = int(matches.size());
+  r->inlier_mask.assign(matches.size(), 0);
+}
+
+// Whether scene blobs b1, b2 can be the markers under k1, k2 (`length` = |k1 k2|, reference px),
+// and then their scale (scene px per reference px). Both markers lie at about the same depth: their
+// discs' scales (major semi-axis over the reference radius: not foreshortened) agree within 1.5x,
+// and the distance between them is at most 1.3x that scale times |k1 k2| (foreshortening only
+// shortens it) and not below 0.15 of it (80 deg). Two blobs at one place (markers of one hue) fail.
+std::optional<double> BlobPairScale(const std::array<ReferenceMarker, 2>& markers, const MarkerBlob& b1,
+                                    const MarkerBlob& b2, double length) {
+  const double d = (b1.center_px - b2.center_px).norm();
+  if (d < 1e-9) return std::nullopt;
+  const double s1 = b1.semi_major_px / markers[0].radius_px, s2 = b2.semi_major_px / markers[1].radius_px;
+  if (std::max(s1, s2) > 1.5 * std::min(s1, s2)) return std::nullopt;
+  const double s = std::sqrt(s1 * s2);
+  if (d > 1.3 * s * length || d < 0.15 * s * length) return std::nullopt;
+  return s;
+}
+
 // The marker pass: every pair of scene blobs of the two markers' hues, of sizes that agree with
 // each other and with their distance, fixes four of the affine transform's six degrees of freedom
 // (k1 -> blob 1, k2 -> blob 2); each match then gives one exact hypothesis, scored on all matches
@@ -791,16 +821,9 @@ void MarkerPass(const ToolEntry& tool, const std::vector<Match>& matches, const 
                 const std::vector<std::vector<MarkerBlob>>& blobs, const RecognitionOptions& o, Recognition* out) {
   Recognition& r = *out;
   const auto t0 = Clock::now();
-  r.model = geometry::Model2d::kAffine;
-  std::vector<Eigen::Vector2d> ref, sc;
-  for (const Match& m : matches) {
-    ref.push_back(m.ref);
-    sc.push_back(m.scene);
-  }
-  r.matches = int(matches.size());
-  r.reference_px = ref;
-  r.scene_px = sc;
-  r.inlier_mask.assign(matches.size(), 0);
+  StartAnchoredRecord(matches, &r);
+  const std::vector<Eigen::Vector2d>& ref = r.reference_px;
+  const std::vector<Eigen::Vector2d>& sc = r.scene_px;
   const std::vector<MarkerBlob>& blobs1 = blobs.at(0);
   const std::vector<MarkerBlob>& blobs2 = blobs.at(1);
   const Eigen::Vector2d k1 = tool.keypoints_px[0], k2 = tool.keypoints_px[1];
@@ -812,14 +835,9 @@ void MarkerPass(const ToolEntry& tool, const std::vector<Match>& matches, const 
   const MarkerBlob* best2 = nullptr;
   for (const MarkerBlob& b1 : blobs1)
     for (const MarkerBlob& b2 : blobs2) {
-      if ((b1.center_px - b2.center_px).norm() < 1e-9) continue;  // one blob (markers of one hue)
-      // Both markers lie at about the same depth: their discs' scales (major semi-axis over the
-      // reference radius: not foreshortened) agree, and the distance between them is at most that
-      // scale times |k1 k2| (foreshortening only shortens it) and not below 0.15 of it (80 deg).
-      const double s1 = b1.semi_major_px / markers[0].radius_px, s2 = b2.semi_major_px / markers[1].radius_px;
-      if (std::max(s1, s2) > 1.5 * std::min(s1, s2)) continue;
-      const double s = std::sqrt(s1 * s2), d = (b1.center_px - b2.center_px).norm();
-      if (d > 1.3 * s * length || d < 0.15 * s * length) continue;
+      const std::optional<double> pair_scale = BlobPairScale(markers, b1, b2, length);
+      if (!pair_scale) continue;
+      const double s = *pair_scale;
       for (size_t j = 0; j < ref.size(); ++j) {
         // The third point must be off the line k1 k2, else the transform across it is unknown.
         const Eigen::Vector2d u = (k2 - k1) / length, v = ref[j] - k1;
@@ -1025,16 +1043,9 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
               const std::vector<std::vector<MarkerBlob>>& blobs, const cv::Mat& scene_bgr, const RecognitionOptions& o,
               Recognition* out, const Eigen::Matrix3d* rival = nullptr, double* rival_support = nullptr) {
   Recognition& r = *out;
-  r.model = geometry::Model2d::kAffine;
-  std::vector<Eigen::Vector2d> ref, sc;
-  for (const Match& m : matches) {
-    ref.push_back(m.ref);
-    sc.push_back(m.scene);
-  }
-  r.matches = int(matches.size());
-  r.reference_px = ref;
-  r.scene_px = sc;
-  r.inlier_mask.assign(matches.size(), 0);
+  StartAnchoredRecord(matches, &r);
+  const std::vector<Eigen::Vector2d>& ref = r.reference_px;
+  const std::vector<Eigen::Vector2d>& sc = r.scene_px;
   const Eigen::Vector2d k1 = tool.keypoints_px[0], k2 = tool.keypoints_px[1];
   const double length = (k2 - k1).norm();
   constexpr double kShapeTol = 1.4;
@@ -1049,11 +1060,9 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   const EdgeTemplate* best_t = nullptr;
   for (const MarkerBlob& b1 : blobs.at(0))
     for (const MarkerBlob& b2 : blobs.at(1)) {
-      if ((b1.center_px - b2.center_px).norm() < 1e-9) continue;
-      const double s1 = b1.semi_major_px / markers[0].radius_px, s2 = b2.semi_major_px / markers[1].radius_px;
-      if (std::max(s1, s2) > 1.5 * std::min(s1, s2)) continue;
-      const double s = std::sqrt(s1 * s2), d = (b1.center_px - b2.center_px).norm();
-      if (d > 1.3 * s * length || d < 0.15 * s * length) continue;
+      const std::optional<double> pair_scale = BlobPairScale(markers, b1, b2, length);
+      if (!pair_scale) continue;
+      const double s = *pair_scale;
       if (b1.semi_minor_px < min_axis_ratio * b1.semi_major_px || b2.semi_minor_px < min_axis_ratio * b2.semi_major_px)
         continue;
       const std::optional<Eigen::Vector2d> v0 = AcrossAxisFromEllipses(k1, k2, markers, b1, b2);

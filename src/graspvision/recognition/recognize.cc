@@ -466,10 +466,10 @@ std::vector<Match> GuidedMatches(const features::Features& ref, const features::
 
 // The perspective upgrade (RecognitionOptions::perspective_upgrade): replaces an affine RANSAC
 // result by the homography fitted to its consensus when the F-test of the nested models says the
-// perspective is significant, re-scoring every match at `threshold_px` and re-fitting until the
-// set is stable (at most 4 rounds). Returns false, leaving `rr` as it was, when the test fails,
-// the fit degenerates, the homography loses inliers, or it maps part of the reference's
-// rectangle (w x h) through the line at infinity.
+// perspective is significant, re-scoring every match at 3, 2 and 1 x `threshold_px` and re-fitting
+// until the set is stable (at most 4 rounds each). Returns false, leaving `rr` as it was, when the
+// test fails, the fit degenerates, the homography loses inliers, or it maps part of the
+// reference's rectangle (w x h) through the line at infinity.
 bool UpgradeToHomography(const std::vector<Eigen::Vector2d>& ref, const std::vector<Eigen::Vector2d>& scene,
                          double threshold_px, double min_f, double w, double h, geometry::RansacResult* rr) {
   auto select = [&](const std::vector<char>& mask, std::vector<Eigen::Vector2d>* a, std::vector<Eigen::Vector2d>* b) {
@@ -495,20 +495,51 @@ bool UpgradeToHomography(const std::vector<Eigen::Vector2d>& ref, const std::vec
   const double f = 0.5 * (sse_affine - sse_hom) / std::max(1e-12, sse_hom / (2 * n - 8));
   if (!(f >= min_f)) return false;
   const double th2 = threshold_px * threshold_px;
-  std::vector<char> mask = rr->inlier_mask;
-  int count = n;
-  for (int round = 0; round < 4; ++round) {
-    std::vector<char> next(ref.size(), 0);
-    count = 0;
-    for (size_t i = 0; i < ref.size(); ++i)
-      if ((geometry::Apply(hom, ref[i]) - scene[i]).squaredNorm() < th2) {
-        next[i] = 1;
-        ++count;
+  // Re-scored at each stage's multiple of th and re-fitted until the set is stable (at most 4 rounds
+  // per stage), from the affine consensus's fit; false when a fit degenerates.
+  auto refit = [&](std::initializer_list<double> stages, Eigen::Matrix3d* m, int* count) {
+    std::vector<char> mask = rr->inlier_mask;
+    std::vector<Eigen::Vector2d> sa, sb;
+    *count = n;
+    for (const double stage : stages) {
+      const double stage_th2 = stage * stage * th2;
+      for (int round = 0; round < 4; ++round) {
+        std::vector<char> next(ref.size(), 0);
+        *count = 0;
+        for (size_t i = 0; i < ref.size(); ++i)
+          if ((geometry::Apply(*m, ref[i]) - scene[i]).squaredNorm() < stage_th2) {
+            next[i] = 1;
+            ++*count;
+          }
+        if (next == mask) break;
+        mask = std::move(next);
+        select(mask, &sa, &sb);
+        if (int(sa.size()) < 5 || !geometry::FitHomography(sa, sb, m)) return false;
       }
-    if (next == mask) break;
-    mask = std::move(next);
-    select(mask, &a, &b);
-    if (int(a.size()) < 5 || !geometry::FitHomography(a, b, &hom)) return false;
+    }
+    return true;
+  };
+  // MSAC cost over all matches: squared error, at most th^2 each.
+  auto cost = [&](const Eigen::Matrix3d& m) {
+    double c = 0;
+    for (size_t i = 0; i < ref.size(); ++i) c += std::min(th2, (geometry::Apply(m, ref[i]) - scene[i]).squaredNorm());
+    return c;
+  };
+  // The affine consensus of a strongly tilted tool holds only the part of it where the affine model
+  // is within th, and the homography fitted to that part misses the rest by up to ~10 px: re-scored
+  // at th alone, it never reaches the far side's true matches. So it is also re-scored from 3 th down
+  // to th, and the lower MSAC cost of the two decides (a wrong match that the wide stage lets in
+  // pulls the fit off the true ones: bench illumination frame 116, 52 true matches on one part of
+  // the tool, one wrong one 8 px off). Bench affine frame 139 (pliers, 1.3x, 50 deg): 55 -> 82
+  // inliers, key points 10.5 -> 0.5 px off.
+  Eigen::Matrix3d grown = hom;
+  int count = 0, grown_count = 0;
+  const bool plain_ok = refit({1.0}, &hom, &count);
+  const bool grown_ok = refit({3.0, 2.0, 1.0}, &grown, &grown_count);
+  if (!plain_ok && !grown_ok) return false;
+  if (grown_ok && (!plain_ok || cost(grown) < cost(hom))) {
+    hom = grown;
+    count = grown_count;
   }
   if (count < rr->num_inliers) return false;
   // The homography's projective denominator must keep its sign over the whole reference.

@@ -168,5 +168,50 @@ TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
   EXPECT_THROW(RecognizeWithBorrowedMatches(box, scene, own, borrowed, baseline), InvalidArgument);
 }
 
+
+// The perspective upgrade's re-scoring from 3 th down to th (UpgradeToHomography): exact matches
+// (0.4 px noise) at both ends of the box under a strong perspective (its image about twice as large
+// at one end as at the other), none in the middle, and 40 wrong ones. The affine consensus holds
+// one end; the homography fitted to it, re-scored at th alone, never reached the other (measured
+// with the wide stages removed: 55 of 110 true inliers, 6.35 px RMS over the reference). From 3 th
+// down: all 110, 0.10 px.
+TEST(PerspectiveUpgrade, ReachesTheFarEndOfAStronglyTiltedTool) {
+  const ToolEntry& box = BoxEntry();
+  const cv::Size size(640, 480);
+  RecognitionOptions o;
+  o.second_pass = false;
+  const SceneFeatures scene = ComputeSceneFeatures(Background(size), o);
+  const Recognition own = Recognize(box, scene, o);
+  ASSERT_FALSE(own.found);
+  Eigen::Matrix3d truth;
+  truth << 1.9, 0.25, 60, -0.1, 1.7, 40, 0.0036, 0.0004, 1;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0, 0.4);
+  std::uniform_real_distribution<double> ux(0, size.width), uy(0, size.height);
+  MatchSet borrowed;
+  const cv::Size ref = box.reference_size_px();
+  int n_true = 0;
+  for (int y = 10; y < ref.height - 5; y += 20)
+    for (int x = 8; x < ref.width - 5; x += 12) {
+      if (x > 60 && x < 250) continue;  // a bare middle: matches at both ends only
+      const Eigen::Vector2d r(x, y);
+      borrowed.Add(r, geometry::Apply(truth, r) + Eigen::Vector2d(noise(rng), noise(rng)), 50.f);
+      ++n_true;
+    }
+  for (int i = 0; i < 40; ++i)
+    borrowed.Add(Eigen::Vector2d(ux(rng) * ref.width / size.width, uy(rng) * ref.height / size.height),
+                 Eigen::Vector2d(ux(rng), uy(rng)), 60.f);
+  const Recognition r = RecognizeWithBorrowedMatches(box, scene, own, borrowed, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_EQ(r.model, geometry::Model2d::kHomography);
+  int true_inliers = 0;
+  for (size_t i = 0; i < r.reference_px.size(); ++i)
+    if (r.inlier_mask[i] && (geometry::Apply(truth, r.reference_px[i]) - r.scene_px[i]).norm() < 2) ++true_inliers;
+  std::printf("inliers %d (true %d of %d), error over the reference %.2f px\n", r.inliers, true_inliers, n_true,
+              ErrorOverReference(r, truth, ref));
+  EXPECT_GE(true_inliers, n_true - 2);
+  EXPECT_LT(ErrorOverReference(r, truth, ref), 0.5);
+}
+
 }  // namespace
 }  // namespace graspvision::recognition

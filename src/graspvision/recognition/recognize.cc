@@ -530,14 +530,17 @@ bool UpgradeToHomography(const std::vector<Eigen::Vector2d>& ref, const std::vec
   // at th alone, it never reaches the far side's true matches. So it is also re-scored from 3 th down
   // to th, and the lower MSAC cost of the two decides (a wrong match that the wide stage lets in
   // pulls the fit off the true ones: bench illumination frame 116, 52 true matches on one part of
-  // the tool, one wrong one 8 px off). Bench affine frame 139 (pliers, 1.3x, 50 deg): 55 -> 82
-  // inliers, key points 10.5 -> 0.5 px off.
+  // the tool, one wrong one 8 px off), and only when the wide stages bring kMinGrowth more
+  // inliers: one or two more may be wrong matches near the fit (stereo bench pair 39: 11 -> 12 and
+  // 8 -> 9 inliers, the grasp point's sigma 2.5 mm, too uncertain for the grasp cylinder). Bench
+  // affine frame 139 (pliers, 1.3x, 50 deg): 55 -> 82 inliers, key points 10.5 -> 0.5 px off.
+  constexpr int kMinGrowth = 3;
   Eigen::Matrix3d grown = hom;
   int count = 0, grown_count = 0;
   const bool plain_ok = refit({1.0}, &hom, &count);
   const bool grown_ok = refit({3.0, 2.0, 1.0}, &grown, &grown_count);
   if (!plain_ok && !grown_ok) return false;
-  if (grown_ok && (!plain_ok || cost(grown) < cost(hom))) {
+  if (grown_ok && (!plain_ok || (grown_count >= count + kMinGrowth && cost(grown) < cost(hom)))) {
     hom = grown;
     count = grown_count;
   }

@@ -58,11 +58,7 @@ struct MarkerStereoOptions {
   recognition::EdgeSupportOptions edges;  // step 3's edge points and their test
   double min_edge_support = 0.5;
   MarkerSearchOptions markers;  // step 4's gates
-  recognition::MarkerBlobOptions blobs = [] {
-    recognition::MarkerBlobOptions b;
-    b.max_blobs = 32;
-    return b;
-  }();
+  recognition::MarkerBlobOptions blobs;
   void Check() const;  // InvalidArgument naming the field
 };
 

@@ -242,10 +242,8 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
     ua_of[k] = *measured;
   }
   if (image_b.type() != CV_8UC3) return std::string("the ") + b_name + " image is not in colour: no marker to pair";
-  recognition::MarkerBlobOptions blob_options = o.recognition.marker_blobs;
-  blob_options.max_blobs = std::max(blob_options.max_blobs, 32);
   const std::vector<std::vector<recognition::MarkerBlob>> blobs_of =
-      recognition::FindMarkerBlobs(image_b, {markers[0].hue_deg, markers[1].hue_deg}, blob_options);
+      recognition::FindMarkerBlobs(image_b, {markers[0].hue_deg, markers[1].hue_deg}, o.recognition.marker_blobs);
   for (int k = 0; k < 2; ++k) {
     const std::string kname = k == 0 ? "k1" : "k2";
     const Vec2& ua = ua_of[k];

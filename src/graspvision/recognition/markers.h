@@ -63,7 +63,10 @@ struct MarkerBlobOptions {
   double min_semi_minor_px = 1.5;
   double min_fill = 0.8;
   double min_axis_ratio = 0.15;
-  int max_blobs = 8;
+  // 32 (was 8): largest first, the markers of a tool at 0.2-0.3x (2-3 px across) fell behind eight
+  // larger red or blue speckles of the table; bench scale set 74 -> 79 of 80 accurate, every other
+  // set and the negatives unchanged, time per frame within the runs' noise (2026-12-17).
+  int max_blobs = 32;
   void Check() const;  // InvalidArgument naming the field
 };
 

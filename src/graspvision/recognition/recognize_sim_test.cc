@@ -446,6 +446,33 @@ TEST(SimRecognition, EdgePassFindsTheWrenchFromItsMarkersAlone) {
   EXPECT_THROW(o.Check(), InvalidArgument);
 }
 
+
+// The wrench at 0.3x and 0.25x of its reference's resolution, lamp level 3: its markers are 2-3 px
+// across. FindMarkerBlobs keeps the largest blobs of each hue first; with 8 kept (the old default),
+// larger red speckles of the table pushed the red marker out and nothing found the tool (as on the
+// bench's scale set at 0.2 and 0.3x). With the default 32 the marker and edge passes find it.
+TEST(SimRecognition, SmallWrenchIsFoundFromItsSmallMarkers) {
+  const WrenchFixture& w = Wrench();
+  struct Case {
+    double turn_deg, x_mm, y_mm, scale;
+    uint64_t seed;
+  };
+  for (const Case& c : {Case{0, 0, 0, 0.3, 1}, Case{200, 60, -30, 0.25, 4}}) {
+    const Eigen::Matrix3d rot = Eigen::AngleAxisd(DegToRad(c.turn_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const WrenchView v = RenderWrench(rot, c.x_mm, c.y_mm, 1 / c.scale, 3, c.seed);
+    RecognitionOptions o;
+    const Recognition r = Recognize(w.entry, v.frame.image_bgr, o);
+    ASSERT_TRUE(r.found) << c.scale << "x: " << r.reason;
+    EXPECT_TRUE(r.anchored_on_markers);
+    EXPECT_LT(v.KeypointErrorPx(r), 0.5) << c.scale << "x";
+    o.marker_blobs.max_blobs = 8;
+    const Recognition eight = Recognize(w.entry, v.frame.image_bgr, o);
+    EXPECT_FALSE(eight.found) << c.scale << "x";
+    std::printf("%.2fx: key points %.2f px from the truth (%d inliers); 8 blobs kept: %s\n", c.scale,
+                v.KeypointErrorPx(r), r.inliers, eight.reason.c_str());
+  }
+}
+
 // Guided matching (opt-in): the transform of a first RANSAC brings back correct matches the
 // global ratio test dropped; without it (the paper's method) the same sunlit frame of the wrench,
 // tilted 30 deg on the table, has fewer inliers.

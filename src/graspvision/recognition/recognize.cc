@@ -466,10 +466,11 @@ std::vector<Match> GuidedMatches(const features::Features& ref, const features::
 
 // The perspective upgrade (RecognitionOptions::perspective_upgrade): replaces an affine RANSAC
 // result by the homography fitted to its consensus when the F-test of the nested models says the
-// perspective is significant, re-scoring every match at 3, 2 and 1 x `threshold_px` and re-fitting
-// until the set is stable (at most 4 rounds each). Returns false, leaving `rr` as it was, when the
-// test fails, the fit degenerates, the homography loses inliers, or it maps part of the
-// reference's rectangle (w x h) through the line at infinity.
+// perspective is significant, re-scoring every match and re-fitting until the set is stable: at
+// `threshold_px` alone, and from 3 x down to 1 x `threshold_px` (the comment inside says which of
+// the two is kept). Returns false, leaving `rr` as it was, when the test fails, the fits
+// degenerate, the homography loses inliers, or it maps part of the reference's rectangle (w x h)
+// through the line at infinity.
 bool UpgradeToHomography(const std::vector<Eigen::Vector2d>& ref, const std::vector<Eigen::Vector2d>& scene,
                          double threshold_px, double min_f, double w, double h, geometry::RansacResult* rr) {
   auto select = [&](const std::vector<char>& mask, std::vector<Eigen::Vector2d>* a, std::vector<Eigen::Vector2d>* b) {

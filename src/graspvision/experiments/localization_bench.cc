@@ -32,6 +32,7 @@ struct MethodOutcome {
   double grasp_error_mm = std::nan("");
   double angle_error_deg = std::nan("");
   double rmse_px = std::nan("");
+  double sigma_position_mm = std::nan("");  // the reported 1-sigma of the grasp point
   double ms = 0;
   std::string path;  // how it was located: "own", "shared", "one view", "markers alone"; "" when not
 };
@@ -100,6 +101,7 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
         o.path = loc.markers_alone ? "markers alone" : loc.one_view ? "one view" : loc.shared_matches ? "shared" : "own";
       if (loc.found) {
         o.grasp_error_mm = (loc.grasp_point_mm - truth_grasp).norm();
+        o.sigma_position_mm = loc.sigma_position_mm;
         o.angle_error_deg =
             RadToDeg(std::acos(std::clamp((loc.k1_mm - loc.k2_mm).normalized().dot(truth_dir), -1.0, 1.0)));
         // RMSE (paper A.4) of the left transfer against the truth, over the left inliers; for a
@@ -257,6 +259,42 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
       report.summary["located_by"][c][key] = n[key];
   }
   report.tables.push_back(paths);
+  // Issue 5's measures over every frame of the run, per method: the grasp point's error over the
+  // located frames, and how often the reported sigma (sqrt(trace(Cov(O')))) covers it.
+  Table errors{"table2_grasp_errors",
+               "Grasp-point error over the located frames (all conditions), and the reported sigma",
+               {"method", "frames", "located", "located but wrong", "median (mm)", "p90 (mm)", "worst (mm)",
+                "error <= sigma (%)"},
+               {},
+               "error: |O' - O| against the truth; sigma: the localization's sigma.position_mm, "
+               "sqrt(trace(Cov(O'))) propagated from the image residuals."};
+  for (Method m : methods) {
+    std::vector<double> ge;
+    std::vector<bool> covered;
+    int frames = 0, wrong = 0;
+    for (const std::string& c : conditions)
+      for (const auto& o : by[c][m]) {
+        ++frames;
+        if (!o.found) continue;
+        wrong += !o.accurate;
+        ge.push_back(o.grasp_error_mm);
+        covered.push_back(o.grasp_error_mm <= o.sigma_position_mm);
+      }
+    const Stats st = Summarize(ge);
+    errors.rows.push_back({recognition::ToString(m), std::to_string(frames), std::to_string(ge.size()),
+                           std::to_string(wrong), Fixed(st.median, 3), Fixed(st.p90, 3), Fixed(st.max, 3),
+                           covered.empty() ? std::string("-") : Fixed(100 * Fraction(covered), 1)});
+    Json j;
+    j["frames"] = frames;
+    j["located"] = ge.size();
+    j["located_but_wrong"] = wrong;
+    j["median_grasp_error_mm"] = JsonNumber(st.median);
+    j["p90_grasp_error_mm"] = JsonNumber(st.p90);
+    j["worst_grasp_error_mm"] = JsonNumber(st.max);
+    j["sigma_covers_percent"] = covered.empty() ? Json(nullptr) : Json(100 * Fraction(covered));
+    report.summary["grasp_errors"][recognition::ToString(m)] = j;
+  }
+  report.tables.push_back(errors);
   acc_fig.caption = "Share of stereo frames localized inside the grasp scope with RMSE < 4 px.";
   err_fig.caption = "Median distance between the estimated and the true grasp point (found frames).";
   report.figures.push_back(acc_fig);

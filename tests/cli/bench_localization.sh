@@ -29,12 +29,17 @@ pyjson "grasp errors consistent" "$J" "all(g['frames'] == 15 and 0 < g['located'
   0 <= g['sigma_covers_percent'] <= 100 for g in d['summary']['grasp_errors'].values())"
 # asift-ransac: no frame located at a wrong place, the worst grasp error under issue 5's 1.5 mm,
 # and its located count as table2_paths' (frames minus not located).
-pyjson "asift-ransac located none wrong" "$J" "d['summary']['grasp_errors']['asift-ransac']['located_but_wrong'] == 0"
-pyjson "asift-ransac worst under 1.5 mm" "$J" "d['summary']['grasp_errors']['asift-ransac']['worst_grasp_error_mm'] < 1.5"
+G="d['summary']['grasp_errors']['asift-ransac']"
+pyjson "asift-ransac located none wrong" "$J" "$G['located_but_wrong'] == 0"
+pyjson "asift-ransac worst under 1.5 mm" "$J" "$G['worst_grasp_error_mm'] < 1.5"
 pyjson "located as the paths table" "$J" \
-  "d['summary']['grasp_errors']['asift-ransac']['located'] == sum(sum(v.values()) for v in d['summary']['located_by'].values())"
+  "$G['located'] == sum(sum(v.values()) for v in d['summary']['located_by'].values())"
 for f in report.html report.json table2.csv table2_grasp_errors.csv table2_paths.csv; do
   if [ -s "$TMP/loc/$f" ]; then echo "ok   $f written"; else echo "FAIL $f missing or empty"; fail=1; fi
 done
-grep -q "Grasp-point error over the located frames" "$TMP/loc/report.html" || { echo "FAIL report.html lacks the grasp-error table"; fail=1; }
+if grep -q "Grasp-point error over the located frames" "$TMP/loc/report.html"; then
+  echo "ok   report.html shows the grasp-error table"
+else
+  echo "FAIL report.html lacks the grasp-error table"; fail=1
+fi
 exit $fail

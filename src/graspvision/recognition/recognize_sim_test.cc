@@ -446,7 +446,6 @@ TEST(SimRecognition, EdgePassFindsTheWrenchFromItsMarkersAlone) {
   EXPECT_THROW(o.Check(), InvalidArgument);
 }
 
-
 // The wrench at 0.3x and 0.25x of its reference's resolution, lamp level 3: its markers are 2-3 px
 // across. FindMarkerBlobs keeps the largest blobs of each hue first; with 8 kept (the old default),
 // larger red speckles of the table pushed the red marker out and nothing found the tool (as on the

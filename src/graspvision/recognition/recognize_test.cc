@@ -1,6 +1,7 @@
 #include "graspvision/recognition/recognize.h"
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -168,7 +169,6 @@ TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
   EXPECT_THROW(RecognizeWithBorrowedMatches(box, scene, own, borrowed, baseline), InvalidArgument);
 }
 
-
 // The perspective upgrade's re-scoring from 3 th down to th (UpgradeToHomography): exact matches
 // (0.4 px noise) at both ends of the box under a strong perspective (its image about twice as large
 // at one end as at the other), none in the middle, and 40 wrong ones. The affine consensus holds
@@ -178,8 +178,7 @@ TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
 TEST(PerspectiveUpgrade, ReachesTheFarEndOfAStronglyTiltedTool) {
   const ToolEntry& box = BoxEntry();
   const cv::Size size(640, 480);
-  RecognitionOptions o;
-  o.second_pass = false;
+  const RecognitionOptions o;
   const SceneFeatures scene = ComputeSceneFeatures(Background(size), o);
   const Recognition own = Recognize(box, scene, o);
   ASSERT_FALSE(own.found);

@@ -127,12 +127,29 @@ INSTANTIATE_TEST_SUITE_P(Sweep, ViewpointTest,
 // RecognizeWithBorrowedMatches (stereo localization's shared matches): a scene without the box
 // finds nothing; 24 exact matches borrowed from "another image" join its candidates and the
 // decision finds the transform they describe.
+// The 640 x 480 background without the box, its features and the box's (failed) recognition on
+// it, for the tests that borrow matches into it. Built once.
+struct SceneWithoutTheBox {
+  cv::Size size{640, 480};
+  SceneFeatures scene;
+  Recognition own;
+};
+const SceneWithoutTheBox& EmptyScene() {
+  static const SceneWithoutTheBox e = [] {
+    SceneWithoutTheBox s;
+    s.scene = ComputeSceneFeatures(Background(s.size), RecognitionOptions());
+    s.own = Recognize(BoxEntry(), s.scene, RecognitionOptions());
+    return s;
+  }();
+  return e;
+}
+
 TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
   const ToolEntry& box = BoxEntry();
-  const cv::Size size(640, 480);
+  const cv::Size size = EmptyScene().size;
   const RecognitionOptions o;
-  const SceneFeatures scene = ComputeSceneFeatures(Background(size), o);
-  const Recognition own = Recognize(box, scene, o);
+  const SceneFeatures& scene = EmptyScene().scene;
+  const Recognition& own = EmptyScene().own;
   ASSERT_FALSE(own.found);
   EXPECT_EQ(own.borrowed_matches, 0);
   EXPECT_GT(own.candidates.size(), 0u);  // the second pass's union: what another image could borrow
@@ -177,10 +194,10 @@ TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
 // down: all 110, 0.10 px.
 TEST(PerspectiveUpgrade, ReachesTheFarEndOfAStronglyTiltedTool) {
   const ToolEntry& box = BoxEntry();
-  const cv::Size size(640, 480);
+  const cv::Size size = EmptyScene().size;
   const RecognitionOptions o;
-  const SceneFeatures scene = ComputeSceneFeatures(Background(size), o);
-  const Recognition own = Recognize(box, scene, o);
+  const SceneFeatures& scene = EmptyScene().scene;
+  const Recognition& own = EmptyScene().own;
   ASSERT_FALSE(own.found);
   Eigen::Matrix3d truth;
   truth << 1.9, 0.25, 60, -0.1, 1.7, 40, 0.0036, 0.0004, 1;

@@ -133,8 +133,13 @@ int RunLocate(int argc, char** argv) {
       std::cout << " (from the " << (*best.one_view == localization::StereoSide::kLeft ? "left" : "right")
                 << " image's recognition and both images' markers; no full 6-DoF pose)";
     else if (best.markers_alone)
+    {
       std::cout << " (from both images' markers alone, the tool's edges found in "
-                << static_cast<int>(std::lround(100 * best.marker_edge_support)) << " % of their places; no full 6-DoF pose)";
+                << static_cast<int>(std::lround(100 * best.marker_edge_support)) << " % of their places";
+      if (best.marker_background_support >= 0)
+        std::cout << ", " << static_cast<int>(std::lround(100 * best.marker_background_support)) << " % beside it";
+      std::cout << "; no full 6-DoF pose)";
+    }
     else if (best.shared_matches)
       std::cout << " (the images shared their matches)";
     std::cout << "\n";

@@ -111,6 +111,13 @@ void MarkerStereoOptions::Check() const {
                "MarkerStereoOptions: max_tilt_cos_error must be positive");
   GV_CHECK_ARG(std::isfinite(min_edge_support) && min_edge_support > 0 && min_edge_support <= 1,
                "MarkerStereoOptions: min_edge_support must be in (0, 1]");
+  GV_CHECK_ARG(std::isfinite(min_support_contrast) && min_support_contrast >= 0 && min_support_contrast <= 1,
+               "MarkerStereoOptions: min_support_contrast must be in [0, 1]");
+  GV_CHECK_ARG(std::isfinite(min_edge_support_unmeasured) && min_edge_support_unmeasured > 0 &&
+                   min_edge_support_unmeasured <= 1,
+               "MarkerStereoOptions: min_edge_support_unmeasured must be in (0, 1]");
+  for (const double f : background_offsets)
+    GV_CHECK_ARG(std::isfinite(f) && f > 0, "MarkerStereoOptions: background_offsets must be positive");
   edges.Check();
   markers.Check();
   blobs.Check();
@@ -209,6 +216,9 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
   const std::array<double, 2> radius = {markers[0].radius_ref_px, markers[1].radius_ref_px};
   MarkerStereoHypothesis best;
   double best_support = -1;
+  Vec3 best_k1_mm = Vec3::Zero(), best_k2_mm = Vec3::Zero();
+  double best_cos_tilt = -1;
+  const EdgeTemplate* best_template = nullptr;
   for (const Candidate3d& c1 : cands[0])
     for (const Candidate3d& c2 : cands[1]) {
       const double len = (c1.point_mm - c2.point_mm).norm();
@@ -233,6 +243,10 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
         continue;
       best = h;
       best_support = h.edge_support();
+      best_k1_mm = c1.point_mm;
+      best_k2_mm = c2.point_mm;
+      best_cos_tilt = cos_tilt_seen;
+      best_template = &it->second;  // std::map: stays valid as buckets are added
       best.left_px = {c1.left_px, c2.left_px};
       best.right_px = {c1.right_px, c2.right_px};
     }
@@ -249,7 +263,52 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
                                 std::lround(100 * o.min_edge_support), " % needed)");
     return out;
   }
-  // Step 4: each marker measured again where the best roll's plane puts it, with the gates of the
+  // Step 4: the background's support beside the best hypothesis (the same roll search and tilt
+  // gate, K1' and K2' moved sideways).
+  if (best_template) {
+    const Vec3 side = (best_k1_mm - best_k2_mm).cross(0.5 * (best_k1_mm + best_k2_mm)).normalized();
+    auto inside = [&](const Vec3& p) {
+      for (int cam = 0; cam < 2; ++cam) {
+        const CameraModel& m = cam == 0 ? rig.left : rig.right;
+        const Vec3 q = cam == 0 ? p : Vec3(rig.right_from_left * p);
+        if (!(q.z() > 0)) return false;
+        const Vec2 u = m.Project(q);
+        if (!(u.x() >= 0 && u.y() >= 0 && u.x() < m.image_width && u.y() < m.image_height)) return false;
+      }
+      return true;
+    };
+    for (const double f : o.background_offsets)
+      for (const double sign : {-1.0, 1.0}) {
+        const Vec3 d = sign * f * length_mm * side;
+        if (!inside(best_k1_mm + d) || !inside(best_k2_mm + d)) continue;
+        MarkerStereoHypothesis moved;
+        BestRoll(tool, rig, *best_template, *grad_l, *grad_r, mm_per_px, best_k1_mm + d, best_k2_mm + d, o,
+                 best_cos_tilt, -1, &moved);
+        best.background_support = std::max(best.background_support, moved.edge_support());
+      }
+  }
+  out.background_support = best.background_support;
+  if (best.background_support < 0) {
+    if (!(best_support >= o.min_edge_support_unmeasured)) {
+      out.reason = detail::Concat("the best of ", out.hypotheses, " marker pairs has the tool's edges in only ",
+                                  std::lround(100 * best_support), " % of their places in one image (",
+                                  std::lround(100 * o.min_edge_support_unmeasured),
+                                  " % needed where no background beside it lies inside both images)");
+      return out;
+    }
+  } else {
+    const double b = best.background_support;
+    const double contrast = b < 1 ? (best_support - b) / (1 - b) : 0;
+    if (!(contrast >= o.min_support_contrast)) {
+      out.reason = detail::Concat("the best of ", out.hypotheses, " marker pairs has the tool's edges in ",
+                                  std::lround(100 * best_support), " % of their places in one image, the same search moved beside it ",
+                                  std::lround(100 * b), " %: it does not stand out (contrast ",
+                                  std::lround(100 * contrast), " %, ", std::lround(100 * o.min_support_contrast),
+                                  " % needed)");
+      return out;
+    }
+  }
+  // Then each marker measured again where the best roll's plane puts it, with the gates of the
   // marker refinement (MarkerSearchOptions: the area the plane predicts; a partly covered marker's
   // centroid is off, and the blob search above does not see it), its centroid's perspective bias
   // removed.

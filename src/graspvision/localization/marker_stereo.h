@@ -21,7 +21,16 @@
 //      over the tool) that find an image gradient of at least edges.min_gradient within 1 px, turned
 //      within edges.edge_angle_deg of the mapped one (orientation only). The
 //      hypothesis's support is the smaller of its two images', at its best roll.
-//   4. The best hypothesis is the tool when its support is at least min_edge_support.
+//   4. The best hypothesis is the tool when its support s stands out from the edges around it: the
+//      same roll search with K1', K2' moved sideways (across the axis and the line of sight, by
+//      background_offsets x |K2K1| to either side, where the moved key points stay inside both
+//      images) gives the background's support b, the best of those; s must reach
+//      min_edge_support and (s - b) / (1 - b) must reach min_support_contrast. With no moved copy
+//      inside the images, s must reach min_edge_support_unmeasured instead. A fixed bar alone does
+//      not separate: measured on bench localization's 100 pairs (2026-12-17), the true pose's
+//      support runs 0.27-0.95 (dim scenes low, their backgrounds low too), and the background's
+//      support 0.61 at most (median 0.08, one of six moved copies taken as the hypothesis and the
+//      other five as its background: the fixed 0.5 admits 5 of those 600, this rule none).
 // The marker centres are then the key points: each marker measured again where the best roll's
 // plane puts it, with the marker refinement's gates (marker_keypoints.h: the area the plane
 // predicts; a partly covered marker fails), its centroid corrected for the perspective bias of a
@@ -31,6 +40,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -56,7 +66,10 @@ struct MarkerStereoOptions {
   // ratio (minor / major semi-axis of the four blobs: a disc's ellipse is cos(tilt) as wide as long).
   double max_tilt_cos_error = 0.15;
   recognition::EdgeSupportOptions edges;  // step 3's edge points and their test
-  double min_edge_support = 0.5;
+  double min_edge_support = 0.35;
+  double min_support_contrast = 0.25;
+  double min_edge_support_unmeasured = 0.5;
+  std::vector<double> background_offsets = {0.45, 0.7, 0.95};  // x |K2K1|, each to both sides
   MarkerSearchOptions markers;  // step 4's gates
   recognition::MarkerBlobOptions blobs;
   void Check() const;  // InvalidArgument naming the field
@@ -72,6 +85,7 @@ struct MarkerStereoHypothesis {
   double roll_deg = 0;  // 0: the plane turned most towards the camera
   double edge_support_left = 0, edge_support_right = 0;
   double edge_support() const { return std::min(edge_support_left, edge_support_right); }
+  double background_support = -1;  // step 4's b; -1: not measured (no moved copy inside the images)
 };
 
 struct MarkerStereoResult {
@@ -79,6 +93,7 @@ struct MarkerStereoResult {
   std::string reason;                          // why not
   int hypotheses = 0;                          // marker pairs that passed steps 1-2
   double best_support = 0;                     // of the best hypothesis, accepted or not
+  double background_support = -1;              // step 4's b for it; -1: not measured
 };
 
 // Steps 1-4 on the raw (distorted) colour images. Needs a tool whose reference has a marker under

@@ -387,6 +387,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   if (on_markers) {
     out.markers_alone = true;
     out.marker_edge_support = on_markers->edge_support();
+    out.marker_background_support = on_markers->background_support;
     for (int side = 0; side < 2; ++side) {
       ViewTransfer& t = side == 0 ? out.left_transfer : out.right_transfer;
       t.undistorted_from_reference = side == 0 ? on_markers->left_from_reference : on_markers->right_from_reference;
@@ -742,6 +743,8 @@ Json ToJson(const StereoLocalization& loc) {
   j["one_view"] = loc.one_view ? Json(*loc.one_view == StereoSide::kLeft ? "left" : "right") : Json(nullptr);
   j["markers_alone"] = loc.markers_alone;
   j["marker_edge_support"] = loc.markers_alone ? Json(loc.marker_edge_support) : Json(nullptr);
+  j["marker_background_support"] =
+      loc.markers_alone && loc.marker_background_support >= 0 ? Json(loc.marker_background_support) : Json(nullptr);
   const bool f = loc.found;
   auto vec = [&](const Vec3& v) { return f ? JsonVector(v) : Json(nullptr); };
   j["k1_mm"] = vec(loc.k1_mm);

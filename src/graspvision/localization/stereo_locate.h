@@ -206,6 +206,7 @@ struct StereoLocalization {
   // Located from both images' markers alone (markers_in_both_views); no recognition found the tool.
   bool markers_alone = false;
   double marker_edge_support = 0;  // the smaller of the two images' edge support, when markers_alone
+  double marker_background_support = -1;  // the same search moved beside it (marker_stereo.h step 4); -1 none
   std::array<bool, 2> keypoints_on_markers{false, false};  // k1, k2 measured on markers (refine_on_markers)
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
@@ -263,7 +264,8 @@ bool InScope(const StereoLocalization& loc, const Eigen::Vector3d& expected_k1_m
 Eigen::Vector3d ReferenceVectorMm(const recognition::ToolEntry& tool);
 
 // JSON: tool, found, reason, left, right (recognition records), shared_matches, one_view ("left",
-// "right" or null), markers_alone, marker_edge_support (null unless markers_alone), k1_mm, k2_mm,
+// "right" or null), markers_alone, marker_edge_support and marker_background_support (null unless
+// markers_alone; the latter also where it was not measured), k1_mm, k2_mm,
 // grasp_point_mm,
 // euler_zyx_deg, quaternion_xyzw, cam_from_tool {R, t_mm, ...} (null without a plane), sigma
 // {position_mm, rotation_deg, grasp_point_covariance_mm2}, epipolar_error_px, reprojection_rms_px,

@@ -253,6 +253,10 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   EXPECT_LT(error_mm, 0.3);  // measured: 0.08
   EXPECT_LT(k_error_mm, 0.5);                 // measured: 0.19
   EXPECT_GE(loc.marker_edge_support, 0.6);  // measured: 0.82
+  // Step 4's background: the same search moved beside the tool finds few of its edges.
+  std::printf("markers alone: background support %.2f\n", loc.marker_background_support);
+  EXPECT_GE(loc.marker_background_support, 0.0);  // measured on both sides
+  EXPECT_LT(loc.marker_background_support, 0.2);  // measured: 0.05
   const Json j = ToJson(loc);
   EXPECT_TRUE(j.at("markers_alone").get<bool>());
   EXPECT_NEAR(j.at("marker_edge_support").get<double>(), loc.marker_edge_support, 1e-12);
@@ -308,8 +312,47 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   const StereoLocalization bare_loc = Locate(entry, rig, painted[0], painted[1], LocalizationOptions());
   EXPECT_FALSE(bare_loc.found);
 
+  // The whole scene but the markers under a fine gray texture (a perforated mat, a grating): every
+  // place now has edges of every direction, the tool's own no more than the rest. The support alone
+  // would pass the old fixed bar of 0.5; against the background beside it the tool does not stand out.
+  std::array<cv::Mat, 2> busy;
+  for (int side = 0; side < 2; ++side) {
+    const cv::Mat& img = side == 0 ? c.frame.left.image_bgr : c.frame.right.image_bgr;
+    const CameraModel& cam = side == 0 ? rig.left : rig.right;
+    const Rigid3d cam_from_left = side == 0 ? Rigid3d() : rig.right_from_left;
+    cv::Mat texture(img.rows / 2, img.cols / 2, CV_8U);
+    cv::randu(texture, 0, 256);
+    cv::resize(texture, texture, img.size(), 0, 0, cv::INTER_NEAREST);
+    cv::Mat texture_bgr;
+    cv::cvtColor(texture, texture_bgr, cv::COLOR_GRAY2BGR);
+    busy[side] = img.clone();
+    cv::addWeighted(img, 0.5, texture_bgr, 0.5, 0, busy[side]);
+    cv::Mat disc(img.size(), CV_8U, cv::Scalar(0));
+    for (const Eigen::Vector3d& k : {c.k1_mm, c.k2_mm}) {
+      const Eigen::Vector2d m = cam.Project(cam_from_left * k);
+      cv::circle(disc, cv::Point(int(m.x()), int(m.y())), 11, cv::Scalar(255), cv::FILLED);
+    }
+    img.copyTo(busy[side], disc);
+  }
+  const MarkerStereoResult crowded = LocateOnMarkers(entry, rig, busy[0], busy[1]);
+  std::printf("busy scene: edge support %.2f, beside it %.2f\n", crowded.best_support, crowded.background_support);
+  EXPECT_EQ(crowded.hypotheses, 1);
+  EXPECT_FALSE(crowded.best.has_value());
+  EXPECT_GE(crowded.best_support, 0.6);        // measured: 0.83
+  EXPECT_GE(crowded.background_support, 0.6);  // measured: 0.80
+  EXPECT_NE(crowded.reason.find("does not stand out"), std::string::npos) << crowded.reason;
+  MarkerStereoOptions no_contrast;
+  no_contrast.min_support_contrast = 0;
+  // Without the contrast the hypothesis passes step 4 and is refused only later, at the markers.
+  const MarkerStereoResult admitted = LocateOnMarkers(entry, rig, busy[0], busy[1], no_contrast);
+  EXPECT_EQ(admitted.reason.find("does not stand out"), std::string::npos) << admitted.reason;
+  EXPECT_NE(admitted.reason.find("marker is not whole"), std::string::npos) << admitted.reason;
+
   MarkerStereoOptions bad;
   bad.min_edge_support = 0;
+  EXPECT_THROW(LocateOnMarkers(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, bad), InvalidArgument);
+  bad = MarkerStereoOptions();
+  bad.background_offsets = {0.5, -1.0};
   EXPECT_THROW(LocateOnMarkers(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, bad), InvalidArgument);
   EXPECT_THROW(LocateOnMarkers(entry, rig, c.frame.left.image_bgr(cv::Rect(0, 0, 400, 300)), c.frame.right.image_bgr),
                InvalidArgument);

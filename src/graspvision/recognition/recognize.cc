@@ -113,6 +113,12 @@ void RecognitionOptions::Check() const {
   marker_blobs.Check();
   GV_CHECK_ARG(std::isfinite(edge_pass_min_support) && edge_pass_min_support > 0 && edge_pass_min_support <= 1,
                "edge_pass_min_support must be in (0, 1], got ", edge_pass_min_support);
+  GV_CHECK_ARG(std::isfinite(edge_pass_small_scale) && edge_pass_small_scale >= 0,
+               "edge_pass_small_scale must be >= 0, got ", edge_pass_small_scale);
+  GV_CHECK_ARG(std::isfinite(edge_pass_min_support_small) && edge_pass_min_support_small > 0 &&
+                   edge_pass_min_support_small <= 1,
+               "edge_pass_min_support_small must be in (0, 1], got ", edge_pass_min_support_small);
+  GV_CHECK_ARG(edge_pass_min_points >= 0, "edge_pass_min_points must be >= 0, got ", edge_pass_min_points);
   GV_CHECK_ARG(std::isfinite(edge_check_margin) && edge_check_margin >= 0 && edge_check_margin < 1,
                "edge_check_margin must be in [0, 1), got ", edge_check_margin);
   GV_CHECK_ARG(std::isfinite(edge_pass_max_tilt_deg) && edge_pass_max_tilt_deg > 0 && edge_pass_max_tilt_deg < 90,
@@ -1175,8 +1181,14 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   r.rmse_px = std::sqrt((f.sse + e1 + e2) / (f.inliers + 2));
   r.keypoints_px = {best1->center_px, best2->center_px};
   const std::string outline = MapOutline(tool, o.decision, &r);
-  if (best_support < o.edge_pass_min_support)
-    r.reason = detail::Concat("edge pass: edge support ", best_support, " < ", o.edge_pass_min_support);
+  const double scale_at_mid = std::sqrt(std::abs(LocalAffine(best_a, 0.5 * (k1 + k2)).topLeftCorner<2, 2>().determinant()));
+  const double bar = scale_at_mid < o.edge_pass_small_scale ? o.edge_pass_min_support_small : o.edge_pass_min_support;
+  if (static_cast<int>(best_t->px.size()) < o.edge_pass_min_points)
+    r.reason = detail::Concat("edge pass: the tool's image is too small for its edges to decide (",
+                              best_t->px.size(), " edge points < ", o.edge_pass_min_points, ")");
+  else if (best_support < bar)
+    r.reason = detail::Concat("edge pass: edge support ", best_support, " < ", bar,
+                              scale_at_mid < o.edge_pass_small_scale ? " (a small image of the tool)" : "");
   else if (!outline.empty())
     r.reason = "edge pass: " + outline;
   else {

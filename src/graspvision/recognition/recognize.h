@@ -191,6 +191,19 @@ struct RecognitionOptions {
   // are reported as its inliers. false = no edge pass.
   bool edge_pass = true;
   double edge_pass_min_support = 0.6;
+  // Where the result maps the reference at fewer than edge_pass_small_scale scene px per reference
+  // px (its local scale at the key points' midpoint), the bar is edge_pass_min_support_small: the
+  // template is then the reference's outline alone, a few px wide, and another elongated tool
+  // under the same two marker colours covers much of it. Measured on the bench's scale set
+  // (2026-12-17), the other embedded tool's entry on the 80 frames that do not hold it: at 0.09-0.23
+  // px per px it reached 0.60-0.63 support on 3 frames and was found; the tools' own results there
+  // (0.11-0.29 px per px) reach 0.78-0.97. Above 0.3 the other tool's entry stays below 0.46.
+  double edge_pass_small_scale = 0.3;
+  double edge_pass_min_support_small = 0.7;
+  // A support counted on fewer edge points than this does not decide (the reference shrunk to a
+  // small image keeps only its outline: the wrench's 32 points at 0.18 px per px, 49 at 0.21, of
+  // which the other tool's outline covers 23-24 of 32 in SimRecognition.WrenchIsNotFoundOnSmallPliers).
+  int edge_pass_min_points = 60;
   std::vector<double> edge_pass_background_offsets = {0.45, 0.7, 0.95};  // x |k1 k2| in the image, both sides
   // Marker blobs flatter than a disc seen this far off-axis (minor / major semi-axis < its cosine)
   // are not used: at 80 deg the tool's image is a sixth as wide as long and the transform across it

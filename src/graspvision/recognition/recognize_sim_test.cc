@@ -541,3 +541,48 @@ TEST(SimRecognition, WrenchIsNotFoundInScenesOfThePliers) {
 
 }  // namespace
 }  // namespace graspvision::recognition
+
+namespace graspvision::recognition {
+namespace {
+
+// The pliers a fifth to a quarter of the wrench's reference resolution, the wrench's entry asked
+// for: at that size the edge template is the wrench's outline alone, a few px wide, and the pliers'
+// own outline between their two markers (the same two colours) covers much of it. The edge pass's
+// bar for small images of the tool (edge_pass_min_support_small) refuses it; the ordinary bar
+// alone does not on every scene.
+TEST(SimRecognition, WrenchIsNotFoundOnSmallPliers) {
+  const WrenchFixture& w = Wrench();
+  const std::shared_ptr<sim::PlanarObject> pliers = sim::MakeEmbeddedObject("pliers");
+  CameraModel cam = Camera();
+  cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
+  int found_with_ordinary_bar = 0, edge_passes = 0;
+  double worst_support = 0;
+  for (int i = 0; i < 8; ++i) {
+    const double scale = i % 2 == 0 ? 0.2 : 0.25;
+    const Eigen::Matrix3d rot = Eigen::AngleAxisd(DegToRad(45.0 * i), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    sim::Scene scene;
+    scene.objects.push_back({pliers, Rigid3d(rot, Eigen::Vector3d(10 * i - 40, 0, 2400 / w.px_per_mm / scale))});
+    scene.conditions.illumination_level = 1 + i % 6;
+    scene.conditions.noise_sigma = 2;
+    scene.conditions.seed = 40 + i;
+    const cv::Mat image = sim::RenderMono(scene, cam).image_bgr;
+    RecognitionOptions o;
+    const Recognition r = Recognize(w.entry, image, o);
+    EXPECT_FALSE(r.found) << "scene " << i << ": support " << r.edge_support;
+    if (r.edge_pass) {
+      ++edge_passes;
+      worst_support = std::max(worst_support, r.edge_support);
+    }
+    o.edge_pass_min_support_small = o.edge_pass_min_support;
+    o.edge_pass_min_points = 0;
+    found_with_ordinary_bar += Recognize(w.entry, image, o).found;
+
+  }
+  std::printf("small pliers: edge pass on %d of 8 scenes, best support %.2f; found with the ordinary bar: %d\n",
+              edge_passes, worst_support, found_with_ordinary_bar);
+  EXPECT_GE(edge_passes, 4);
+  EXPECT_GE(found_with_ordinary_bar, 3);  // measured: 5
+}
+
+}  // namespace
+}  // namespace graspvision::recognition

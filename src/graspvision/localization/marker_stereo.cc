@@ -301,7 +301,8 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
     const double contrast = b < 1 ? (best_support - b) / (1 - b) : 0;
     if (!(contrast >= o.min_support_contrast)) {
       out.reason = detail::Concat("the best of ", out.hypotheses, " marker pairs has the tool's edges in ",
-                                  std::lround(100 * best_support), " % of their places in one image, the same search moved beside it ",
+                                  std::lround(100 * best_support),
+                                  " % of their places in one image, the same search moved beside it ",
                                   std::lround(100 * b), " %: it does not stand out (contrast ",
                                   std::lround(100 * contrast), " %, ", std::lround(100 * o.min_support_contrast),
                                   " % needed)");

@@ -1133,30 +1133,6 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
                               blobs.at(1).size(), " marker-coloured blobs");
     return;
   }
-  // The background: the same search (scale, turn) with the blob pair moved sideways, across the
-  // axis, wherever both moved centres stay inside the image.
-  r.edge_support_unrefined = best_support;
-  if (const auto v0 = AcrossAxisFromEllipses(k1, k2, markers, *best1, *best2)) {
-    const Eigen::Vector2d axis = best1->center_px - best2->center_px;
-    const Eigen::Vector2d side = Eigen::Vector2d(-axis.y(), axis.x()).normalized();
-    auto inside = [&](const Eigen::Vector2d& p) {
-      return p.x() >= 0 && p.y() >= 0 && p.x() < scene_bgr.cols && p.y() < scene_bgr.rows;
-    };
-    for (const double f : o.edge_pass_background_offsets)
-      for (const double sign : {-1.0, 1.0}) {
-        const Eigen::Vector2d d = sign * f * axis.norm() * side;
-        const Eigen::Vector2d c1 = best1->center_px + d, c2 = best2->center_px + d;
-        if (!inside(c1) || !inside(c2)) continue;
-        for (const double fv : {0.8, 0.9, 1.0, 1.1, 1.25})
-          for (int turn = -12; turn <= 12; turn += 6) {
-            const Eigen::Vector2d v = fv * (Eigen::Rotation2Dd(DegToRad(turn)) * *v0);
-            const Eigen::Matrix3d a = AffineOnAxis(k1, k2, c1, c2, v);
-            if (!ShapeAgrees(a, markers[0], *best1, kShapeTol) || !ShapeAgrees(a, markers[1], *best2, kShapeTol))
-              continue;
-            r.edge_background_support = std::max(r.edge_background_support, EdgeSupport(*best_t, *grad, a, o.edges));
-          }
-      }
-  }
   {
     // Refined on the scene's edges; kept when the markers still fit and the support stays (within 0.02).
     const Eigen::Matrix3d h = RefineOnEdges(*best_t, *grad, {k1, k2}, {best1->center_px, best2->center_px}, best_a,
@@ -1181,7 +1157,8 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   r.rmse_px = std::sqrt((f.sse + e1 + e2) / (f.inliers + 2));
   r.keypoints_px = {best1->center_px, best2->center_px};
   const std::string outline = MapOutline(tool, o.decision, &r);
-  const double scale_at_mid = std::sqrt(std::abs(LocalAffine(best_a, 0.5 * (k1 + k2)).topLeftCorner<2, 2>().determinant()));
+  const double scale_at_mid =
+      std::sqrt(std::abs(LocalAffine(best_a, 0.5 * (k1 + k2)).topLeftCorner<2, 2>().determinant()));
   const double bar = scale_at_mid < o.edge_pass_small_scale ? o.edge_pass_min_support_small : o.edge_pass_min_support;
   if (static_cast<int>(best_t->px.size()) < o.edge_pass_min_points)
     r.reason = detail::Concat("edge pass: the tool's image is too small for its edges to decide (",
@@ -1252,11 +1229,7 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
       *r = std::move(anchored);
     } else {
       r->reason += "; " + anchored.reason;
-      if (edge_pass) {  // the best, below the bar
-        r->edge_support = anchored.edge_support;
-        r->edge_support_unrefined = anchored.edge_support_unrefined;
-        r->edge_background_support = anchored.edge_background_support;
-      }
+      if (edge_pass) r->edge_support = anchored.edge_support;  // the best, below the bar
     }
     r->marker_pass = true;
     r->edge_pass = edge_pass;

@@ -204,7 +204,6 @@ struct RecognitionOptions {
   // small image keeps only its outline: the wrench's 32 points at 0.18 px per px, 49 at 0.21, of
   // which the other tool's outline covers 23-24 of 32 in SimRecognition.WrenchIsNotFoundOnSmallPliers).
   int edge_pass_min_points = 60;
-  std::vector<double> edge_pass_background_offsets = {0.45, 0.7, 0.95};  // x |k1 k2| in the image, both sides
   // Marker blobs flatter than a disc seen this far off-axis (minor / major semi-axis < its cosine)
   // are not used: at 80 deg the tool's image is a sixth as wide as long and the transform across it
   // is guessed (bench viewpoint frames at 80 deg: key points within 0.9 px, but 4.6-8.6 px RMSE).
@@ -287,10 +286,6 @@ struct Recognition {
   bool edge_verified = false;
   bool edge_check = false;  // the edge check ran on this scene (RecognitionOptions::edge_check)
   double edge_support = 0;
-  // The edge pass's search moved beside its best hypothesis (edge_pass_background_offsets): the
-  // best support there, before refinement; -1 where not measured.
-  double edge_background_support = -1;
-  double edge_support_unrefined = 0;  // the best hypothesis's, before RefineOnEdges
   std::vector<Eigen::Vector2d> edge_reference_px;
   // The matches of the last pass that ran (the second pass's union when it ran), whichever result
   // was kept: what the marker pass searched, and what another image of the same scene can borrow

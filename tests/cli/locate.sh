@@ -64,7 +64,8 @@ jq -e '.found == false and .shared_matches == false and .one_view == null' "$tmp
   || fail "--no-shared-matches JSON: $(jq -c '{found, shared_matches, one_view}' "$tmp/own.json")"
 # The box has no markers: the step from both images' markers alone runs last and says why it
 # cannot; --no-markers-alone leaves it out.
-jq -e '.markers_alone == false and .marker_edge_support == null and
+jq -e '.markers_alone == false and .marker_edge_support == null and .marker_background_support == null and
+       has("marker_background_support") and
        (.reason | contains("from both images\u0027 markers alone: the reference has no marker under k1"))' \
   "$tmp/out.json" > /dev/null || fail "markers alone: $(jq -c '{markers_alone, reason}' "$tmp/out.json")"
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json \

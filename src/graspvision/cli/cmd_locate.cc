@@ -129,19 +129,18 @@ int RunLocate(int argc, char** argv) {
                   best.tool.c_str(), best.grasp_point_mm.x(), best.grasp_point_mm.y(), best.grasp_point_mm.z(),
                   best.sigma_position_mm, e.x(), e.y(), e.z(), best.sigma_rotation_deg, best.epipolar_error_px);
     std::cout << buf;
-    if (best.one_view)
+    if (best.one_view) {
       std::cout << " (from the " << (*best.one_view == localization::StereoSide::kLeft ? "left" : "right")
                 << " image's recognition and both images' markers; no full 6-DoF pose)";
-    else if (best.markers_alone)
-    {
+    } else if (best.markers_alone) {
       std::cout << " (from both images' markers alone, the tool's edges found in "
                 << static_cast<int>(std::lround(100 * best.marker_edge_support)) << " % of their places";
       if (best.marker_background_support >= 0)
         std::cout << ", " << static_cast<int>(std::lround(100 * best.marker_background_support)) << " % beside it";
       std::cout << "; no full 6-DoF pose)";
-    }
-    else if (best.shared_matches)
+    } else if (best.shared_matches) {
       std::cout << " (the images shared their matches)";
+    }
     std::cout << "\n";
   } else {
     std::cout << best.tool << ": not localized: " << best.reason << "\n";

@@ -195,9 +195,9 @@ struct RecognitionOptions {
   // px (its local scale at the key points' midpoint), the bar is edge_pass_min_support_small: the
   // template is then the reference's outline alone, a few px wide, and another elongated tool
   // under the same two marker colours covers much of it. Measured on the bench's scale set
-  // (2026-12-17), the other embedded tool's entry on the 80 frames that do not hold it: at 0.09-0.23
-  // px per px it reached 0.60-0.63 support on 3 frames and was found; the tools' own results there
-  // (0.11-0.29 px per px) reach 0.78-0.97. Above 0.3 the other tool's entry stays below 0.46.
+  // (2026-12-17), the other embedded tool's entry on the 80 frames that do not hold it: at 0.21-0.23
+  // px per px it reached 0.60-0.63 support on 3 frames and was found; the tools' own results below
+  // 0.3 px per px (0.11-0.29) reach 0.80-0.97. Above 0.3 the other tool's entry stays below 0.46.
   double edge_pass_small_scale = 0.3;
   double edge_pass_min_support_small = 0.7;
   // A support counted on fewer edge points than this does not decide (the reference shrunk to a

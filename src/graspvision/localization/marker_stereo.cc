@@ -281,10 +281,13 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
       for (const double sign : {-1.0, 1.0}) {
         const Vec3 d = sign * f * length_mm * side;
         if (!inside(best_k1_mm + d) || !inside(best_k2_mm + d)) continue;
+        // Only a roll that beats the background so far can change it (BestRoll then skips the
+        // right image wherever the left one does not).
+        best.background_support = std::max(best.background_support, 0.0);
         MarkerStereoHypothesis moved;
-        BestRoll(tool, rig, *best_template, *grad_l, *grad_r, mm_per_px, best_k1_mm + d, best_k2_mm + d, o,
-                 best_cos_tilt, -1, &moved);
-        best.background_support = std::max(best.background_support, moved.edge_support());
+        if (BestRoll(tool, rig, *best_template, *grad_l, *grad_r, mm_per_px, best_k1_mm + d, best_k2_mm + d, o,
+                     best_cos_tilt, best.background_support, &moved))
+          best.background_support = moved.edge_support();
       }
   }
   out.background_support = best.background_support;

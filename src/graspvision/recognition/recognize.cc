@@ -595,15 +595,24 @@ bool ConvexPositive(const std::array<Eigen::Vector2d, 4>& q) {
   return true;
 }
 
+std::array<Eigen::Vector2d, 4> ReferenceCorners(const ToolEntry& tool) {
+  const double w = tool.reference_bgr.cols - 1, h = tool.reference_bgr.rows - 1;
+  return {Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h), Eigen::Vector2d(0, h)};
+}
+
+// A result's scale (scene px per reference px): the root of its mapped outline's area over the
+// reference's (r.corners_px, as MapOutline leaves them).
+double OutlineScale(const ToolEntry& tool, const Recognition& r) {
+  return std::sqrt(std::max(0.0, SignedArea(r.corners_px) / SignedArea(ReferenceCorners(tool))));
+}
+
 // The reference corners mapped into r.corners_px, and the outline checks of the decision: empty
 // when the mapped outline is a convex, non-mirrored quadrilateral of plausible scale, else why not.
 std::string MapOutline(const ToolEntry& tool, const DecisionOptions& d, Recognition* r) {
-  const double w = tool.reference_bgr.cols - 1, h = tool.reference_bgr.rows - 1;
-  const std::array<Eigen::Vector2d, 4> ref_corners{Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(w, h),
-                                                   Eigen::Vector2d(0, h)};
+  const std::array<Eigen::Vector2d, 4> ref_corners = ReferenceCorners(tool);
   for (int i = 0; i < 4; ++i) r->corners_px[i] = geometry::Apply(r->scene_from_reference, ref_corners[i]);
   if (!ConvexPositive(r->corners_px)) return "the transform folds or mirrors the reference";
-  const double scale = std::sqrt(std::max(0.0, SignedArea(r->corners_px) / SignedArea(ref_corners)));
+  const double scale = OutlineScale(tool, *r);
   if (scale < d.min_scale || scale > d.max_scale) return detail::Concat("implausible scale ", scale);
   return "";
 }
@@ -1157,15 +1166,14 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   r.rmse_px = std::sqrt((f.sse + e1 + e2) / (f.inliers + 2));
   r.keypoints_px = {best1->center_px, best2->center_px};
   const std::string outline = MapOutline(tool, o.decision, &r);
-  const double scale_at_mid =
-      std::sqrt(std::abs(LocalAffine(best_a, 0.5 * (k1 + k2)).topLeftCorner<2, 2>().determinant()));
-  const double bar = scale_at_mid < o.edge_pass_small_scale ? o.edge_pass_min_support_small : o.edge_pass_min_support;
+  const bool small = OutlineScale(tool, r) < o.edge_pass_small_scale;
+  const double bar = small ? o.edge_pass_min_support_small : o.edge_pass_min_support;
   if (static_cast<int>(best_t->px.size()) < o.edge_pass_min_points)
     r.reason = detail::Concat("edge pass: the tool's image is too small for its edges to decide (",
                               best_t->px.size(), " edge points < ", o.edge_pass_min_points, ")");
   else if (best_support < bar)
     r.reason = detail::Concat("edge pass: edge support ", best_support, " < ", bar,
-                              scale_at_mid < o.edge_pass_small_scale ? " (a small image of the tool)" : "");
+                              small ? " (a small image of the tool)" : "");
   else if (!outline.empty())
     r.reason = "edge pass: " + outline;
   else {

@@ -192,7 +192,8 @@ struct RecognitionOptions {
   bool edge_pass = true;
   double edge_pass_min_support = 0.6;
   // Where the result maps the reference at fewer than edge_pass_small_scale scene px per reference
-  // px (its local scale at the key points' midpoint), the bar is edge_pass_min_support_small: the
+  // px (the root of its mapped outline's area over the reference's, as the decision's scale check),
+  // the bar is edge_pass_min_support_small: the
   // template is then the reference's outline alone, a few px wide, and another elongated tool
   // under the same two marker colours covers much of it. Measured on the bench's scale set
   // (2026-12-17), the other embedded tool's entry on the 80 frames that do not hold it: at 0.21-0.23

@@ -199,6 +199,8 @@ struct RecognitionOptions {
   // (2026-12-17), the other embedded tool's entry on the 80 frames that do not hold it: at 0.21-0.23
   // px per px it reached 0.60-0.63 support on 3 frames and was found; the tools' own results below
   // 0.3 px per px (0.11-0.29) reach 0.80-0.97. Above 0.3 the other tool's entry stays below 0.46.
+  // (Those scales: the root of the determinant of the transform's linear part; the rule with the
+  // outline's scale gives every bench frame the same result.)
   double edge_pass_small_scale = 0.3;
   double edge_pass_min_support_small = 0.7;
   // A support counted on fewer edge points than this does not decide (the reference shrunk to a

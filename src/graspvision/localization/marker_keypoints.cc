@@ -31,6 +31,7 @@ void MarkerSearchOptions::Check() const {
                "MarkerSearchOptions: need 0 < min_area_ratio < 1 < max_area_ratio");
   GV_CHECK_ARG(std::isfinite(max_offset_radius) && max_offset_radius > 0,
                "MarkerSearchOptions: max_offset_radius must be positive");
+  rim.Check();
 }
 
 std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
@@ -48,7 +49,7 @@ std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Ei
                         static_cast<int>(std::floor(predicted_px.y())) - half, 2 * half + 1, 2 * half + 1);
   const cv::Rect roi = window & cv::Rect(0, 0, image_bgr.cols, image_bgr.rows);
   if (roi != window) return std::nullopt;  // the marker may leave the image: no clean blob
-  cv::Mat hsv;  // 8-bit: H is hue / 2 (0..179), S and V 0..255
+  cv::Mat hsv;                             // 8-bit: H is hue / 2 (0..179), S and V 0..255
   cv::cvtColor(image_bgr(roi), hsv, cv::COLOR_BGR2HSV);
   cv::Mat mask(hsv.size(), CV_8U, cv::Scalar(0));
   for (int y = 0; y < hsv.rows; ++y)
@@ -83,7 +84,16 @@ std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Ei
   cv::Mat filled(mask.size(), CV_8U, cv::Scalar(0));
   cv::drawContours(filled, contours, best, cv::Scalar(255), cv::FILLED);
   const cv::Moments m = cv::moments(filled, true);
-  return Eigen::Vector2d(m.m10 / m.m00 + roi.x, m.m01 / m.m00 + roi.y);
+  const Eigen::Vector2d centroid(m.m10 / m.m00 + roi.x, m.m01 / m.m00 + roi.y);
+  if (!options.fit_rim) return centroid;
+  // The rim fit starts from the blob's ellipse of equal second moments (a uniform ellipse of
+  // semi-axes a, b has variances a^2 / 4, b^2 / 4 along them).
+  const double cxx = m.mu20 / m.m00, cyy = m.mu02 / m.m00, cxy = m.mu11 / m.m00;
+  const double mean = 0.5 * (cxx + cyy), dev = std::sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
+  const double a = 2 * std::sqrt(std::max(0.0, mean + dev)), b = 2 * std::sqrt(std::max(0.0, mean - dev));
+  const std::optional<recognition::MarkerRim> rim =
+      recognition::FitMarkerRim(image_bgr, centroid, a, b, 0.5 * std::atan2(2 * cxy, cxx - cyy), hue_deg, options.rim);
+  return rim ? rim->center_px : centroid;
 }
 
 void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, double radius_px, double* area_px,

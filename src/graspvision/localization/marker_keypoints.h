@@ -14,13 +14,14 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "graspvision/recognition/markers.h"
 #include "graspvision/recognition/tool_library.h"
 
 namespace graspvision::localization {
 
 struct MarkerSearchOptions {
-  int min_saturation = 100;       // HSV S, 0..255
-  int min_value = 40;             // HSV V, 0..255
+  int min_saturation = 100;  // HSV S, 0..255
+  int min_value = 40;        // HSV V, 0..255
   // From the reference marker's hue, 0..360 scale. 12, as recognition::MarkerBlobOptions: the bench
   // scenes' markers lie within 4 deg of the reference's, while the rim a red marker shares with the
   // wood behind it blends through hues of 10-22 deg; at 20 those blend pixels joined the blob on
@@ -28,10 +29,14 @@ struct MarkerSearchOptions {
   // (asift-ransac, 2026-12-15): 20 -> 12 located 57 -> 59, grasp error p90 0.89 -> 0.76 mm, worst
   // 1.99 -> 1.64 mm, sigma coverage 70 -> 75 %.
   double max_hue_diff_deg = 12;
-  double min_area_ratio = 0.8;    // blob area (holes filled) / predicted area
+  double min_area_ratio = 0.8;  // blob area (holes filled) / predicted area
   double max_area_ratio = 1.25;
   double max_offset_radius = 0.5;  // centre within this many predicted radii of the prediction
-  void Check() const;             // InvalidArgument naming the field
+  // The centre from the rim (recognition::FitMarkerRim) instead of the blob's centroid, where the
+  // image allows it (else the centroid).
+  bool fit_rim = true;
+  recognition::MarkerRimOptions rim;
+  void Check() const;  // InvalidArgument naming the field
 };
 
 // The centre (image px) of the blob of `hue_deg` nearest `predicted_px` in `image_bgr`, searched

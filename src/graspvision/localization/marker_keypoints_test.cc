@@ -54,6 +54,60 @@ TEST(FindMarkerNear, AHighlightInsideTheMarkerDoesNotMoveItsCentre) {
   EXPECT_LT((*c - s.center).norm(), 0.1) << c->transpose();
 }
 
+// The bench's hard case (pair 31's left k1, 2026-12-17): a red marker on the tool's edge, white
+// light on the metal above it, wood of hue 18 deg (outside the marker's 12) below, the lens's blur.
+// The threshold keeps a blend pixel above from half marker on (its saturation), one below from a
+// tenth on (its hue), so the blob reaches further down than up; the rim is where each profile is
+// halfway between its own two sides.
+TEST(FindMarkerNear, TheRimGivesTheCentreWhereTheThresholdIsOff) {
+  constexpr int k = 8;
+  const Eigen::Vector2d center(200.37, 150.81);
+  const double a = 9, b = 5, angle_deg = 10;
+  cv::Mat big(300 * k, 400 * k, CV_8UC3, cv::Scalar(230, 230, 230));
+  const auto big_pt = [&](double x, double y) { return cv::Point2d(x * k + (k - 1) / 2.0, y * k + (k - 1) / 2.0); };
+  cv::rectangle(big, big_pt(0, center.y() + 1.3), big_pt(399, 299), cv::Scalar(40, 80, 170), cv::FILLED);
+  cv::ellipse(big, cv::RotatedRect(big_pt(center.x(), center.y()), cv::Size2f(2 * a * k, 2 * b * k), angle_deg), kRed,
+              cv::FILLED, cv::LINE_8);
+  cv::Mat image;
+  cv::resize(big, image, cv::Size(400, 300), 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(image, image, cv::Size(), 0.6);
+  const double area = kPi * a * b;
+  MarkerSearchOptions threshold;
+  threshold.fit_rim = false;
+  const auto c_threshold = FindMarkerNear(image, center, area, 0.0, threshold);
+  const auto c_rim = FindMarkerNear(image, center, area, 0.0);
+  ASSERT_TRUE(c_threshold.has_value());
+  ASSERT_TRUE(c_rim.has_value());
+  EXPECT_GT((*c_threshold - center).norm(), 0.15) << c_threshold->transpose();  // 0.20 measured
+  EXPECT_LT((*c_rim - center).norm(), 0.05) << c_rim->transpose();              // 0.02 measured
+}
+
+TEST(FitMarkerRim, RefusesWhatItCannotMeasure) {
+  const Scene s = Draw(kRed);
+  const double ar = s.angle_deg * kPi / 180;
+  const auto rim = recognition::FitMarkerRim(s.image, s.center, s.a, s.b, ar, 0.0);
+  ASSERT_TRUE(rim.has_value());
+  EXPECT_LT((rim->center_px - s.center).norm(), 0.05);
+  EXPECT_NEAR(rim->semi_major_px, s.a, 0.1);
+  EXPECT_NEAR(rim->semi_minor_px, s.b, 0.1);
+  EXPECT_EQ(rim->rays_used, recognition::MarkerRimOptions().rays);
+  // A marker of another hue has no chroma along this one's.
+  EXPECT_FALSE(recognition::FitMarkerRim(s.image, s.center, s.a, s.b, ar, 120.0).has_value());
+  // No rim where the marker meets a background of its own colour.
+  const Scene same = Draw(kRed, kRed);
+  EXPECT_FALSE(recognition::FitMarkerRim(same.image, same.center, same.a, same.b, ar, 0.0).has_value());
+  // Near the image border.
+  EXPECT_FALSE(recognition::FitMarkerRim(s.image, Eigen::Vector2d(8, 150), s.a, s.b, ar, 0.0).has_value());
+  // An ellipse given far off the marker's size.
+  EXPECT_FALSE(recognition::FitMarkerRim(s.image, s.center, 2.5 * s.a, 2.5 * s.b, ar, 0.0).has_value());
+  // Bad calls are errors.
+  recognition::MarkerRimOptions bad;
+  bad.rays = 4;
+  EXPECT_THROW(recognition::FitMarkerRim(s.image, s.center, s.a, s.b, ar, 0.0, bad), InvalidArgument);
+  EXPECT_THROW(recognition::FitMarkerRim(cv::Mat(), s.center, s.a, s.b, ar, 0.0), InvalidArgument);
+  EXPECT_FALSE(recognition::FitMarkerRim(s.image, s.center, s.b, s.a, ar, 0.0).has_value());  // minor > major
+}
+
 TEST(FindMarkerNear, DoubtfulBlobsKeepTheTransfer) {
   const Scene s = Draw(kRed);
   // Another colour, an area far from the prediction, a prediction too far off.

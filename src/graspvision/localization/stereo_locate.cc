@@ -176,8 +176,9 @@ std::optional<Vec2> MeasureMarker(const recognition::ToolEntry& tool, int k, con
 // marker pass's shape test, but its centre is off, and so is every match chosen to agree with it:
 // on a bench pair with the pliers' blue marker a quarter under an awl, 4.4 px in the right image,
 // which put the grasp point 3.1 mm off (5.1 mm after shared matches).
-std::string UntrustedAnchor(const recognition::Recognition& r, const recognition::ToolEntry& tool, const ViewTransfer& t,
-                            const CameraModel& cam, const cv::Mat& image, const MarkerSearchOptions& options) {
+std::string UntrustedAnchor(const recognition::Recognition& r, const recognition::ToolEntry& tool,
+                            const ViewTransfer& t, const CameraModel& cam, const cv::Mat& image,
+                            const MarkerSearchOptions& options) {
   if (!r.anchored_on_markers || image.empty()) return "";
   for (int k = 0; k < 2; ++k)
     if (MarkerUnder(tool, k) && !MeasureMarker(tool, k, t, cam, image, options))
@@ -198,8 +199,10 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
       const std::optional<Vec2> c =
           MeasureMarker(tool, k, side == 0 ? out->left_transfer : out->right_transfer, side == 0 ? rig.left : rig.right,
                         side == 0 ? left_image : right_image, o.markers);
-      if (!c) both = false;
-      else measured[side] = *c;
+      if (!c)
+        both = false;
+      else
+        measured[side] = *c;
     }
     if (!both || !(geometry::EpipolarDistancePx(f, measured[0], measured[1]) <= o.max_epipolar_error_px)) continue;
     for (int side = 0; side < 2; ++side) {
@@ -249,24 +252,33 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
     const Vec2& ua = ua_of[k];
     const Vec2& bias = bias_of[k];
     const double area = area_of[k];
-    const Eigen::Vector3d line = a_left ? Eigen::Vector3d(f * ua.homogeneous()) : Eigen::Vector3d(f.transpose() * ua.homogeneous());
+    const Eigen::Vector3d line =
+        a_left ? Eigen::Vector3d(f * ua.homogeneous()) : Eigen::Vector3d(f.transpose() * ua.homogeneous());
     int hits = 0;
     Vec2 ub = Vec2::Zero();
+    const recognition::MarkerBlob* hit = nullptr;
     for (const recognition::MarkerBlob& blob : blobs_of.at(k)) {
       // The two images see the marker from nearly one direction: A's centroid bias stands for B's.
       const Vec2 u = cam_b.UndistortPixels({blob.center_px}).front() - bias;
       if (std::abs(line.dot(u.homogeneous())) > o.max_epipolar_error_px * line.head<2>().norm()) continue;
       if (!(blob.area_px <= o.one_view_max_area_ratio * area && blob.area_px * o.one_view_max_area_ratio >= area))
         continue;
-      const geometry::TriangulatedPoint p =
-          a_left ? geometry::Triangulate(pl, pr, ua, u, o.triangulation) : geometry::Triangulate(pl, pr, u, ua, o.triangulation);
+      const geometry::TriangulatedPoint p = a_left ? geometry::Triangulate(pl, pr, ua, u, o.triangulation)
+                                                   : geometry::Triangulate(pl, pr, u, ua, o.triangulation);
       if (!p.valid) continue;
       ++hits;
       ub = u;
+      hit = &blob;
     }
     if (hits != 1)
       return detail::Concat(kname, "'s marker: ", hits, " blobs of its hue on the epipolar line in the ", b_name,
                             " image (one needed)");
+    if (o.markers.fit_rim) {  // the centre from the rim, as FindMarkerNear's
+      const std::optional<recognition::MarkerRim> rim =
+          recognition::FitMarkerRim(image_b, hit->center_px, hit->semi_major_px, hit->semi_minor_px,
+                                    hit->major_axis_rad, markers[k].hue_deg, o.markers.rim);
+      if (rim) ub = cam_b.UndistortPixels({rim->center_px}).front() - bias;
+    }
     ta.keypoints_undistorted_px[k] = ua;
     tb.keypoints_undistorted_px[k] = ub;
     SetMeasuredCovariance(k, o.marker_sigma_px, &ta);
@@ -401,7 +413,8 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   } else if (one_view) {
     const bool a_left = *one_view == StereoSide::kLeft;
     const recognition::Recognition& a = a_left ? left : right;
-    GV_CHECK_ARG(a.found && !left_image.empty() && !right_image.empty(), "LocateImpl: one view needs its recognition and both images");
+    GV_CHECK_ARG(a.found && !left_image.empty() && !right_image.empty(),
+                 "LocateImpl: one view needs its recognition and both images");
     out.one_view = *one_view;
     std::vector<Vec2>& ref = a_left ? ref_l : ref_r;
     std::vector<Vec2>& und = a_left ? und_l : und_r;
@@ -410,8 +423,8 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     if (!FitTransfer(options.transfer_model, ref, und, tool.keypoints_px, &ta))
       return finish(std::string(a_left ? "left" : "right") + " image: the transfer model cannot be re-fitted on " +
                     std::to_string(ref.size()) + " inliers");
-    const std::string untrusted = UntrustedAnchor(a, tool, ta, a_left ? rig.left : rig.right,
-                                                  a_left ? left_image : right_image, options.markers);
+    const std::string untrusted =
+        UntrustedAnchor(a, tool, ta, a_left ? rig.left : rig.right, a_left ? left_image : right_image, options.markers);
     if (!untrusted.empty())
       return finish(std::string("the ") + (a_left ? "left" : "right") + " image's recognition is " + untrusted);
     const std::string why = MarkersFromOneView(tool, rig, *one_view, a_left ? left_image : right_image,
@@ -433,7 +446,8 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
       const std::string why =
           side == 0 ? UntrustedAnchor(left, tool, out.left_transfer, rig.left, left_image, options.markers)
                     : UntrustedAnchor(right, tool, out.right_transfer, rig.right, right_image, options.markers);
-      if (!why.empty()) return finish(std::string(side == 0 ? "the left" : "the right") + " image's recognition is " + why);
+      if (!why.empty())
+        return finish(std::string(side == 0 ? "the left" : "the right") + " image's recognition is " + why);
     }
     if (options.refine_on_markers && !left_image.empty() && !right_image.empty())
       RefineOnMarkers(tool, rig, left_image, right_image, options, &out);
@@ -622,14 +636,16 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
       one.shared_matches = both.shared_matches;
       return one;
     }
-    why += std::string("; from the ") + (side == StereoSide::kLeft ? "left" : "right") + " image's markers: " + one.reason;
+    why +=
+        std::string("; from the ") + (side == StereoSide::kLeft ? "left" : "right") + " image's markers: " + one.reason;
   }
   if (options.markers_in_both_views) {
     const auto t0 = std::chrono::steady_clock::now();
     const MarkerStereoResult m = LocateOnMarkers(tool, rig, left_image, right_image, options.marker_stereo);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (m.best) {
-      StereoLocalization alone = LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, &*m.best);
+      StereoLocalization alone =
+          LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, &*m.best);
       alone.time_ms += ms;
       if (alone.found) {
         alone.shared_matches = both.shared_matches;
@@ -651,9 +667,8 @@ StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, co
                                           const recognition::Recognition& left, const recognition::Recognition& right,
                                           const LocalizationOptions& options, const cv::Mat& left_image,
                                           const cv::Mat& right_image) {
-  return FallBackOnMarkers(
-      tool, rig, left, right, options, left_image, right_image,
-      LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt));
+  return FallBackOnMarkers(tool, rig, left, right, options, left_image, right_image,
+                           LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt));
 }
 
 StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
@@ -682,8 +697,10 @@ StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& r
       if (rec->found) return false;
       recognition::Recognition again = recognition::Recognize(tool, features, second);
       const recognition::StageTimesMs first = rec->time_ms;
-      if (again.found) *rec = std::move(again);
-      else rec->time_ms = again.time_ms;
+      if (again.found)
+        *rec = std::move(again);
+      else
+        rec->time_ms = again.time_ms;
       rec->time_ms.match += first.match;
       rec->time_ms.estimate += first.estimate;
       rec->time_ms.total += first.total - first.detect;
@@ -709,8 +726,10 @@ StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& r
       again.time_ms.match += carry_ms / 2;
       again.time_ms.total += carry_ms / 2;
       const bool better = again.found && (!rec->found || again.inliers > rec->inliers);
-      if (better) *rec = std::move(again);
-      else rec->time_ms = again.time_ms;
+      if (better)
+        *rec = std::move(again);
+      else
+        rec->time_ms = again.time_ms;
       return better;
     };
     const bool left_changed = pick(left_features, to_left, &l);
@@ -811,8 +830,7 @@ cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const 
   l.copyTo(canvas(cv::Rect(0, 0, l.cols, l.rows)));
   r.copyTo(canvas(cv::Rect(l.cols, 0, r.cols, r.rows)));
   const cv::Point2f off_l(0, 0), off_r(static_cast<float>(l.cols), 0);
-  const bool transferred =
-      loc.found || (loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0);
+  const bool transferred = loc.found || (loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0);
   const cv::Scalar kColors[2] = {cv::Scalar(0, 0, 255), cv::Scalar(255, 0, 0)};  // k1 red, k2 blue
   if (transferred) {
     const Eigen::Matrix3d f = rig.fundamental();
@@ -861,9 +879,9 @@ cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const 
     }
   }
   const std::string how = loc.markers_alone ? " (from both images' markers alone)"
-                          : loc.one_view     ? std::string(" (from the ") +
-                                               (*loc.one_view == StereoSide::kLeft ? "left" : "right") +
-                                               " image's recognition and both images' markers)"
+                          : loc.one_view
+                              ? std::string(" (from the ") + (*loc.one_view == StereoSide::kLeft ? "left" : "right") +
+                                    " image's recognition and both images' markers)"
                           : loc.shared_matches ? " (with shared matches)"
                                                : "";
   const std::string label = loc.tool + (loc.found ? ": found" + how : ": not found - " + loc.reason);

@@ -99,7 +99,8 @@ void MarkerBlobOptions::Check() const {
                "MarkerBlobOptions: max_hue_diff_deg must be in (0, 180)");
   GV_CHECK_ARG(std::isfinite(min_semi_minor_px) && min_semi_minor_px > 0,
                "MarkerBlobOptions: min_semi_minor_px must be positive");
-  GV_CHECK_ARG(std::isfinite(min_fill) && min_fill > 0 && min_fill <= 1, "MarkerBlobOptions: min_fill must be in (0, 1]");
+  GV_CHECK_ARG(std::isfinite(min_fill) && min_fill > 0 && min_fill <= 1,
+               "MarkerBlobOptions: min_fill must be in (0, 1]");
   GV_CHECK_ARG(std::isfinite(min_axis_ratio) && min_axis_ratio >= 0 && min_axis_ratio <= 1,
                "MarkerBlobOptions: min_axis_ratio must be in [0, 1]");
   GV_CHECK_ARG(max_blobs > 0, "MarkerBlobOptions: max_blobs must be positive");
@@ -169,9 +170,160 @@ std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, c
       mb.area_px = area;
       blobs.push_back(mb);
     }
-    std::sort(blobs.begin(), blobs.end(), [](const MarkerBlob& x, const MarkerBlob& y) { return x.area_px > y.area_px; });
+    std::sort(blobs.begin(), blobs.end(),
+              [](const MarkerBlob& x, const MarkerBlob& y) { return x.area_px > y.area_px; });
     if (static_cast<int>(blobs.size()) > options.max_blobs) blobs.resize(options.max_blobs);
   }
+  return out;
+}
+
+}  // namespace graspvision::recognition
+
+namespace graspvision::recognition {
+
+void MarkerRimOptions::Check() const {
+  GV_CHECK_ARG(rays >= 8, "MarkerRimOptions: rays must be at least 8");
+  GV_CHECK_ARG(std::isfinite(min_contrast) && min_contrast > 0 && min_contrast < 1,
+               "MarkerRimOptions: min_contrast must be in (0, 1)");
+  GV_CHECK_ARG(std::isfinite(min_inner_chroma) && min_inner_chroma > 0,
+               "MarkerRimOptions: min_inner_chroma must be positive");
+  GV_CHECK_ARG(std::isfinite(blend_px) && blend_px > 0, "MarkerRimOptions: blend_px must be positive");
+  GV_CHECK_ARG(std::isfinite(level_span_px) && level_span_px > 0, "MarkerRimOptions: level_span_px must be positive");
+  GV_CHECK_ARG(std::isfinite(max_residual_px) && max_residual_px > 0,
+               "MarkerRimOptions: max_residual_px must be positive");
+}
+
+namespace {
+
+double Median(std::vector<double> v) {
+  const auto mid = v.begin() + v.size() / 2;
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace
+
+std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vector2d& center_px, double semi_major_px,
+                                      double semi_minor_px, double major_axis_rad, double hue_deg,
+                                      const MarkerRimOptions& options) {
+  options.Check();
+  GV_CHECK_ARG(!image_bgr.empty() && image_bgr.type() == CV_8UC3, "FitMarkerRim: expected an 8-bit BGR image");
+  if (!center_px.allFinite() || !std::isfinite(major_axis_rad) || !std::isfinite(hue_deg) ||
+      !(std::isfinite(semi_major_px) && std::isfinite(semi_minor_px) && semi_minor_px > 0 &&
+        semi_major_px >= semi_minor_px))
+    return std::nullopt;
+  constexpr double kStep = 0.1;
+  const double blend = options.blend_px, span = options.level_span_px;
+  // The chroma window: every ray's outer end, and one pixel for the bilinear samples.
+  const int half = static_cast<int>(std::ceil(semi_major_px + blend + span)) + 2;
+  const int x0 = static_cast<int>(std::floor(center_px.x())) - half;
+  const int y0 = static_cast<int>(std::floor(center_px.y())) - half;
+  const cv::Rect window(x0, y0, 2 * half + 2, 2 * half + 2);
+  if (window.x < 2 || window.y < 2 || window.x + window.width > image_bgr.cols - 2 ||
+      window.y + window.height > image_bgr.rows - 2)
+    return std::nullopt;
+  const double hue = hue_deg * CV_PI / 180;
+  const double ca = std::cos(hue), cb = std::sin(hue) * std::sqrt(3.0) / 2;
+  cv::Mat chroma(window.size(), CV_64F);
+  for (int y = 0; y < window.height; ++y) {
+    const cv::Vec3b* row = image_bgr.ptr<cv::Vec3b>(window.y + y) + window.x;
+    double* out = chroma.ptr<double>(y);
+    for (int x = 0; x < window.width; ++x) {
+      const double b = row[x][0], g = row[x][1], r = row[x][2];
+      out[x] = ca * (r - 0.5 * (g + b)) + cb * (g - b);
+    }
+  }
+  const auto sample = [&](double x, double y) {  // window coordinates, pixel centres at integers
+    const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
+    const double fx = x - ix, fy = y - iy;
+    const double* r0 = chroma.ptr<double>(iy) + ix;
+    const double* r1 = chroma.ptr<double>(iy + 1) + ix;
+    return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+  };
+  const Eigen::Vector2d c_local = center_px - Eigen::Vector2d(x0, y0);
+  std::vector<cv::Point2f> rim;
+  std::vector<double> inner, outer;
+  for (int i = 0; i < options.rays; ++i) {
+    const double theta = 2 * CV_PI * i / options.rays;
+    const double phi = theta - major_axis_rad;
+    const double rho =
+        semi_major_px * semi_minor_px / std::hypot(semi_minor_px * std::cos(phi), semi_major_px * std::sin(phi));
+    const Eigen::Vector2d dir(std::cos(theta), std::sin(theta));
+    const auto at = [&](double t) {
+      const Eigen::Vector2d p = c_local + t * dir;
+      return sample(p.x(), p.y());
+    };
+    // The levels just inside and just outside the blend of the rim (a small marker's inner level
+    // is its middle).
+    const double in1 = std::max(rho - blend, 0.3 * rho), in0 = std::max(0.0, std::min(rho - blend - span, in1 - 0.2));
+    const double out0 = rho + blend, out1 = rho + blend + span;
+    inner.clear();
+    outer.clear();
+    for (double t = in0; t <= in1 + 1e-9; t += kStep) inner.push_back(at(t));
+    for (double t = out0; t <= out1 + 1e-9; t += kStep) outer.push_back(at(t));
+    const double level_in = Median(inner), level_out = Median(outer);
+    if (level_in < options.min_inner_chroma || level_in - level_out < options.min_contrast * level_in) continue;
+    const double mid = 0.5 * (level_in + level_out);
+    double t_prev = in1, v_prev = at(t_prev);
+    if (v_prev < mid) continue;
+    for (double t = t_prev + kStep; t <= out0 + 1e-9; t += kStep) {
+      const double v = at(t);
+      if (v < mid) {
+        const double tc = t_prev + (v_prev - mid) / (v_prev - v) * (t - t_prev);
+        const Eigen::Vector2d p = center_px + tc * dir;
+        rim.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+        break;
+      }
+      t_prev = t;
+      v_prev = v;
+    }
+  }
+  const int min_rays = (3 * options.rays + 3) / 4;
+  if (static_cast<int>(rim.size()) < min_rays) return std::nullopt;
+  // Each crossing's distance from a fitted ellipse along its ray from the fit's centre.
+  const auto residuals = [](const cv::RotatedRect& e, const std::vector<cv::Point2f>& pts) {
+    const double a = 0.5 * e.size.width, b = 0.5 * e.size.height, ang = e.angle * CV_PI / 180;
+    const double c = std::cos(ang), s = std::sin(ang);
+    std::vector<double> r;
+    r.reserve(pts.size());
+    for (const cv::Point2f& p : pts) {
+      const double dx = p.x - e.center.x, dy = p.y - e.center.y;
+      const double u = c * dx + s * dy, v = -s * dx + c * dy;
+      const double n = std::hypot(u / a, v / b);
+      r.push_back(n > 0 ? std::abs(std::hypot(u, v) * (1 - 1 / n)) : 1e300);
+    }
+    return r;
+  };
+  std::vector<cv::Point2f> kept = rim;
+  cv::RotatedRect fit = cv::fitEllipseDirect(kept);
+  const auto sane = [](const cv::RotatedRect& e) {
+    return std::isfinite(e.center.x) && std::isfinite(e.center.y) && e.size.width > 0 && e.size.height > 0;
+  };
+  if (!sane(fit)) return std::nullopt;
+  std::vector<double> r = residuals(fit, kept);
+  const double bar = std::max(options.max_residual_px, 3 * Median(r));
+  std::vector<cv::Point2f> inliers;
+  for (size_t i = 0; i < kept.size(); ++i)
+    if (r[i] <= bar) inliers.push_back(kept[i]);
+  if (inliers.size() < kept.size()) {
+    if (static_cast<int>(inliers.size()) < min_rays) return std::nullopt;
+    kept = std::move(inliers);
+    fit = cv::fitEllipseDirect(kept);
+    if (!sane(fit)) return std::nullopt;
+    r = residuals(fit, kept);
+  }
+  MarkerRim out;
+  out.center_px = Eigen::Vector2d(fit.center.x, fit.center.y);
+  out.semi_major_px = 0.5 * std::max(fit.size.width, fit.size.height);
+  out.semi_minor_px = 0.5 * std::min(fit.size.width, fit.size.height);
+  double sq = 0;
+  for (const double e : r) sq += e * e;
+  out.rms_residual_px = std::sqrt(sq / r.size());
+  out.rays_used = static_cast<int>(kept.size());
+  if ((out.center_px - center_px).norm() > semi_minor_px / 3 || out.semi_major_px > 1.5 * semi_major_px ||
+      out.semi_major_px < semi_major_px / 1.5 || out.semi_minor_px > 1.5 * semi_minor_px ||
+      out.semi_minor_px < semi_minor_px / 1.5)
+    return std::nullopt;
   return out;
 }
 

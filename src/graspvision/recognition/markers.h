@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -79,5 +80,41 @@ struct MarkerBlob {
 
 std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, const std::vector<double>& hues_deg,
                                                      const MarkerBlobOptions& options = MarkerBlobOptions());
+
+// A marker's centre from its rim, to a fraction of a pixel (not in the paper). A blob's centroid
+// counts each rim pixel in or out by a hue and saturation threshold, so blend pixels go in on one
+// side (wood of a nearby hue keeps a blend pixel red from a tenth of marker on) and out on the
+// other (white light on the metal: its saturation from about half of it); in stereo a tenth of a
+// pixel of disparity is 0.4 mm of depth at 600 mm. Here the rim is found along rays from
+// `center_px` instead, on the image's chroma projected on the marker's hue (R - (G + B) / 2 and
+// sqrt(3) / 2 (G - B), onto the hue's direction): white light added to a pixel leaves it. On each
+// ray the rim is where the profile crosses halfway between its own inner and outer levels (the
+// medians over level_span_px beyond blend_px inside and outside the given ellipse), so every
+// background around the marker is taken as it is. An ellipse fitted to the crossings (OpenCV's
+// fitEllipseDirect; crossings off it by more than max(max_residual_px, 3 medians) refitted
+// without) gives the centre. nullopt when the image does not allow it: fewer than 3/4 of `rays`
+// with a clear rim (the inner level at least min_inner_chroma and above the outer by min_contrast
+// of it), the fit's centre more than a third of the minor semi-axis from `center_px` or its axes
+// off the given ones by more than 1.5x, or the ellipse within 2 px of the image border. The given
+// ellipse is the blob's (MarkerBlob's semi-axes and direction). A partly covered marker is not
+// told from a whole one: the occluder's edge is a rim like the marker's own.
+struct MarkerRimOptions {
+  int rays = 48;
+  double min_contrast = 0.25;    // (inner - outer) / inner on a ray
+  double min_inner_chroma = 20;  // of 0..255 channels: a marker is at least this colourful
+  double blend_px = 1.5;         // half width of the rim's blend (pixel area, the lens's blur)
+  double level_span_px = 2;      // the inner and outer levels from this far beyond the blend
+  double max_residual_px = 0.5;  // see above
+  void Check() const;            // InvalidArgument naming the field
+};
+struct MarkerRim {
+  Eigen::Vector2d center_px;
+  double semi_major_px = 0, semi_minor_px = 0;
+  double rms_residual_px = 0;  // of the crossings the fit kept, along their rays
+  int rays_used = 0;
+};
+std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vector2d& center_px, double semi_major_px,
+                                      double semi_minor_px, double major_axis_rad, double hue_deg,
+                                      const MarkerRimOptions& options = MarkerRimOptions());
 
 }  // namespace graspvision::recognition

@@ -318,6 +318,8 @@ void LocalizationOptions::Check() const {
                "LocalizationOptions: min_scope_confidence must be in [0, 1), got ", min_scope_confidence);
   GV_CHECK_ARG(std::isfinite(marker_sigma_px) && marker_sigma_px > 0,
                "LocalizationOptions: marker_sigma_px must be positive, got ", marker_sigma_px);
+  GV_CHECK_ARG(std::isfinite(marker_view_correlation) && marker_view_correlation >= 0 && marker_view_correlation < 1,
+               "LocalizationOptions: marker_view_correlation must be in [0, 1), got ", marker_view_correlation);
   markers.Check();
   GV_CHECK_ARG(std::isfinite(one_view_max_area_ratio) && one_view_max_area_ratio >= 1,
                "LocalizationOptions: one_view_max_area_ratio must be >= 1, got ", one_view_max_area_ratio);
@@ -510,10 +512,19 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   out.scope = MakeGraspScope(out.k1_mm, out.k2_mm, options.scope);
 
   // First-order covariance of (K1', K2'): pixel vector (k1L, k2L, k1R, k2R), block-diagonal
-  // between the images (independent matches), full within an image (one model maps both).
+  // between the images (independent matches), full within an image (one model maps both), except
+  // a key point measured on its marker in both images: those two centres' errors correlate per
+  // axis by marker_view_correlation.
   Eigen::Matrix<double, 8, 8> cov_px = Eigen::Matrix<double, 8, 8>::Zero();
   cov_px.topLeftCorner<4, 4>() = out.left_transfer.keypoints_covariance_px2;
   cov_px.bottomRightCorner<4, 4>() = out.right_transfer.keypoints_covariance_px2;
+  for (int k = 0; k < 2; ++k) {
+    if (!out.keypoints_on_markers[k]) continue;
+    for (int axis = 0; axis < 2; ++axis) {
+      const int l = 2 * k + axis, r = 4 + 2 * k + axis;
+      cov_px(l, r) = cov_px(r, l) = options.marker_view_correlation * std::sqrt(cov_px(l, l) * cov_px(r, r));
+    }
+  }
   Eigen::Matrix<double, 6, 8> jac = Eigen::Matrix<double, 6, 8>::Zero();
   for (int k = 0; k < 2; ++k) {
     jac.block<3, 2>(3 * k, 2 * k) = tp[k].point_from_pixels.leftCols<2>();

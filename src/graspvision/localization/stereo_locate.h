@@ -138,6 +138,16 @@ struct LocalizationOptions {
   // refined key point: 0.108 px RMS per axis over 42 marker centres (21 markers, both images) of
   // bench localization's located pairs, against the exact projections (docs/localization.md).
   double marker_sigma_px = 0.11;
+  // The correlation, per axis, of one marker's centre errors in the left and the right image (not
+  // in the paper), which the propagation gives every key point measured on its marker in both:
+  // both images see the same marker against the same background under the same light, from
+  // nearly one direction, so its rim's blend errs alike in both. Measured on bench
+  // localization's 63 located pairs (2026-12-17, the centre from the rim), 84 key points measured
+  // on markers after a transfer: the error common to both images 0.133 px RMS per axis
+  // ((eL + eR) / sqrt 2), the error between them 0.067 ((eL - eR) / sqrt 2), so 0.6. With 0
+  // (independent images) the depth's sigma came out too large: the sigma covered the actual
+  // error in 84 % of the pairs.
+  double marker_view_correlation = 0.6;
   MarkerSearchOptions markers;
   // Not in the paper (localization/cross_view.h), asift-ransac and sift-ransac: when the two
   // images' own recognitions do not locate the tool, each image borrows the other's candidate

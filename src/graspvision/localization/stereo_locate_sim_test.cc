@@ -105,7 +105,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   EXPECT_LT(error_mm, 1.0);
 
   // Both markers are in view: k1 and k2 measured on them instead of transferred, the grasp point
-  // several times closer to the truth (measured: 0.10 against 0.39 mm).
+  // several times closer to the truth (measured: 0.06 against 0.39 mm, the centres from the rim).
   EXPECT_TRUE(loc.keypoints_on_markers[0] && loc.keypoints_on_markers[1]);
   o.refine_on_markers = false;
   const StereoLocalization transferred = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
@@ -116,6 +116,23 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
               error_mm, loc.sigma_position_mm, transferred_mm, transferred.sigma_position_mm);
   EXPECT_LT(error_mm, 0.5 * transferred_mm);
   EXPECT_LT(error_mm, 0.2);
+
+  // Both centres of each marker err alike (marker_view_correlation): the disparity, hence the
+  // depth, is surer than two independent images would make it, the position across the line of
+  // sight less sure. Depth (z) variance against independent images: 1 - 0.6 for a pure disparity.
+  o.refine_on_markers = true;
+  o.marker_view_correlation = 0;
+  const StereoLocalization independent = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  ASSERT_TRUE(independent.found) << independent.reason;
+  EXPECT_LT((independent.grasp_point_mm - loc.grasp_point_mm).norm(), 1e-9);  // the same point
+  const double z_ratio = loc.grasp_point_covariance_mm2(2, 2) / independent.grasp_point_covariance_mm2(2, 2);
+  const double x_ratio = loc.grasp_point_covariance_mm2(0, 0) / independent.grasp_point_covariance_mm2(0, 0);
+  std::printf("correlated marker centres: depth variance x %.3f, x variance x %.3f\n", z_ratio, x_ratio);
+  EXPECT_NEAR(z_ratio, 0.4, 0.05);
+  EXPECT_LT(loc.sigma_position_mm, independent.sigma_position_mm);
+  o.marker_view_correlation = 1;
+  EXPECT_THROW(Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o), InvalidArgument);
+  o.marker_view_correlation = 0.6;
 
   // The default: no retry, the recognition's second pass (scene-to-reference matches joined by
   // reference-to-scene ones) finds the right view.

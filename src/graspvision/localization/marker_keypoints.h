@@ -41,8 +41,10 @@ struct MarkerSearchOptions {
 
 // The centre (image px) of the blob of `hue_deg` nearest `predicted_px` in `image_bgr`, searched
 // within 2.5 predicted radii, when its area with holes filled is within the ratio bounds of
-// `predicted_area_px` and its centre is close enough; nullopt otherwise. The centre is the
-// centroid of the filled outer contour (a specular highlight inside the marker does not move it).
+// `predicted_area_px` and its centre is close enough; nullopt otherwise. The centre is the one
+// recognition::FitMarkerRim finds on the blob's rim (options.fit_rim), else, where the rim does not
+// allow it, the centroid of the filled outer contour (a specular highlight inside the marker does
+// not move either).
 std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
                                               double predicted_area_px, double hue_deg,
                                               const MarkerSearchOptions& options = {});

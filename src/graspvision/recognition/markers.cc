@@ -177,10 +177,6 @@ std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, c
   return out;
 }
 
-}  // namespace graspvision::recognition
-
-namespace graspvision::recognition {
-
 void MarkerRimOptions::Check() const {
   GV_CHECK_ARG(rays >= 8, "MarkerRimOptions: rays must be at least 8");
   GV_CHECK_ARG(std::isfinite(min_contrast) && min_contrast > 0 && min_contrast < 1,
@@ -210,7 +206,7 @@ std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vec
   GV_CHECK_ARG(!image_bgr.empty() && image_bgr.type() == CV_8UC3, "FitMarkerRim: expected an 8-bit BGR image");
   if (!center_px.allFinite() || !std::isfinite(major_axis_rad) || !std::isfinite(hue_deg) ||
       !(std::isfinite(semi_major_px) && std::isfinite(semi_minor_px) && semi_minor_px > 0 &&
-        semi_major_px >= semi_minor_px))
+        semi_major_px >= semi_minor_px && semi_major_px < std::max(image_bgr.cols, image_bgr.rows)))
     return std::nullopt;
   constexpr double kStep = 0.1;
   const double blend = options.blend_px, span = options.level_span_px;

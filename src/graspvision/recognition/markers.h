@@ -93,7 +93,7 @@ std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, c
 // background around the marker is taken as it is. An ellipse fitted to the crossings (OpenCV's
 // fitEllipseDirect; crossings off it by more than max(max_residual_px, 3 medians) refitted
 // without) gives the centre. nullopt when the image does not allow it: fewer than 3/4 of `rays`
-// with a clear rim (the inner level at least min_inner_chroma and above the outer by min_contrast
+// with a clear rim, or kept by the refit, (the inner level at least min_inner_chroma and above the outer by min_contrast
 // of it), the fit's centre more than a third of the minor semi-axis from `center_px` or its axes
 // off the given ones by more than 1.5x, or the ellipse within 2 px of the image border. The given
 // ellipse is the blob's (MarkerBlob's semi-axes and direction). A partly covered marker is not

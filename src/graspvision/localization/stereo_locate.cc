@@ -108,6 +108,7 @@ bool FitTransfer(geometry::Model2d model, const std::vector<Vec2>& ref, const st
   const double scale = ts(0, 0);  // normalised scene units per px
   const double sigma2_n = ssr / (2.0 * static_cast<double>(rn.size()) - dof);
   out->residual_sigma_px = std::sqrt(sigma2_n) / scale;
+  out->fitted_points = static_cast<int>(ref.size());
   const Eigen::MatrixXd cov_g = sigma2_n * lu.inverse();
 
   Eigen::Matrix3d gm = Eigen::Matrix3d::Identity();
@@ -151,16 +152,18 @@ void UndistortedInliers(const recognition::Recognition& r, const recognition::To
 
 // Key point k measured on its marker in one image: the blob of the marker's hue where the
 // transfer `t` puts it, of the area it predicts (FindMarkerNear's gates); its centre undistorted,
-// the perspective bias of a disc's centroid (predicted through `t`) removed. *bias_px receives that
-// bias when given. nullopt when the key point has no marker or the blob fails a gate.
+// the perspective bias of a disc's centre removed: `bias_override` where given, else the one predicted
+// through `t` (PredictMarker). *bias_px receives the bias removed when given. nullopt when the key
+// point has no marker or the blob fails a gate.
 std::optional<Vec2> MeasureMarker(const recognition::ToolEntry& tool, int k, const ViewTransfer& t,
                                   const CameraModel& cam, const cv::Mat& image, const MarkerSearchOptions& options,
-                                  double* area_px = nullptr, Vec2* bias_px = nullptr) {
+                                  const Vec2* bias_override, double* area_px = nullptr, Vec2* bias_px = nullptr) {
   const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
   if (!marker || image.empty()) return std::nullopt;
   double area = 0;
   Vec2 bias;
   PredictMarker(t.undistorted_from_reference, tool.keypoints_px[k], marker->radius_ref_px, &area, &bias);
+  if (bias_override) bias = *bias_override;
   if (area_px) *area_px = area;
   if (bias_px) *bias_px = bias;
   const Vec2 predicted =
@@ -181,7 +184,7 @@ std::string UntrustedAnchor(const recognition::Recognition& r, const recognition
                             const MarkerSearchOptions& options) {
   if (!r.anchored_on_markers || image.empty()) return "";
   for (int k = 0; k < 2; ++k)
-    if (MarkerUnder(tool, k) && !MeasureMarker(tool, k, t, cam, image, options))
+    if (MarkerUnder(tool, k) && !MeasureMarker(tool, k, t, cam, image, options, nullptr))
       return std::string("anchored on a marker that is not whole there (") + (k == 0 ? "k1" : "k2") + ")";
   return "";
 }
@@ -190,6 +193,11 @@ std::string UntrustedAnchor(const recognition::Recognition& r, const recognition
 void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
                      const cv::Mat& right_image, const LocalizationOptions& o, StereoLocalization* out) {
   const Eigen::Matrix3d f = rig.fundamental();
+  // Each image's own bias (at 470 mm the two views are 15 deg apart) where both transfers have
+  // marker_bias_min_points, else none: a bias in one image only is all disparity.
+  const bool bias =
+      std::min(out->left_transfer.fitted_points, out->right_transfer.fitted_points) >= o.marker_bias_min_points;
+  const Vec2 no_bias = Vec2::Zero();
   for (int k = 0; k < 2; ++k) {
     const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
     if (!marker) continue;
@@ -198,7 +206,7 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
     for (int side = 0; side < 2 && both; ++side) {
       const std::optional<Vec2> c =
           MeasureMarker(tool, k, side == 0 ? out->left_transfer : out->right_transfer, side == 0 ? rig.left : rig.right,
-                        side == 0 ? left_image : right_image, o.markers);
+                        side == 0 ? left_image : right_image, o.markers, bias ? nullptr : &no_bias);
       if (!c)
         both = false;
       else
@@ -233,6 +241,7 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
   // Both markers measured in A first: B's blob search (both hues in one pass) only when they are.
   std::array<KeypointMarker, 2> markers;
   std::array<Vec2, 2> ua_of, bias_of;
+  const Vec2 kNoBias = Vec2::Zero();
   std::array<double, 2> area_of{};
   for (int k = 0; k < 2; ++k) {
     const std::string kname = k == 0 ? "k1" : "k2";
@@ -240,7 +249,8 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
     if (!marker) return "the reference has no marker under " + kname;
     markers[k] = *marker;
     const std::optional<Vec2> measured =
-        MeasureMarker(tool, k, ta, cam_a, image_a, o.markers, &area_of[k], &bias_of[k]);
+        MeasureMarker(tool, k, ta, cam_a, image_a, o.markers,
+                      ta.fitted_points >= o.marker_bias_min_points ? nullptr : &kNoBias, &area_of[k], &bias_of[k]);
     if (!measured) return kname + "'s marker is not where the " + a_name + " image's transfer puts it";
     ua_of[k] = *measured;
   }
@@ -320,6 +330,8 @@ void LocalizationOptions::Check() const {
                "LocalizationOptions: marker_sigma_px must be positive, got ", marker_sigma_px);
   GV_CHECK_ARG(std::isfinite(marker_view_correlation) && marker_view_correlation >= 0 && marker_view_correlation < 1,
                "LocalizationOptions: marker_view_correlation must be in [0, 1), got ", marker_view_correlation);
+  GV_CHECK_ARG(marker_bias_min_points >= 0, "LocalizationOptions: marker_bias_min_points must be >= 0, got ",
+               marker_bias_min_points);
   markers.Check();
   GV_CHECK_ARG(std::isfinite(one_view_max_area_ratio) && one_view_max_area_ratio >= 1,
                "LocalizationOptions: one_view_max_area_ratio must be >= 1, got ", one_view_max_area_ratio);

@@ -66,13 +66,13 @@
 #include <opencv2/core.hpp>
 
 #include "graspvision/core/camera.h"
-#include "graspvision/localization/cross_view.h"
-#include "graspvision/localization/marker_keypoints.h"
-#include "graspvision/localization/marker_stereo.h"
 #include "graspvision/core/json.h"
 #include "graspvision/core/transform.h"
 #include "graspvision/geometry/affine.h"
 #include "graspvision/geometry/triangulation.h"
+#include "graspvision/localization/cross_view.h"
+#include "graspvision/localization/marker_keypoints.h"
+#include "graspvision/localization/marker_stereo.h"
 #include "graspvision/recognition/recognize.h"
 #include "graspvision/recognition/tool_library.h"
 
@@ -135,9 +135,11 @@ struct LocalizationOptions {
   // (one outside the cylinder); at p = 0.99 (2.47 mm) the 2.30 mm one would pass.
   double min_scope_confidence = 0.999;
   // 1-sigma of a marker centre per axis, the covariance the triangulation propagates for a
-  // refined key point: 0.108 px RMS per axis over 42 marker centres (21 markers, both images) of
-  // bench localization's located pairs, against the exact projections (docs/localization.md).
-  double marker_sigma_px = 0.11;
+  // refined key point: 0.090 px RMS per axis over 168 marker centres (84 key points, both images)
+  // of bench localization's 63 located pairs, against the exact projections (2026-12-17, the
+  // centre from the rim, the bias as marker_bias_min_points; 0.108 over 42 centres with the
+  // threshold's centroid before; docs/localization.md).
+  double marker_sigma_px = 0.09;
   // The correlation, per axis, of one marker's centre errors in the left and the right image (not
   // in the paper), which the propagation gives every key point measured on its marker in both:
   // both images see the same marker against the same background under the same light, from
@@ -148,6 +150,21 @@ struct LocalizationOptions {
   // (independent images) the depth's sigma came out too large: the sigma covered the actual
   // error in 84 % of the pairs.
   double marker_view_correlation = 0.6;
+  // A measured marker centre is the centre of the marker's image; the image of the marker's centre
+  // lies off it by the perspective bias, which each view's re-fitted transfer predicts
+  // (PredictMarker). Not in the paper: that prediction rests on the transfer's perspective part,
+  // which a few matches over a small tool leave loose, so it is used only when both views'
+  // transfers were re-fitted on at least this many matches (else no bias is removed in either: a
+  // bias in one image only goes all into the disparity); the one-view step uses its image's when
+  // that has them. Measured on bench localization's 63 located pairs (2026-12-17, the centre from
+  // the rim), 84 key points measured on markers after a transfer, both images: the true bias is
+  // 0.036 px RMS, 0.147 px at most; the prediction errs by 0.126 px RMS (0.38 at most) on
+  // transfers of < 8 matches, 0.106 on 8-11, 0.044-0.056 on 12-39, 0.016 on >= 40. Grasp error
+  // median / p90 over those pairs: 0.177 / 0.656 mm with 0 (always), 0.158 / 0.532 with 12, 0.130
+  // / 0.532 with 16, 0.118 / 0.528 never, the same pairs located. Where the bias is larger the
+  // prediction pays: on LocateRendered.RetryReferenceToSceneFindsTheViewTheFirstPassMissed's scene
+  // (the wrench at 470 mm, 16 and 20 matches) 0.06 mm with it, 0.22 mm without. 0 = always.
+  int marker_bias_min_points = 16;
   MarkerSearchOptions markers;
   // Not in the paper (localization/cross_view.h), asift-ransac and sift-ransac: when the two
   // images' own recognitions do not locate the tool, each image borrows the other's candidate
@@ -173,7 +190,7 @@ struct LocalizationOptions {
   // through them (the best roll about K2'K1'). K1', K2' are the marker centres, then the length and
   // confidence checks above; no full pose (has_full_pose false). Each centre's error is taken as
   // markers_alone_sigma_px: 0.16 px RMS per coordinate measured on the 50 bench localization pairs
-  // this step locates on its own, against 0.11 (marker_sigma_px) where a transfer predicts the
+  // this step locates on its own, against 0.11 (marker_sigma_px then) where a transfer predicts the
   // marker. Needs colour images and a tool with both markers and size_mm. false = off.
   bool markers_in_both_views = true;
   double markers_alone_sigma_px = 0.16;
@@ -196,6 +213,7 @@ GraspScope MakeGraspScope(const Eigen::Vector3d& k1_mm, const Eigen::Vector3d& k
 struct ViewTransfer {
   Eigen::Matrix3d undistorted_from_reference = Eigen::Matrix3d::Identity();
   double residual_sigma_px = 0;  // sqrt(SSR / (2N - dof)) of the re-fit
+  int fitted_points = 0;         // N, the matches of the re-fit (0: key points set directly)
   std::array<Eigen::Vector2d, 2> keypoints_undistorted_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   std::array<Eigen::Vector2d, 2> keypoints_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};  // distorted
   Eigen::Matrix4d keypoints_covariance_px2 = Eigen::Matrix4d::Zero();  // of (k1.x, k1.y, k2.x, k2.y), undistorted
@@ -215,7 +233,7 @@ struct StereoLocalization {
   std::optional<StereoSide> one_view;
   // Located from both images' markers alone (markers_in_both_views); no recognition found the tool.
   bool markers_alone = false;
-  double marker_edge_support = 0;  // the smaller of the two images' edge support, when markers_alone
+  double marker_edge_support = 0;         // the smaller of the two images' edge support, when markers_alone
   double marker_background_support = -1;  // the same search moved beside it (marker_stereo.h step 4); -1 none
   std::array<bool, 2> keypoints_on_markers{false, false};  // k1, k2 measured on markers (refine_on_markers)
   ViewTransfer left_transfer, right_transfer;
@@ -239,8 +257,8 @@ struct StereoLocalization {
   double plane_rms_mm = 0;
 
   Eigen::Matrix3d grasp_point_covariance_mm2 = Eigen::Matrix3d::Zero();
-  double sigma_position_mm = 0;   // sqrt(trace(Cov(O')))
-  double sigma_radial_mm = 0;     // the largest 1-sigma of O' across the axis K2'K1'
+  double sigma_position_mm = 0;  // sqrt(trace(Cov(O')))
+  double sigma_radial_mm = 0;    // the largest 1-sigma of O' across the axis K2'K1'
   // What min_scope_confidence allows for sigma_radial_mm (NaN when off).
   double max_sigma_radial_mm = std::nan("");
   double sigma_rotation_deg = 0;  // 1 sigma of the direction K2'K1'

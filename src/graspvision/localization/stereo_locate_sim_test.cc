@@ -2,6 +2,7 @@
 // 800x600 stereo pairs of the embedded wrench and pliers (issue 5 "must show"; a handful of
 // scenes here, the sweep is bench/localization_bench.cc).
 #include <algorithm>
+#include <limits>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -112,8 +113,11 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   ASSERT_TRUE(transferred.found) << transferred.reason;
   EXPECT_FALSE(transferred.keypoints_on_markers[0] || transferred.keypoints_on_markers[1]);
   const double transferred_mm = (transferred.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
-  std::printf("wrench: grasp point %.3f mm from the truth on the markers (sigma %.3f), %.3f transferred (sigma %.3f)\n",
-              error_mm, loc.sigma_position_mm, transferred_mm, transferred.sigma_position_mm);
+  std::printf(
+      "wrench: grasp point %.3f mm from the truth on the markers (sigma %.3f), %.3f transferred (sigma %.3f), fitted "
+      "%d / %d\n",
+      error_mm, loc.sigma_position_mm, transferred_mm, transferred.sigma_position_mm, loc.left_transfer.fitted_points,
+      loc.right_transfer.fitted_points);
   EXPECT_LT(error_mm, 0.5 * transferred_mm);
   EXPECT_LT(error_mm, 0.2);
 
@@ -134,6 +138,16 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   EXPECT_THROW(Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o), InvalidArgument);
   o.marker_view_correlation = 0.6;
 
+  // Both transfers have marker_bias_min_points matches (16 and 20): the perspective bias of each
+  // marker's image is removed; without it the grasp point is several times further off (measured:
+  // 0.22 mm against 0.06).
+  EXPECT_GE(std::min(loc.left_transfer.fitted_points, loc.right_transfer.fitted_points), o.marker_bias_min_points);
+  o.marker_bias_min_points = std::numeric_limits<int>::max();
+  const StereoLocalization unbiased = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  ASSERT_TRUE(unbiased.found) << unbiased.reason;
+  EXPECT_GT((unbiased.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 2 * error_mm);
+  o.marker_bias_min_points = LocalizationOptions().marker_bias_min_points;
+
   // The default: no retry, the recognition's second pass (scene-to-reference matches joined by
   // reference-to-scene ones) finds the right view.
   const StereoLocalization by_default =
@@ -148,8 +162,8 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
 recognition::ToolEntry CapturedWrench(const std::shared_ptr<const sim::PlanarObject>& wrench) {
   const sim::ReferenceCapture capture =
       sim::CaptureReference(wrench, 560.0 / std::max(wrench->width_mm, wrench->height_mm));
-  return recognition::MakeToolEntry("wrench", capture.image_bgr, {capture.keypoints_px.at(0), capture.keypoints_px.at(1)},
-                                    capture.size_mm);
+  return recognition::MakeToolEntry("wrench", capture.image_bgr,
+                                    {capture.keypoints_px.at(0), capture.keypoints_px.at(1)}, capture.size_mm);
 }
 
 // The wrench 511 mm away, tilted 31 deg, under level 2: the right image finds it (8 inliers), the
@@ -267,8 +281,8 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   const double k_error_mm = std::max((loc.k1_mm - c.k1_mm).norm(), (loc.k2_mm - c.k2_mm).norm());
   std::printf("markers alone: grasp point %.3f mm from the truth, key points within %.3f mm, edge support %.2f\n",
               error_mm, k_error_mm, loc.marker_edge_support);
-  EXPECT_LT(error_mm, 0.3);  // measured: 0.08
-  EXPECT_LT(k_error_mm, 0.5);                 // measured: 0.19
+  EXPECT_LT(error_mm, 0.3);                 // measured: 0.08
+  EXPECT_LT(k_error_mm, 0.5);               // measured: 0.19
   EXPECT_GE(loc.marker_edge_support, 0.6);  // measured: 0.82
   // Step 4's background: the same search moved beside the tool finds few of its edges.
   std::printf("markers alone: background support %.2f\n", loc.marker_background_support);
@@ -280,15 +294,15 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   // The best roll's plane maps the key points where the truth does (within a px).
   for (int k = 0; k < 2; ++k) {
     const Eigen::Vector2d truth = (rig.left.camera_matrix * (k == 0 ? c.k1_mm : c.k2_mm)).hnormalized();
-    EXPECT_LT((geometry::Apply(loc.left_transfer.undistorted_from_reference, entry.keypoints_px[k]) - truth).norm(), 1.0);
+    EXPECT_LT((geometry::Apply(loc.left_transfer.undistorted_from_reference, entry.keypoints_px[k]) - truth).norm(),
+              1.0);
   }
 
   // The roll search on the true key points finds the tool's edges; moved 40 mm sideways (the
   // same length, onto the table) it does not.
   const MarkerStereoHypothesis at_truth =
       SearchRoll(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, c.k1_mm, c.k2_mm);
-  const Eigen::Vector3d side =
-      (c.k1_mm - c.k2_mm).cross(0.5 * (c.k1_mm + c.k2_mm)).normalized() * 40.0;
+  const Eigen::Vector3d side = (c.k1_mm - c.k2_mm).cross(0.5 * (c.k1_mm + c.k2_mm)).normalized() * 40.0;
   const MarkerStereoHypothesis moved =
       SearchRoll(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, c.k1_mm + side, c.k2_mm + side);
   std::printf("edge support: true key points %.2f, moved 40 mm %.2f\n", at_truth.edge_support(), moved.edge_support());
@@ -314,10 +328,11 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
     const Eigen::Vector2d a = cam.Project(cam_from_left * c.k1_mm), b = cam.Project(cam_from_left * c.k2_mm);
     painted[side] = img.clone();
     const Eigen::Vector2d p = a + 0.6 * (a - b), q = b + 0.6 * (b - a);
-    cv::line(painted[side], cv::Point(int(p.x()), int(p.y())), cv::Point(int(q.x()), int(q.y())), cv::Scalar(80, 90, 100),
-             60);
+    cv::line(painted[side], cv::Point(int(p.x()), int(p.y())), cv::Point(int(q.x()), int(q.y())),
+             cv::Scalar(80, 90, 100), 60);
     cv::Mat disc(img.size(), CV_8U, cv::Scalar(0));
-    for (const Eigen::Vector2d& m : {a, b}) cv::circle(disc, cv::Point(int(m.x()), int(m.y())), 11, cv::Scalar(255), cv::FILLED);
+    for (const Eigen::Vector2d& m : {a, b})
+      cv::circle(disc, cv::Point(int(m.x()), int(m.y())), 11, cv::Scalar(255), cv::FILLED);
     img.copyTo(painted[side], disc);
   }
   const MarkerStereoResult bare = LocateOnMarkers(entry, rig, painted[0], painted[1]);

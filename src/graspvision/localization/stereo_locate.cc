@@ -241,7 +241,7 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
   // Both markers measured in A first: B's blob search (both hues in one pass) only when they are.
   std::array<KeypointMarker, 2> markers;
   std::array<Vec2, 2> ua_of, bias_of;
-  const Vec2 kNoBias = Vec2::Zero();
+  const Vec2 no_bias = Vec2::Zero();
   std::array<double, 2> area_of{};
   for (int k = 0; k < 2; ++k) {
     const std::string kname = k == 0 ? "k1" : "k2";
@@ -250,7 +250,7 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
     markers[k] = *marker;
     const std::optional<Vec2> measured =
         MeasureMarker(tool, k, ta, cam_a, image_a, o.markers,
-                      ta.fitted_points >= o.marker_bias_min_points ? nullptr : &kNoBias, &area_of[k], &bias_of[k]);
+                      ta.fitted_points >= o.marker_bias_min_points ? nullptr : &no_bias, &area_of[k], &bias_of[k]);
     if (!measured) return kname + "'s marker is not where the " + a_name + " image's transfer puts it";
     ua_of[k] = *measured;
   }

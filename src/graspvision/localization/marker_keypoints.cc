@@ -86,13 +86,10 @@ std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Ei
   const cv::Moments m = cv::moments(filled, true);
   const Eigen::Vector2d centroid(m.m10 / m.m00 + roi.x, m.m01 / m.m00 + roi.y);
   if (!options.fit_rim) return centroid;
-  // The rim fit starts from the blob's ellipse of equal second moments (a uniform ellipse of
-  // semi-axes a, b has variances a^2 / 4, b^2 / 4 along them).
-  const double cxx = m.mu20 / m.m00, cyy = m.mu02 / m.m00, cxy = m.mu11 / m.m00;
-  const double mean = 0.5 * (cxx + cyy), dev = std::sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
-  const double a = 2 * std::sqrt(std::max(0.0, mean + dev)), b = 2 * std::sqrt(std::max(0.0, mean - dev));
-  const std::optional<recognition::MarkerRim> rim =
-      recognition::FitMarkerRim(image_bgr, centroid, a, b, 0.5 * std::atan2(2 * cxy, cxx - cyy), hue_deg, options.rim);
+  // The rim fit starts from the blob's ellipse of equal second moments.
+  const recognition::MarkerBlob e = recognition::EllipseOfMoments(m);
+  const std::optional<recognition::MarkerRim> rim = recognition::FitMarkerRim(
+      image_bgr, centroid, e.semi_major_px, e.semi_minor_px, e.major_axis_rad, hue_deg, options.rim);
   return rim ? rim->center_px : centroid;
 }
 

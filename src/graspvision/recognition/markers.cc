@@ -106,6 +106,19 @@ void MarkerBlobOptions::Check() const {
   GV_CHECK_ARG(max_blobs > 0, "MarkerBlobOptions: max_blobs must be positive");
 }
 
+MarkerBlob EllipseOfMoments(const cv::Moments& m, double pad_px) {
+  // A uniform ellipse of semi-axes a, b has variances a^2 / 4 and b^2 / 4 along them.
+  const double cxx = m.mu20 / m.m00, cyy = m.mu02 / m.m00, cxy = m.mu11 / m.m00;
+  const double mean = 0.5 * (cxx + cyy), dev = std::sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
+  MarkerBlob e;
+  e.center_px = Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00);
+  e.semi_major_px = 2 * std::sqrt(std::max(0.0, mean + dev)) + pad_px;
+  e.semi_minor_px = 2 * std::sqrt(std::max(0.0, mean - dev)) + pad_px;
+  e.major_axis_rad = 0.5 * std::atan2(2 * cxy, cxx - cyy);
+  e.area_px = m.m00;
+  return e;
+}
+
 std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, const std::vector<double>& hues_deg,
                                                      const MarkerBlobOptions& options) {
   options.Check();
@@ -153,20 +166,12 @@ std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, c
       // Cut by the image border: its centre would be biased.
       if (box.x == 0 || box.y == 0 || box.x + box.width == image_bgr.cols || box.y + box.height == image_bgr.rows)
         continue;
-      // The ellipse of equal second moments: a uniform ellipse of semi-axes a, b has variances
-      // a^2 / 4 and b^2 / 4 along them (plus the half pixel outside the outline).
-      const double cxx = m.mu20 / m.m00, cyy = m.mu02 / m.m00, cxy = m.mu11 / m.m00;
-      const double mean = 0.5 * (cxx + cyy), dev = std::sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
-      const double a = 2 * std::sqrt(std::max(0.0, mean + dev)) + 0.5;
-      const double b = 2 * std::sqrt(std::max(0.0, mean - dev)) + 0.5;
+      // Plus the half pixel outside the outline.
+      MarkerBlob mb = EllipseOfMoments(m, 0.5);
+      const double a = mb.semi_major_px, b = mb.semi_minor_px;
       if (!(b >= options.min_semi_minor_px) || b < options.min_axis_ratio * a) continue;
       const double fill = area / (CV_PI * a * b);
       if (fill < options.min_fill || fill > 1 / options.min_fill) continue;
-      MarkerBlob mb;
-      mb.center_px = Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00);
-      mb.semi_major_px = a;
-      mb.semi_minor_px = b;
-      mb.major_axis_rad = 0.5 * std::atan2(2 * cxy, cxx - cyy);
       mb.area_px = area;
       blobs.push_back(mb);
     }

@@ -78,6 +78,10 @@ struct MarkerBlob {
   double area_px = 0;         // filled blob, px
 };
 
+// The ellipse of the same second moments as `m` (m.m00 > 0; image px), its semi-axes `pad_px`
+// longer (0.5 for an outline through the boundary pixels' centres); area_px is m.m00.
+MarkerBlob EllipseOfMoments(const cv::Moments& m, double pad_px = 0);
+
 std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, const std::vector<double>& hues_deg,
                                                      const MarkerBlobOptions& options = MarkerBlobOptions());
 

@@ -32,12 +32,20 @@ void MarkerSearchOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(max_offset_radius) && max_offset_radius > 0,
                "MarkerSearchOptions: max_offset_radius must be positive");
   rim.Check();
+  GV_CHECK_ARG(std::isfinite(min_part_area_ratio) && std::isfinite(max_part_area_ratio) && min_part_area_ratio > 0 &&
+                   min_part_area_ratio <= min_area_ratio && max_part_area_ratio >= min_area_ratio &&
+                   max_part_area_ratio <= max_area_ratio,
+               "MarkerSearchOptions: need 0 < min_part_area_ratio <= min_area_ratio <= max_part_area_ratio <= "
+               "max_area_ratio");
+  part.Check();
 }
 
 std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
                                               double predicted_area_px, double hue_deg,
-                                              const MarkerSearchOptions& options) {
+                                              const MarkerSearchOptions& options,
+                                              const recognition::MarkerBlob* predicted_ellipse, bool* in_part) {
   options.Check();
+  if (in_part) *in_part = false;
   if (image_bgr.empty() || image_bgr.type() != CV_8UC3 || !predicted_px.allFinite() ||
       !(std::isfinite(predicted_area_px) && predicted_area_px > 0))
     return std::nullopt;
@@ -76,7 +84,9 @@ std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Ei
   // The filled contour's area: pixel centres enclose about half a pixel less all round.
   const double area = cv::contourArea(contours[best]) + 0.5 * cv::arcLength(contours[best], true);
   const double ratio = area / predicted_area_px;
-  if (ratio < options.min_area_ratio || ratio > options.max_area_ratio) return std::nullopt;
+  const bool part = options.fit_rim && options.fit_part && predicted_ellipse;
+  if (ratio > options.max_area_ratio || ratio < (part ? options.min_part_area_ratio : options.min_area_ratio))
+    return std::nullopt;
   for (const cv::Point& p : contours[best])  // touching the window: merged with something else
     if (p.x <= 0 || p.y <= 0 || p.x >= roi.width - 1 || p.y >= roi.height - 1) return std::nullopt;
   // The centre: centroid of the blob's pixels with its holes filled (a highlight inside the
@@ -86,6 +96,18 @@ std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Ei
   const cv::Moments m = cv::moments(filled, true);
   const Eigen::Vector2d centroid(m.m10 / m.m00 + roi.x, m.m01 / m.m00 + roi.y);
   if (!options.fit_rim) return centroid;
+  if (part && ratio < options.max_part_area_ratio) {
+    std::vector<Eigen::Vector2d> outline;
+    outline.reserve(contours[best].size());
+    for (const cv::Point& p : contours[best]) outline.emplace_back(p.x + roi.x, p.y + roi.y);
+    const std::optional<recognition::MarkerArc> arc =
+        recognition::FitMarkerArc(image_bgr, outline, *predicted_ellipse, hue_deg, options.rim, options.part);
+    if (arc) {
+      if (in_part) *in_part = true;
+      return arc->center_px;
+    }
+    if (ratio < options.min_area_ratio) return std::nullopt;
+  }
   // The rim fit starts from the blob's ellipse of equal second moments.
   const recognition::MarkerBlob e = recognition::EllipseOfMoments(m);
   const std::optional<recognition::MarkerRim> rim = recognition::FitMarkerRim(
@@ -113,6 +135,20 @@ void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, 
   *area_px = std::abs(area2) / 2;
   *centroid_bias_px = (std::abs(area2) > 1e-12 ? Eigen::Vector2d(c / (3 * area2)) : geometry::Apply(h, center_ref)) -
                       geometry::Apply(h, center_ref);
+}
+
+recognition::MarkerBlob PredictMarkerEllipse(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
+                                             double radius_px, const CameraModel& cam) {
+  constexpr int kSides = 64;
+  std::vector<cv::Point2f> poly(kSides);
+  const Eigen::Matrix3d k_inv = cam.camera_matrix.inverse();
+  for (int i = 0; i < kSides; ++i) {
+    const double a = 2 * kPi * i / kSides;
+    const Eigen::Vector2d u = geometry::Apply(h, center_ref + radius_px * Eigen::Vector2d(std::cos(a), std::sin(a)));
+    const Eigen::Vector2d d = cam.DistortNormalized((k_inv * u.homogeneous()).hnormalized());
+    poly[i] = cv::Point2f(static_cast<float>(d.x()), static_cast<float>(d.y()));
+  }
+  return recognition::EllipseOfMoments(cv::moments(poly));
 }
 
 std::optional<KeypointMarker> MarkerUnder(const recognition::ToolEntry& tool, int k) {

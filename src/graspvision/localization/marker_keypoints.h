@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "graspvision/core/camera.h"
 #include "graspvision/recognition/markers.h"
 #include "graspvision/recognition/tool_library.h"
 
@@ -36,6 +37,20 @@ struct MarkerSearchOptions {
   // image allows it (else the centroid).
   bool fit_rim = true;
   recognition::MarkerRimOptions rim;
+  // A partly covered marker's centre from the part of its rim in view (recognition::FitMarkerArc),
+  // where the caller predicts the marker's ellipse and fit_rim is on: a blob of
+  // [min_part_area_ratio, max_part_area_ratio) of the predicted area is measured so; where the arc
+  // fit refuses it, a blob of at least min_area_ratio gets the whole rim's fit as before. Blobs of
+  // 0.8-0.85 are measured so because a quarter-covered marker's blob came to 0.82 of the area a
+  // markers-alone plane predicts (those planes' areas run 8 % small). Not the arc fit for every
+  // blob: on bench localization's 100 pairs (2026-12-17, harness) it put whole markers' centres up
+  // to 1.4 px off where the predicted shape was off and the backgrounds around the marker differ
+  // (a blue marker on a yellow handle over wood), and the rim fraction it reached did not tell
+  // those from covered ones (0.58-0.90 on whole markers).
+  bool fit_part = true;
+  double min_part_area_ratio = 0.45;
+  double max_part_area_ratio = 0.85;
+  recognition::MarkerArcOptions part;
   void Check() const;  // InvalidArgument naming the field
 };
 
@@ -44,10 +59,14 @@ struct MarkerSearchOptions {
 // `predicted_area_px` and its centre is close enough; nullopt otherwise. The centre is the one
 // recognition::FitMarkerRim finds on the blob's rim (options.fit_rim), else, where the rim does not
 // allow it, the centroid of the filled outer contour (a specular highlight inside the marker does
-// not move either).
+// not move either). With `predicted_ellipse` (the marker's image as predicted, PredictMarkerEllipse)
+// a partly covered marker is measured too (options.fit_part); *in_part, where given, tells whether
+// the centre came from part of the rim.
 std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
                                               double predicted_area_px, double hue_deg,
-                                              const MarkerSearchOptions& options = {});
+                                              const MarkerSearchOptions& options = {},
+                                              const recognition::MarkerBlob* predicted_ellipse = nullptr,
+                                              bool* in_part = nullptr);
 
 // The reference's own marker centred on key point k (paper A.1's segmentation,
 // recognition/markers.h): its hue and the radius of its disc, whatever the tool's marker size;
@@ -63,5 +82,10 @@ std::optional<KeypointMarker> MarkerUnder(const recognition::ToolEntry& tool, in
 // the centre (the perspective bias a measured centroid carries), from a 64-gon.
 void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, double radius_px, double* area_px,
                    Eigen::Vector2d* centroid_bias_px);
+
+// The ellipse of the same second moments as that disc's image in `cam`'s (distorted) image, `h`
+// mapping to its undistorted pixels: FindMarkerNear's predicted_ellipse.
+recognition::MarkerBlob PredictMarkerEllipse(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
+                                             double radius_px, const CameraModel& cam);
 
 }  // namespace graspvision::localization

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -106,6 +108,115 @@ TEST(FitMarkerRim, RefusesWhatItCannotMeasure) {
   EXPECT_THROW(recognition::FitMarkerRim(s.image, s.center, s.a, s.b, ar, 0.0, bad), InvalidArgument);
   EXPECT_THROW(recognition::FitMarkerRim(cv::Mat(), s.center, s.a, s.b, ar, 0.0), InvalidArgument);
   EXPECT_FALSE(recognition::FitMarkerRim(s.image, s.center, s.b, s.a, ar, 0.0).has_value());  // minor > major
+}
+
+// The scene of Draw with an occluder of wood's colour covering the marker right of x = edge_x,
+// drawn at the same resolution (its edge anti-aliased like the marker's).
+Scene DrawCovered(double edge_x) {
+  Scene s;
+  constexpr int k = 8;
+  cv::Mat big(300 * k, 400 * k, CV_8UC3, cv::Scalar(128, 128, 128));
+  auto big_pt = [&](const Eigen::Vector2d& p) {
+    return cv::Point2d(p.x() * k + (k - 1) / 2.0, p.y() * k + (k - 1) / 2.0);
+  };
+  cv::ellipse(big, cv::RotatedRect(big_pt(s.center), cv::Size2f(2 * s.a * k, 2 * s.b * k), s.angle_deg), kRed,
+              cv::FILLED, cv::LINE_8);
+  cv::rectangle(big, big_pt(Eigen::Vector2d(edge_x, 100)), big_pt(Eigen::Vector2d(260, 200)), cv::Scalar(60, 110, 170),
+                cv::FILLED);
+  cv::resize(big, s.image, cv::Size(400, 300), 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(s.image, s.image, cv::Size(), 0.6);
+  return s;
+}
+
+// The marker's outline as FindMarkerNear gives it to FitMarkerArc: the boundary pixels of its
+// threshold blob.
+std::vector<Eigen::Vector2d> Outline(const cv::Mat& image) {
+  cv::Mat hsv, mask;
+  cv::cvtColor(image, hsv, cv::COLOR_BGR2HSV);
+  cv::inRange(hsv, cv::Scalar(0, 100, 40), cv::Scalar(6, 255, 255), mask);
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  std::vector<Eigen::Vector2d> out;
+  if (contours.empty()) return out;
+  const auto largest = std::max_element(contours.begin(), contours.end(), [](const auto& x, const auto& y) {
+    return cv::contourArea(x) < cv::contourArea(y);
+  });
+  for (const cv::Point& p : *largest) out.emplace_back(p.x, p.y);
+  return out;
+}
+
+recognition::MarkerBlob EllipseOf(const Scene& s, double scale = 1) {
+  recognition::MarkerBlob e;
+  e.center_px = s.center;
+  e.semi_major_px = scale * s.a;
+  e.semi_minor_px = scale * s.b;
+  e.major_axis_rad = s.angle_deg * kPi / 180;
+  return e;
+}
+
+// A quarter of the marker under an occluder (the bench's worst case, pair 31's left k1, 2026-12-17:
+// the whole rim's fit 1.3 px off there, 1.5 mm of grasp point).
+TEST(FitMarkerArc, ACoveredMarkersCentreFromTheRimInView) {
+  const Scene s = DrawCovered(205.5);
+  const double ar = s.angle_deg * kPi / 180;
+  const std::vector<Eigen::Vector2d> outline = Outline(s.image);
+  ASSERT_GE(outline.size(), 20u);
+  // The whole rim's fit takes the occluder's edge for rim.
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& p : outline) centroid += p / outline.size();
+  const auto free = recognition::FitMarkerRim(s.image, centroid, 0.9 * s.a, s.b, ar, 0.0);
+  const double free_error = free ? (free->center_px - s.center).norm() : (centroid - s.center).norm();
+  EXPECT_GT(free_error, 0.7) << free_error;  // 1.06 measured
+  const auto arc = recognition::FitMarkerArc(s.image, outline, EllipseOf(s), 0.0);
+  ASSERT_TRUE(arc.has_value());
+  EXPECT_LT((arc->center_px - s.center).norm(), 0.1) << arc->center_px.transpose();  // 0.005 measured
+  EXPECT_NEAR(arc->scale, 1.0, 0.05);
+  EXPECT_GT(arc->rim_fraction, 0.6);  // 0.69 measured: the occluder's rays are not rim
+  EXPECT_LT(arc->rim_fraction, 0.9);
+  // The predicted size may be off within max_scale_error: the same centre at 1.1x.
+  const auto larger = recognition::FitMarkerArc(s.image, outline, EllipseOf(s, 1.1), 0.0);
+  ASSERT_TRUE(larger.has_value());
+  EXPECT_LT((larger->center_px - s.center).norm(), 0.1);
+  // FindMarkerNear measures it so where the caller predicts its ellipse (its blob has 0.83 of the
+  // predicted area, below max_part_area_ratio). Without the prediction it passes as whole (above
+  // min_area_ratio), its centre as far off as the whole rim's fit.
+  const recognition::MarkerBlob predicted = EllipseOf(s);
+  bool in_part = false;
+  const auto near = FindMarkerNear(s.image, s.center, s.area(), 0.0, {}, &predicted, &in_part);
+  ASSERT_TRUE(near.has_value());
+  EXPECT_TRUE(in_part);
+  EXPECT_LT((*near - s.center).norm(), 0.1);
+  const auto unpredicted = FindMarkerNear(s.image, s.center, s.area(), 0.0);
+  ASSERT_TRUE(unpredicted.has_value());
+  EXPECT_GT((*unpredicted - s.center).norm(), 1.0) << unpredicted->transpose();  // 2.43 measured
+  // A whole marker keeps the whole rim's fit.
+  const Scene whole = Draw(kRed);
+  const recognition::MarkerBlob whole_predicted = EllipseOf(whole);
+  EXPECT_TRUE(FindMarkerNear(whole.image, whole.center, whole.area(), 0.0, {}, &whole_predicted, &in_part));
+  EXPECT_FALSE(in_part);
+}
+
+TEST(FitMarkerArc, RefusesWhatItCannotMeasure) {
+  const Scene s = DrawCovered(205.5);
+  const std::vector<Eigen::Vector2d> outline = Outline(s.image);
+  ASSERT_TRUE(recognition::FitMarkerArc(s.image, outline, EllipseOf(s), 0.0).has_value());
+  // Too little rim left: two thirds covered.
+  const Scene most = DrawCovered(196.0);
+  EXPECT_FALSE(recognition::FitMarkerArc(most.image, Outline(most.image), EllipseOf(most), 0.0).has_value());
+  // Another hue; a predicted size 1.5x off; too short an outline.
+  EXPECT_FALSE(recognition::FitMarkerArc(s.image, outline, EllipseOf(s), 120.0).has_value());
+  EXPECT_FALSE(recognition::FitMarkerArc(s.image, outline, EllipseOf(s, 1.5), 0.0).has_value());
+  EXPECT_FALSE(recognition::FitMarkerArc(s.image, std::vector<Eigen::Vector2d>(outline.begin(), outline.begin() + 5),
+                                         EllipseOf(s), 0.0)
+                   .has_value());
+  // Bad calls are errors.
+  recognition::MarkerArcOptions bad;
+  bad.min_rim_fraction = 0;
+  EXPECT_THROW(recognition::FitMarkerArc(s.image, outline, EllipseOf(s), 0.0, {}, bad), InvalidArgument);
+  EXPECT_THROW(recognition::FitMarkerArc(cv::Mat(), outline, EllipseOf(s), 0.0), InvalidArgument);
+  MarkerSearchOptions bad_search;
+  bad_search.max_part_area_ratio = 0.7;  // below min_area_ratio
+  EXPECT_THROW(FindMarkerNear(s.image, s.center, s.area(), 0.0, bad_search), InvalidArgument);
 }
 
 TEST(FindMarkerNear, DoubtfulBlobsKeepTheTransfer) {

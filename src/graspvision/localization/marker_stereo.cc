@@ -65,7 +65,8 @@ bool BestRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const Ed
     // The plane's tilt against the line of sight is |roll| (roll 0 faces the camera as far as the
     // axis allows) combined with the axis's own tilt; its cosine against the markers' ellipses.
     if (cos_tilt_seen >= 0) {
-      const Eigen::Matrix3d h0 = PlaneHomography(tool, mm_per_px, k1_mm, k2_mm, roll, Rigid3d(), Eigen::Matrix3d::Identity());
+      const Eigen::Matrix3d h0 =
+          PlaneHomography(tool, mm_per_px, k1_mm, k2_mm, roll, Rigid3d(), Eigen::Matrix3d::Identity());
       const Vec3 normal = h0.col(0).cross(h0.col(1)).normalized();
       const double cos_tilt = std::abs(normal.dot((0.5 * (k1_mm + k2_mm)).normalized()));
       if (std::abs(cos_tilt - cos_tilt_seen) > o.max_tilt_cos_error) continue;
@@ -97,12 +98,16 @@ struct Candidate3d {
 }  // namespace
 
 void MarkerStereoOptions::Check() const {
-  GV_CHECK_ARG(std::isfinite(max_epipolar_px) && max_epipolar_px > 0, "MarkerStereoOptions: max_epipolar_px must be positive");
-  GV_CHECK_ARG(std::isfinite(min_depth_mm) && std::isfinite(max_depth_mm) && min_depth_mm > 0 && max_depth_mm > min_depth_mm,
-               "MarkerStereoOptions: need 0 < min_depth_mm < max_depth_mm");
+  GV_CHECK_ARG(std::isfinite(max_epipolar_px) && max_epipolar_px > 0,
+               "MarkerStereoOptions: max_epipolar_px must be positive");
+  GV_CHECK_ARG(
+      std::isfinite(min_depth_mm) && std::isfinite(max_depth_mm) && min_depth_mm > 0 && max_depth_mm > min_depth_mm,
+      "MarkerStereoOptions: need 0 < min_depth_mm < max_depth_mm");
   GV_CHECK_ARG(std::isfinite(max_size_ratio) && max_size_ratio > 1, "MarkerStereoOptions: max_size_ratio must be > 1");
   GV_CHECK_ARG(std::isfinite(max_length_error) && max_length_error > 0 && max_length_error < 1,
                "MarkerStereoOptions: max_length_error must be in (0, 1)");
+  GV_CHECK_ARG(std::isfinite(max_part_length_error) && max_part_length_error > 0 && max_part_length_error < 1,
+               "MarkerStereoOptions: max_part_length_error must be in (0, 1)");
   GV_CHECK_ARG(std::isfinite(roll_step_deg) && roll_step_deg > 0 && roll_step_deg <= 30,
                "MarkerStereoOptions: roll_step_deg must be in (0, 30]");
   GV_CHECK_ARG(std::isfinite(max_tilt_deg) && max_tilt_deg >= 0 && max_tilt_deg < 90,
@@ -113,9 +118,9 @@ void MarkerStereoOptions::Check() const {
                "MarkerStereoOptions: min_edge_support must be in (0, 1]");
   GV_CHECK_ARG(std::isfinite(min_support_contrast) && min_support_contrast >= 0 && min_support_contrast <= 1,
                "MarkerStereoOptions: min_support_contrast must be in [0, 1]");
-  GV_CHECK_ARG(std::isfinite(min_edge_support_unmeasured) && min_edge_support_unmeasured > 0 &&
-                   min_edge_support_unmeasured <= 1,
-               "MarkerStereoOptions: min_edge_support_unmeasured must be in (0, 1]");
+  GV_CHECK_ARG(
+      std::isfinite(min_edge_support_unmeasured) && min_edge_support_unmeasured > 0 && min_edge_support_unmeasured <= 1,
+      "MarkerStereoOptions: min_edge_support_unmeasured must be in (0, 1]");
   for (const double f : background_offsets)
     GV_CHECK_ARG(std::isfinite(f) && f > 0, "MarkerStereoOptions: background_offsets must be positive");
   edges.Check();
@@ -204,7 +209,8 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
   }
   if (cands[0].empty() || cands[1].empty()) {
     const int k = cands[0].empty() ? 0 : 1;
-    out.reason = std::string(k == 0 ? "k1" : "k2") + "'s marker: no blob pair on each other's epipolar line at its size (" +
+    out.reason = std::string(k == 0 ? "k1" : "k2") +
+                 "'s marker: no blob pair on each other's epipolar line at its size (" +
                  std::to_string(blobs_l[k].size()) + " left, " + std::to_string(blobs_r[k].size()) + " right blobs)";
     return out;
   }
@@ -251,9 +257,8 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
       best.right_px = {c1.right_px, c2.right_px};
     }
   if (out.hypotheses == 0) {
-    out.reason = detail::Concat("no k1 and k2 marker pair ", length_mm, " mm apart within ",
-                                100 * o.max_length_error, " % (", cands[0].size(), " k1 and ", cands[1].size(),
-                                " k2 marker candidates)");
+    out.reason = detail::Concat("no k1 and k2 marker pair ", length_mm, " mm apart within ", 100 * o.max_length_error,
+                                " % (", cands[0].size(), " k1 and ", cands[1].size(), " k2 marker candidates)");
     return out;
   }
   out.best_support = best_support;
@@ -303,39 +308,62 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
     const double b = best.background_support;
     const double contrast = b < 1 ? (best_support - b) / (1 - b) : 0;
     if (!(contrast >= o.min_support_contrast)) {
-      out.reason = detail::Concat("the best of ", out.hypotheses, " marker pairs has the tool's edges in ",
-                                  std::lround(100 * best_support),
-                                  " % of their places in one image, the same search moved beside it ",
-                                  std::lround(100 * b), " %: it does not stand out (contrast ",
-                                  std::lround(100 * contrast), " %, ", std::lround(100 * o.min_support_contrast),
-                                  " % needed)");
+      out.reason = detail::Concat(
+          "the best of ", out.hypotheses, " marker pairs has the tool's edges in ", std::lround(100 * best_support),
+          " % of their places in one image, the same search moved beside it ", std::lround(100 * b),
+          " %: it does not stand out (contrast ", std::lround(100 * contrast), " %, ",
+          std::lround(100 * o.min_support_contrast), " % needed)");
       return out;
     }
   }
   // Then each marker measured again where the best roll's plane puts it, with the gates of the
   // marker refinement (MarkerSearchOptions: the area the plane predicts; a partly covered marker's
   // centroid is off, and the blob search above does not see it), its centroid's perspective bias
-  // removed.
-  for (int side = 0; side < 2; ++side) {
-    const bool left = side == 0;
-    const Eigen::Matrix3d& h = left ? best.left_from_reference : best.right_from_reference;
-    const CameraModel& cam = left ? rig.left : rig.right;
-    for (int k = 0; k < 2; ++k) {
-      double area = 0;
-      Vec2 bias;
-      PredictMarker(h, tool.keypoints_px[k], radius[k], &area, &bias);
-      const Vec2 at = (left ? best.left_px : best.right_px)[k];
-      const Vec2 predicted = cam.DistortNormalized((cam.camera_matrix.inverse() * at.homogeneous()).hnormalized());
-      const std::optional<Vec2> c =
-          FindMarkerNear(left ? left_bgr : right_bgr, predicted, area, markers[k].hue_deg, o.markers);
-      if (!c) {
-        out.reason = detail::Concat(k == 0 ? "k1" : "k2", "'s marker is not whole in the ", left ? "left" : "right",
-                                    " image (its blob is not the disc the tool's plane predicts there)");
-        return out;
+  // removed. A marker measured from part of its rim must leave the two key points the tool's
+  // length apart within max_part_length_error; else the markers are measured again without that.
+  const auto measure = [&](const MarkerSearchOptions& mo, MarkerStereoHypothesis* h, bool* any_part) -> std::string {
+    *any_part = false;
+    for (int side = 0; side < 2; ++side) {
+      const bool left = side == 0;
+      const Eigen::Matrix3d& hom = left ? h->left_from_reference : h->right_from_reference;
+      const CameraModel& cam = left ? rig.left : rig.right;
+      for (int k = 0; k < 2; ++k) {
+        double area = 0;
+        Vec2 bias;
+        PredictMarker(hom, tool.keypoints_px[k], radius[k], &area, &bias);
+        const Vec2 at = (left ? h->left_px : h->right_px)[k];
+        const Vec2 predicted = cam.DistortNormalized((cam.camera_matrix.inverse() * at.homogeneous()).hnormalized());
+        const recognition::MarkerBlob ellipse = PredictMarkerEllipse(hom, tool.keypoints_px[k], radius[k], cam);
+        bool in_part = false;
+        const std::optional<Vec2> c =
+            FindMarkerNear(left ? left_bgr : right_bgr, predicted, area, markers[k].hue_deg, mo, &ellipse, &in_part);
+        if (!c)
+          return detail::Concat(k == 0 ? "k1" : "k2", "'s marker is not whole in the ", left ? "left" : "right",
+                                " image (its blob is not the disc the tool's plane predicts there)");
+        *any_part = *any_part || in_part;
+        (left ? h->left_px : h->right_px)[k] = cam.UndistortPixels({*c}).front() - bias;
       }
-      (left ? best.left_px : best.right_px)[k] = cam.UndistortPixels({*c}).front() - bias;
+    }
+    return "";
+  };
+  MarkerStereoHypothesis measured = best;
+  bool any_part = false;
+  std::string why = measure(o.markers, &measured, &any_part);
+  if (why.empty() && any_part) {
+    const geometry::TriangulatedPoint k1 = geometry::Triangulate(pl, pr, measured.left_px[0], measured.right_px[0]);
+    const geometry::TriangulatedPoint k2 = geometry::Triangulate(pl, pr, measured.left_px[1], measured.right_px[1]);
+    if (!(k1.valid && k2.valid && std::abs((k1.point - k2.point).norm() / length_mm - 1) <= o.max_part_length_error)) {
+      MarkerSearchOptions whole = o.markers;
+      whole.fit_part = false;
+      measured = best;
+      why = measure(whole, &measured, &any_part);
     }
   }
+  if (!why.empty()) {
+    out.reason = why;
+    return out;
+  }
+  best = measured;
   out.best = best;
   return out;
 }

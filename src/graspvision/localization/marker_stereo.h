@@ -32,9 +32,10 @@
 //      support 0.61 at most (median 0.08, one of six moved copies taken as the hypothesis and the
 //      other five as its background: the fixed 0.5 admits 5 of those 600, this rule none).
 // The marker centres are then the key points: each marker measured again where the best roll's
-// plane puts it, with the marker refinement's gates (marker_keypoints.h: the area the plane
-// predicts; a partly covered marker fails), its centroid corrected for the perspective bias of a
-// disc's centroid under that plane.
+// plane puts it, with the marker refinement's gates (marker_keypoints.h: the area and the ellipse
+// the plane predicts; a partly covered marker from the part of its rim in view, where the key
+// points then lie the tool's length apart within max_part_length_error), its centroid corrected
+// for the perspective bias of a disc's centroid under that plane.
 #pragma once
 
 #include <array>
@@ -70,7 +71,13 @@ struct MarkerStereoOptions {
   double min_support_contrast = 0.25;
   double min_edge_support_unmeasured = 0.5;
   std::vector<double> background_offsets = {0.45, 0.7, 0.95};  // x |K2K1|, each to both sides
-  MarkerSearchOptions markers;  // step 4's gates
+  MarkerSearchOptions markers;                                 // step 4's gates
+  // Step 4: a marker measured from part of its rim (MarkerSearchOptions::fit_part) must leave K1',
+  // K2' the tool's length apart within this; else both images' markers are measured again without
+  // it. On bench localization's 100 pairs (2026-12-17, harness) the 18 pairs located this way
+  // before came to within 0.70 % but one (1.05 %); a pair whose blue marker two occluders cut
+  // (pair 90) came to 3.3 % from part of its rim, its grasp point 2.6 mm off.
+  double max_part_length_error = 0.01;
   recognition::MarkerBlobOptions blobs;
   void Check() const;  // InvalidArgument naming the field
 };

@@ -168,7 +168,9 @@ std::optional<Vec2> MeasureMarker(const recognition::ToolEntry& tool, int k, con
   if (bias_px) *bias_px = bias;
   const Vec2 predicted =
       cam.DistortNormalized((cam.camera_matrix.inverse() * t.keypoints_undistorted_px[k].homogeneous()).hnormalized());
-  const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, marker->hue_deg, options);
+  const recognition::MarkerBlob ellipse =
+      PredictMarkerEllipse(t.undistorted_from_reference, tool.keypoints_px[k], marker->radius_ref_px, cam);
+  const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, marker->hue_deg, options, &ellipse);
   if (!c) return std::nullopt;
   return cam.UndistortPixels({*c}).front() - bias;
 }
@@ -183,8 +185,10 @@ std::string UntrustedAnchor(const recognition::Recognition& r, const recognition
                             const ViewTransfer& t, const CameraModel& cam, const cv::Mat& image,
                             const MarkerSearchOptions& options) {
   if (!r.anchored_on_markers || image.empty()) return "";
+  MarkerSearchOptions whole = options;
+  whole.fit_part = false;
   for (int k = 0; k < 2; ++k)
-    if (MarkerUnder(tool, k) && !MeasureMarker(tool, k, t, cam, image, options, nullptr))
+    if (MarkerUnder(tool, k) && !MeasureMarker(tool, k, t, cam, image, whole, nullptr))
       return std::string("anchored on a marker that is not whole there (") + (k == 0 ? "k1" : "k2") + ")";
   return "";
 }

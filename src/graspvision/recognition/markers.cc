@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/error.h"
@@ -202,17 +203,17 @@ double Median(std::vector<double> v) {
   return *mid;
 }
 
-}  // namespace
-
-std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vector2d& center_px, double semi_major_px,
-                                      double semi_minor_px, double major_axis_rad, double hue_deg,
-                                      const MarkerRimOptions& options) {
-  options.Check();
-  GV_CHECK_ARG(!image_bgr.empty() && image_bgr.type() == CV_8UC3, "FitMarkerRim: expected an 8-bit BGR image");
-  if (!center_px.allFinite() || !std::isfinite(major_axis_rad) || !std::isfinite(hue_deg) ||
-      !(std::isfinite(semi_major_px) && std::isfinite(semi_minor_px) && semi_minor_px > 0 &&
-        semi_major_px >= semi_minor_px && semi_major_px < std::max(image_bgr.cols, image_bgr.rows)))
-    return std::nullopt;
+// The rim crossings along options.rays rays from `center_px` (FitMarkerRim's first half): on each
+// ray with a clear rim, where the chroma profile crosses halfway between its levels inside and
+// outside the ellipse (semi_major_px, semi_minor_px, major_axis_rad) centred there. nullopt when
+// the rays leave the image.
+struct RimCrossing {
+  double ray_rad = 0;  // the ray's direction, from image x towards y
+  Eigen::Vector2d point_px;
+};
+std::optional<std::vector<RimCrossing>> RimCrossings(const cv::Mat& image_bgr, const Eigen::Vector2d& center_px,
+                                                     double semi_major_px, double semi_minor_px, double major_axis_rad,
+                                                     double hue_deg, const MarkerRimOptions& options) {
   constexpr double kStep = 0.1;
   const double blend = options.blend_px, span = options.level_span_px;
   // The chroma window: every ray's outer end, and one pixel for the bilinear samples.
@@ -242,7 +243,7 @@ std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vec
     return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
   };
   const Eigen::Vector2d c_local = center_px - Eigen::Vector2d(x0, y0);
-  std::vector<cv::Point2f> rim;
+  std::vector<RimCrossing> rim;
   std::vector<double> inner, outer;
   for (int i = 0; i < options.rays; ++i) {
     const double theta = 2 * CV_PI * i / options.rays;
@@ -272,13 +273,34 @@ std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vec
       if (v < mid) {
         const double tc = t_prev + (v_prev - mid) / (v_prev - v) * (t - t_prev);
         const Eigen::Vector2d p = center_px + tc * dir;
-        rim.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+        rim.push_back({theta, p});
         break;
       }
       t_prev = t;
       v_prev = v;
     }
   }
+  return rim;
+}
+
+}  // namespace
+
+std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vector2d& center_px, double semi_major_px,
+                                      double semi_minor_px, double major_axis_rad, double hue_deg,
+                                      const MarkerRimOptions& options) {
+  options.Check();
+  GV_CHECK_ARG(!image_bgr.empty() && image_bgr.type() == CV_8UC3, "FitMarkerRim: expected an 8-bit BGR image");
+  if (!center_px.allFinite() || !std::isfinite(major_axis_rad) || !std::isfinite(hue_deg) ||
+      !(std::isfinite(semi_major_px) && std::isfinite(semi_minor_px) && semi_minor_px > 0 &&
+        semi_major_px >= semi_minor_px && semi_major_px < std::max(image_bgr.cols, image_bgr.rows)))
+    return std::nullopt;
+  const std::optional<std::vector<RimCrossing>> crossings =
+      RimCrossings(image_bgr, center_px, semi_major_px, semi_minor_px, major_axis_rad, hue_deg, options);
+  if (!crossings) return std::nullopt;
+  std::vector<cv::Point2f> rim;
+  rim.reserve(crossings->size());
+  for (const RimCrossing& c : *crossings)
+    rim.emplace_back(static_cast<float>(c.point_px.x()), static_cast<float>(c.point_px.y()));
   const int min_rays = (3 * options.rays + 3) / 4;
   if (static_cast<int>(rim.size()) < min_rays) return std::nullopt;
   // Each crossing's distance from a fitted ellipse along its ray from the fit's centre.
@@ -324,6 +346,185 @@ std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vec
   if ((out.center_px - center_px).norm() > semi_minor_px / 3 || out.semi_major_px > 1.5 * semi_major_px ||
       out.semi_major_px < semi_major_px / 1.5 || out.semi_minor_px > 1.5 * semi_minor_px ||
       out.semi_minor_px < semi_minor_px / 1.5)
+    return std::nullopt;
+  return out;
+}
+
+void MarkerArcOptions::Check() const {
+  GV_CHECK_ARG(std::isfinite(max_residual_px) && max_residual_px > 0,
+               "MarkerArcOptions: max_residual_px must be positive");
+  GV_CHECK_ARG(std::isfinite(min_rim_fraction) && min_rim_fraction > 0 && min_rim_fraction <= 1,
+               "MarkerArcOptions: min_rim_fraction must be in (0, 1]");
+  GV_CHECK_ARG(std::isfinite(max_gap_deg) && max_gap_deg > 0 && max_gap_deg < 360,
+               "MarkerArcOptions: max_gap_deg must be in (0, 360)");
+  GV_CHECK_ARG(std::isfinite(max_scale_error) && max_scale_error > 0 && max_scale_error < 1,
+               "MarkerArcOptions: max_scale_error must be in (0, 1)");
+}
+
+namespace {
+
+// An ellipse's shape: semi-axes a >= b, the major axis along (c, s).
+struct EllipseShape {
+  double a = 1, b = 1, c = 1, s = 0;
+};
+
+// How far p lies outside the ellipse `e` scaled by `scale` and centred at `center`, along the ray
+// from the centre through p (negative inside).
+double RadialResidual(const EllipseShape& e, const Eigen::Vector2d& center, double scale, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d d = p - center;
+  const double u = e.c * d.x() + e.s * d.y(), v = -e.s * d.x() + e.c * d.y();
+  const double n = std::hypot(u / e.a, v / e.b);
+  if (!(n > 0)) return -scale * e.b;
+  return d.norm() * (1 - scale / n);
+}
+
+// The centre and scale of `e` that put `pts` on it, by Gauss-Newton from *center, *scale (Eigen
+// has no robust fit of a fixed-shape ellipse; OpenCV's ellipse fits free all five parameters).
+// false when the system degenerates.
+bool FitCenterAndScale(const EllipseShape& e, const std::vector<Eigen::Vector2d>& pts, Eigen::Vector2d* center,
+                       double* scale) {
+  if (pts.size() < 3) return false;
+  constexpr double kH = 1e-6;
+  for (int it = 0; it < 10; ++it) {
+    Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector2d& p : pts) {
+      const double r = RadialResidual(e, *center, *scale, p);
+      const Eigen::Vector3d j((RadialResidual(e, *center + Eigen::Vector2d(kH, 0), *scale, p) - r) / kH,
+                              (RadialResidual(e, *center + Eigen::Vector2d(0, kH), *scale, p) - r) / kH,
+                              (RadialResidual(e, *center, *scale + kH, p) - r) / kH);
+      jtj += j * j.transpose();
+      jtr += j * r;
+    }
+    const Eigen::Vector3d delta = jtj.ldlt().solve(-jtr);
+    if (!delta.allFinite()) return false;
+    *center += delta.head<2>();
+    *scale += delta(2);
+    if (!(*scale > 0)) return false;
+    if (delta.norm() < 1e-7) break;
+  }
+  return center->allFinite() && std::isfinite(*scale);
+}
+
+// The points of `pts` within `bar` of the ellipse.
+std::vector<Eigen::Vector2d> Near(const EllipseShape& e, const Eigen::Vector2d& center, double scale,
+                                  const std::vector<Eigen::Vector2d>& pts, double bar) {
+  std::vector<Eigen::Vector2d> out;
+  for (const Eigen::Vector2d& p : pts)
+    if (std::abs(RadialResidual(e, center, scale, p)) <= bar) out.push_back(p);
+  return out;
+}
+
+}  // namespace
+
+std::optional<MarkerArc> FitMarkerArc(const cv::Mat& image_bgr, const std::vector<Eigen::Vector2d>& outline_px,
+                                      const MarkerBlob& predicted, double hue_deg, const MarkerRimOptions& rim,
+                                      const MarkerArcOptions& options) {
+  rim.Check();
+  options.Check();
+  GV_CHECK_ARG(!image_bgr.empty() && image_bgr.type() == CV_8UC3, "FitMarkerArc: expected an 8-bit BGR image");
+  const double a = predicted.semi_major_px, b = predicted.semi_minor_px;
+  if (!(std::isfinite(a) && std::isfinite(b) && b > 0 && a >= b && a < std::max(image_bgr.cols, image_bgr.rows)) ||
+      !std::isfinite(predicted.major_axis_rad) || !std::isfinite(hue_deg))
+    return std::nullopt;
+  const int n = static_cast<int>(outline_px.size());
+  if (n < 6) return std::nullopt;
+  for (const Eigen::Vector2d& p : outline_px)
+    if (!p.allFinite()) return std::nullopt;
+  const EllipseShape e{a, b, std::cos(predicted.major_axis_rad), std::sin(predicted.major_axis_rad)};
+  // 1. The rough fit: in coordinates where the predicted ellipse is the unit circle, the circle
+  // through three outline points spread along it, scored on every outline point. The boundary
+  // pixels' centres lie about half a pixel inside the rim, so the scale may come out smaller.
+  const auto normalized = [&](const Eigen::Vector2d& p) {
+    return Eigen::Vector2d((e.c * p.x() + e.s * p.y()) / a, (-e.s * p.x() + e.c * p.y()) / b);
+  };
+  const auto image_of = [&](const Eigen::Vector2d& q) {
+    return Eigen::Vector2d(e.c * a * q.x() - e.s * b * q.y(), e.s * a * q.x() + e.c * b * q.y());
+  };
+  const double min_scale = 1 - options.max_scale_error - 0.5 / b, max_scale = 1 + options.max_scale_error;
+  int best_score = -1;
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();
+  double scale = 1;
+  for (const int span : {n / 8, n / 6, n / 4, n / 3}) {
+    if (span < 1) continue;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector2d p = normalized(outline_px[i]), q = normalized(outline_px[(i + span) % n]),
+                            r = normalized(outline_px[(i + 2 * span) % n]);
+      const double d = 2 * (p.x() * (q.y() - r.y()) + q.x() * (r.y() - p.y()) + r.x() * (p.y() - q.y()));
+      if (std::abs(d) < 1e-12) continue;
+      const double pp = p.squaredNorm(), qq = q.squaredNorm(), rr = r.squaredNorm();
+      const Eigen::Vector2d cn((pp * (q.y() - r.y()) + qq * (r.y() - p.y()) + rr * (p.y() - q.y())) / d,
+                               (pp * (r.x() - q.x()) + qq * (p.x() - r.x()) + rr * (q.x() - p.x())) / d);
+      const double radius = (p - cn).norm();
+      if (!(radius >= min_scale && radius <= max_scale)) continue;
+      const Eigen::Vector2d c = image_of(cn);
+      int score = 0;
+      for (const Eigen::Vector2d& o : outline_px) {
+        const double res = RadialResidual(e, c, radius, o);
+        if (std::abs(res) <= 0.75)
+          ++score;
+        else if (res > 1.0)
+          --score;
+      }
+      if (score > best_score) best_score = score, center = c, scale = radius;
+    }
+  }
+  if (best_score < 3) return std::nullopt;
+  // 2.-3. The rim crossings from the rough centre, then from the fitted one.
+  std::vector<RimCrossing> crossings;
+  std::vector<Eigen::Vector2d> pts;
+  for (int pass = 0; pass < 2; ++pass) {
+    std::optional<std::vector<RimCrossing>> found =
+        RimCrossings(image_bgr, center, scale * a, scale * b, predicted.major_axis_rad, hue_deg, rim);
+    if (!found) return std::nullopt;
+    crossings = std::move(*found);
+    pts.clear();
+    for (const RimCrossing& c : crossings) pts.push_back(c.point_px);
+    for (const double bar : {1.0, options.max_residual_px})
+      if (!FitCenterAndScale(e, Near(e, center, scale, pts, bar), &center, &scale)) return std::nullopt;
+  }
+  // The rays next to the part not in view see the occluder within their outer level's span, and
+  // their crossings come a little inside: the centre from the rays whose neighbours are on the rim
+  // too (FitMarkerArc's test scene, a sixth of the marker covered: 0.18 -> 0.005 px off).
+  const auto on_rim_rays = [&]() {
+    std::vector<int> ray_of(rim.rays, -1);
+    for (size_t i = 0; i < crossings.size(); ++i)
+      if (std::abs(RadialResidual(e, center, scale, crossings[i].point_px)) <= options.max_residual_px) {
+        const int ray = static_cast<int>(std::lround(crossings[i].ray_rad * rim.rays / (2 * CV_PI))) % rim.rays;
+        ray_of[ray] = static_cast<int>(i);
+      }
+    return ray_of;
+  };
+  {
+    const std::vector<int> ray_of = on_rim_rays();
+    std::vector<Eigen::Vector2d> inner;
+    for (int r = 0; r < rim.rays; ++r)
+      if (ray_of[r] >= 0 && ray_of[(r + 1) % rim.rays] >= 0 && ray_of[(r + rim.rays - 1) % rim.rays] >= 0)
+        inner.push_back(crossings[ray_of[r]].point_px);
+    if (!FitCenterAndScale(e, inner, &center, &scale)) return std::nullopt;
+  }
+  std::vector<Eigen::Vector2d> on_rim;
+  for (const int i : on_rim_rays())
+    if (i >= 0) on_rim.push_back(crossings[i].point_px);
+  MarkerArc out;
+  out.center_px = center;
+  out.scale = scale;
+  out.rays_on_rim = static_cast<int>(on_rim.size());
+  out.rim_fraction = static_cast<double>(on_rim.size()) / rim.rays;
+  std::vector<double> angles;
+  double sq = 0;
+  for (const Eigen::Vector2d& p : on_rim) {
+    angles.push_back(std::atan2(p.y() - center.y(), p.x() - center.x()));
+    sq += std::pow(RadialResidual(e, center, scale, p), 2);
+  }
+  if (angles.empty()) return std::nullopt;
+  std::sort(angles.begin(), angles.end());
+  double gap = angles.front() + 2 * CV_PI - angles.back();
+  for (size_t i = 1; i < angles.size(); ++i) gap = std::max(gap, angles[i] - angles[i - 1]);
+  out.max_gap_deg = gap * 180 / CV_PI;
+  out.rms_residual_px = std::sqrt(sq / on_rim.size());
+  if (out.rim_fraction < options.min_rim_fraction || out.max_gap_deg > options.max_gap_deg ||
+      std::abs(scale - 1) > options.max_scale_error)
     return std::nullopt;
   return out;
 }

@@ -97,11 +97,11 @@ std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, c
 // background around the marker is taken as it is. An ellipse fitted to the crossings (OpenCV's
 // fitEllipseDirect; crossings off it by more than max(max_residual_px, 3 medians) refitted
 // without) gives the centre. nullopt when the image does not allow it: fewer than 3/4 of `rays`
-// with a clear rim, or kept by the refit, (the inner level at least min_inner_chroma and above the outer by min_contrast
-// of it), the fit's centre more than a third of the minor semi-axis from `center_px` or its axes
-// off the given ones by more than 1.5x, or the ellipse within 2 px of the image border. The given
-// ellipse is the blob's (MarkerBlob's semi-axes and direction). A partly covered marker is not
-// told from a whole one: the occluder's edge is a rim like the marker's own.
+// with a clear rim, or kept by the refit, (the inner level at least min_inner_chroma and above the outer by
+// min_contrast of it), the fit's centre more than a third of the minor semi-axis from `center_px` or its axes off the
+// given ones by more than 1.5x, or the ellipse within 2 px of the image border. The given ellipse is the blob's
+// (MarkerBlob's semi-axes and direction). A partly covered marker is not told from a whole one: the occluder's edge is
+// a rim like the marker's own.
 struct MarkerRimOptions {
   int rays = 48;
   double min_contrast = 0.25;    // (inner - outer) / inner on a ray
@@ -120,5 +120,46 @@ struct MarkerRim {
 std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vector2d& center_px, double semi_major_px,
                                       double semi_minor_px, double major_axis_rad, double hue_deg,
                                       const MarkerRimOptions& options = MarkerRimOptions());
+
+// A partly covered marker's centre from the part of its rim in view (not in the paper). Where an
+// occluder covers part of a marker, FitMarkerRim takes the occluder's edge for rim as well (its
+// ellipse is free in all five parameters), and the centre moves by up to a third of the covered
+// width: 1.3 px on a bench pair with a quarter of a marker covered, 1.5 mm of grasp point. Here the
+// marker's shape is given (`predicted`: its semi-axes' ratio and direction, from the tool's plane
+// or a transfer; its size only to within max_scale_error, its centre unused) and only the centre
+// and the size are fitted, so the part of the outline that is not the marker's rim stands out:
+//   1. a rough fit on `outline_px` (the blob's boundary pixels, in order along it): the predicted
+//      ellipse through three of them, spread along the outline, that the most outline points lie
+//      on (within 0.75 px) and the fewest lie outside (an occluder only removes marker);
+//   2. FitMarkerRim's rim crossings along its rays from that centre, and the centre and size
+//      fitted to them by least squares (Gauss-Newton), twice: crossings off the ellipse by more
+//      than 1 px, then by more than max_residual_px, left out;
+//   3. the same once more with the rays cast from the new centre, and the centre and size fitted
+//      last to the rays on the rim whose two neighbours are on it too (a ray beside the covered
+//      part has the occluder within its outer level's span, and its crossing comes a little inside).
+// The crossings within max_residual_px are the rim in view. nullopt when fewer than
+// min_rim_fraction of the rays reach it, the rim in view leaves a gap wider than max_gap_deg (seen
+// from the centre; a short arc does not fix a centre), the size is off by more than
+// max_scale_error, or the rays leave the image. The crossings' pixel-level detail is
+// MarkerRimOptions'.
+struct MarkerArcOptions {
+  double max_residual_px = 0.5;
+  double min_rim_fraction = 0.5;
+  double max_gap_deg = 150;
+  double max_scale_error = 0.2;
+  void Check() const;  // InvalidArgument naming the field
+};
+struct MarkerArc {
+  Eigen::Vector2d center_px;
+  double scale = 1;         // fitted semi-axes / predicted
+  int rays_on_rim = 0;      // of MarkerRimOptions::rays
+  double rim_fraction = 0;  // rays_on_rim / rays
+  double max_gap_deg = 0;   // the widest angle around the centre without a rim crossing
+  double rms_residual_px = 0;
+};
+std::optional<MarkerArc> FitMarkerArc(const cv::Mat& image_bgr, const std::vector<Eigen::Vector2d>& outline_px,
+                                      const MarkerBlob& predicted, double hue_deg,
+                                      const MarkerRimOptions& rim = MarkerRimOptions(),
+                                      const MarkerArcOptions& options = MarkerArcOptions());
 
 }  // namespace graspvision::recognition

@@ -390,5 +390,85 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
                InvalidArgument);
 }
 
+// The scene of MarkersAloneWhenNoImageFindsTheTool with the outer cap of k1's marker under a strip
+// of wood in both images (from 0.45 of its radius beyond the centre on, a fifth of the marker): the
+// centre comes from the part of the rim in view.
+TEST(LocateRendered, MarkersAloneMeasureAPartlyCoveredMarker) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const auto wrench = sim::MakeEmbeddedObject("wrench");
+  const recognition::ToolEntry entry = CapturedWrench(wrench);
+  const auto c = testing::RenderSimCase(wrench, rig, {640, 45, 111, 69, 2, 0.0, 3});
+  const std::optional<KeypointMarker> k1_marker = MarkerUnder(entry, 0);
+  ASSERT_TRUE(k1_marker.has_value());
+  std::array<cv::Mat, 2> covered;
+  for (int side = 0; side < 2; ++side) {
+    const cv::Mat& img = side == 0 ? c.frame.left.image_bgr : c.frame.right.image_bgr;
+    const CameraModel& cam = side == 0 ? rig.left : rig.right;
+    const Rigid3d cam_from_left = side == 0 ? Rigid3d() : rig.right_from_left;
+    const Eigen::Vector2d a = cam.Project(cam_from_left * c.k1_mm), b = cam.Project(cam_from_left * c.k2_mm);
+    const double r = k1_marker->radius_ref_px * (a - b).norm() / (entry.keypoints_px[0] - entry.keypoints_px[1]).norm();
+    const Eigen::Vector2d u = (a - b).normalized(), v(-u.y(), u.x());
+    constexpr int kUp = 8;  // drawn 8x larger and averaged down: an anti-aliased edge
+    cv::Mat big;
+    cv::resize(img, big, cv::Size(), kUp, kUp, cv::INTER_NEAREST);
+    std::vector<cv::Point> strip;
+    for (const Eigen::Vector2d& q :
+         {Eigen::Vector2d(a + 0.45 * r * u - 2 * r * v), Eigen::Vector2d(a + 1.6 * r * u - 2 * r * v),
+          Eigen::Vector2d(a + 1.6 * r * u + 2 * r * v), Eigen::Vector2d(a + 0.45 * r * u + 2 * r * v)})
+      strip.emplace_back(static_cast<int>(std::lround((q.x() + 0.5) * kUp - 0.5)),
+                         static_cast<int>(std::lround((q.y() + 0.5) * kUp - 0.5)));
+    cv::fillConvexPoly(big, strip, cv::Scalar(60, 110, 170));
+    cv::Mat small;
+    cv::resize(big, small, img.size(), 0, 0, cv::INTER_AREA);
+    cv::Mat mask(img.size(), CV_8U, cv::Scalar(0));
+    cv::circle(mask, cv::Point(int(a.x()), int(a.y())), static_cast<int>(3 * r), cv::Scalar(255), cv::FILLED);
+    covered[side] = img.clone();
+    small.copyTo(covered[side], mask);
+  }
+  const MarkerStereoResult with_part = LocateOnMarkers(entry, rig, covered[0], covered[1]);
+  ASSERT_TRUE(with_part.best.has_value()) << with_part.reason;
+  const Eigen::Vector2d truth_l = (rig.left.camera_matrix * c.k1_mm).hnormalized();
+  const Eigen::Vector2d truth_r = (rig.right.camera_matrix * (rig.right_from_left * c.k1_mm)).hnormalized();
+  const double error_l = (with_part.best->left_px[0] - truth_l).norm();
+  const double error_r = (with_part.best->right_px[0] - truth_r).norm();
+  std::printf("k1's marker partly covered: its centre %.3f px (left), %.3f px (right) from the truth\n", error_l,
+              error_r);
+  EXPECT_LT(error_l, 0.7);  // measured: 0.28
+  EXPECT_LT(error_r, 0.7);  // measured: 0.52
+  const StereoLocalization loc = Locate(entry, rig, covered[0], covered[1], LocalizationOptions());
+  ASSERT_TRUE(loc.found) << loc.reason;
+  EXPECT_TRUE(loc.markers_alone);
+  const double error_mm = (loc.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  std::printf("k1's marker partly covered: grasp point %.3f mm from the truth\n", error_mm);
+  EXPECT_LT(error_mm, 0.5);  // measured: 0.25
+  // Without the arc fit the blob passes as whole (0.8 of the area the plane predicts, whose areas
+  // run small), and the whole rim's fit takes the strip's edge for rim.
+  MarkerStereoOptions whole;
+  whole.markers.fit_part = false;
+  const MarkerStereoResult without = LocateOnMarkers(entry, rig, covered[0], covered[1], whole);
+  ASSERT_TRUE(without.best.has_value()) << without.reason;
+  const double without_l = (without.best->left_px[0] - truth_l).norm();
+  const double without_r = (without.best->right_px[0] - truth_r).norm();
+  std::printf("k1's marker partly covered, without the arc fit: %.3f px (left), %.3f px (right)\n", without_l,
+              without_r);
+  EXPECT_GT(std::min(without_l, without_r), 2 * std::max(error_l, error_r));  // measured: 1.47, 1.43
+  LocalizationOptions no_part;
+  no_part.marker_stereo.markers.fit_part = false;
+  const StereoLocalization loc_without = Locate(entry, rig, covered[0], covered[1], no_part);
+  ASSERT_TRUE(loc_without.found) << loc_without.reason;
+  const double without_mm = (loc_without.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  std::printf("k1's marker partly covered, without the arc fit: grasp point %.3f mm from the truth\n", without_mm);
+  EXPECT_GT(without_mm, 2 * error_mm);  // measured: 0.79
+  // A length gate no centre can meet sends the markers to be measured again without the arc fit.
+  MarkerStereoOptions strict;
+  strict.max_part_length_error = 1e-9;
+  const MarkerStereoResult strict_result = LocateOnMarkers(entry, rig, covered[0], covered[1], strict);
+  ASSERT_TRUE(strict_result.best.has_value()) << strict_result.reason;
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LT((strict_result.best->left_px[k] - without.best->left_px[k]).norm(), 1e-9);
+    EXPECT_LT((strict_result.best->right_px[k] - without.best->right_px[k]).norm(), 1e-9);
+  }
+}
+
 }  // namespace
 }  // namespace graspvision::localization

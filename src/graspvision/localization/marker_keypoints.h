@@ -61,7 +61,8 @@ struct MarkerSearchOptions {
 // allow it, the centroid of the filled outer contour (a specular highlight inside the marker does
 // not move either). With `predicted_ellipse` (the marker's image as predicted, PredictMarkerEllipse)
 // a partly covered marker is measured too (options.fit_part); *in_part, where given, tells whether
-// the centre came from part of the rim.
+// the centre came from part of the rim. The caller must check such a centre: a poorly predicted
+// ellipse gives a wrong one (markers alone checks the key points' distance, marker_stereo.h).
 std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Eigen::Vector2d& predicted_px,
                                               double predicted_area_px, double hue_deg,
                                               const MarkerSearchOptions& options = {},

@@ -317,10 +317,11 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
     }
   }
   // Then each marker measured again where the best roll's plane puts it, with the gates of the
-  // marker refinement (MarkerSearchOptions: the area the plane predicts; a partly covered marker's
-  // centroid is off, and the blob search above does not see it), its centroid's perspective bias
-  // removed. A marker measured from part of its rim must leave the two key points the tool's
-  // length apart within max_part_length_error; else the markers are measured again without that.
+  // marker refinement (MarkerSearchOptions: the area and the ellipse the plane predicts; a partly
+  // covered marker's centroid is off, and the blob search above does not see it, so its centre
+  // from the part of its rim in view), its centroid's perspective bias removed. A marker measured
+  // from part of its rim must leave the two key points the tool's length apart within
+  // max_part_length_error; else the markers are measured again without that.
   const auto measure = [&](const MarkerSearchOptions& mo, MarkerStereoHypothesis* h, bool* any_part) -> std::string {
     *any_part = false;
     for (int side = 0; side < 2; ++side) {

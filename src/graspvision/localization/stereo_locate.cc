@@ -168,9 +168,12 @@ std::optional<Vec2> MeasureMarker(const recognition::ToolEntry& tool, int k, con
   if (bias_px) *bias_px = bias;
   const Vec2 predicted =
       cam.DistortNormalized((cam.camera_matrix.inverse() * t.keypoints_undistorted_px[k].homogeneous()).hnormalized());
-  const recognition::MarkerBlob ellipse =
-      PredictMarkerEllipse(t.undistorted_from_reference, tool.keypoints_px[k], marker->radius_ref_px, cam);
-  const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, marker->hue_deg, options, &ellipse);
+  // No predicted ellipse, so no centre from part of a rim (MarkerSearchOptions::fit_part): a
+  // transfer over a few matches predicts the marker's shape poorly, and nothing after this step
+  // checks a centre the way markers alone's length gate does. On bench localization's --quick set
+  // (2026-12-17) the one-view step measured a marker from part of its rim under a loose transfer's
+  // ellipse: the grasp point 3.69 mm off, where without it markers alone locates the pair 0.31 mm off.
+  const std::optional<Vec2> c = FindMarkerNear(image, predicted, area, marker->hue_deg, options);
   if (!c) return std::nullopt;
   return cam.UndistortPixels({*c}).front() - bias;
 }
@@ -185,10 +188,8 @@ std::string UntrustedAnchor(const recognition::Recognition& r, const recognition
                             const ViewTransfer& t, const CameraModel& cam, const cv::Mat& image,
                             const MarkerSearchOptions& options) {
   if (!r.anchored_on_markers || image.empty()) return "";
-  MarkerSearchOptions whole = options;
-  whole.fit_part = false;
   for (int k = 0; k < 2; ++k)
-    if (MarkerUnder(tool, k) && !MeasureMarker(tool, k, t, cam, image, whole, nullptr))
+    if (MarkerUnder(tool, k) && !MeasureMarker(tool, k, t, cam, image, options, nullptr))
       return std::string("anchored on a marker that is not whole there (") + (k == 0 ? "k1" : "k2") + ")";
   return "";
 }

@@ -2,6 +2,7 @@
 // 800x600 stereo pairs of the embedded wrench and pliers (issue 5 "must show"; a handful of
 // scenes here, the sweep is bench/localization_bench.cc).
 #include <algorithm>
+#include <array>
 #include <limits>
 
 #include <gtest/gtest.h>
@@ -31,6 +32,14 @@ std::shared_ptr<sim::PlanarObject> MakeBoxTarget() {
   obj->height_mm = 130.0 * obj->texture_bgr.rows / obj->texture_bgr.cols;
   obj->keypoints_px = {Eigen::Vector2d(262.0, 118.0), Eigen::Vector2d(64.0, 104.0)};
   return obj;
+}
+
+// k1 and k2 in image `side` (0 left, 1 right) of a rendered case: the exact projections,
+// distorted px, for drawing over the render.
+std::array<Eigen::Vector2d, 2> KeypointsInImage(const testing::SimCase& c, const StereoRig& rig, int side) {
+  const CameraModel& cam = side == 0 ? rig.left : rig.right;
+  const Rigid3d cam_from_left = side == 0 ? Rigid3d() : rig.right_from_left;
+  return {cam.Project(cam_from_left * c.k1_mm), cam.Project(cam_from_left * c.k2_mm)};
 }
 
 TEST(LocateRendered, GraspPointAndOrientationOnAHandfulOfScenes) {
@@ -323,9 +332,7 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   std::array<cv::Mat, 2> painted;
   for (int side = 0; side < 2; ++side) {
     const cv::Mat& img = side == 0 ? c.frame.left.image_bgr : c.frame.right.image_bgr;
-    const CameraModel& cam = side == 0 ? rig.left : rig.right;
-    const Rigid3d cam_from_left = side == 0 ? Rigid3d() : rig.right_from_left;
-    const Eigen::Vector2d a = cam.Project(cam_from_left * c.k1_mm), b = cam.Project(cam_from_left * c.k2_mm);
+    const auto [a, b] = KeypointsInImage(c, rig, side);
     painted[side] = img.clone();
     const Eigen::Vector2d p = a + 0.6 * (a - b), q = b + 0.6 * (b - a);
     cv::line(painted[side], cv::Point(int(p.x()), int(p.y())), cv::Point(int(q.x()), int(q.y())),
@@ -350,8 +357,6 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   std::array<cv::Mat, 2> busy;
   for (int side = 0; side < 2; ++side) {
     const cv::Mat& img = side == 0 ? c.frame.left.image_bgr : c.frame.right.image_bgr;
-    const CameraModel& cam = side == 0 ? rig.left : rig.right;
-    const Rigid3d cam_from_left = side == 0 ? Rigid3d() : rig.right_from_left;
     cv::Mat texture(img.rows / 2, img.cols / 2, CV_8U);
     cv::randu(texture, 0, 256);
     cv::resize(texture, texture, img.size(), 0, 0, cv::INTER_NEAREST);
@@ -360,10 +365,8 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
     busy[side] = img.clone();
     cv::addWeighted(img, 0.5, texture_bgr, 0.5, 0, busy[side]);
     cv::Mat disc(img.size(), CV_8U, cv::Scalar(0));
-    for (const Eigen::Vector3d& k : {c.k1_mm, c.k2_mm}) {
-      const Eigen::Vector2d m = cam.Project(cam_from_left * k);
+    for (const Eigen::Vector2d& m : KeypointsInImage(c, rig, side))
       cv::circle(disc, cv::Point(int(m.x()), int(m.y())), 11, cv::Scalar(255), cv::FILLED);
-    }
     img.copyTo(busy[side], disc);
   }
   const MarkerStereoResult crowded = LocateOnMarkers(entry, rig, busy[0], busy[1]);
@@ -403,9 +406,7 @@ TEST(LocateRendered, MarkersAloneMeasureAPartlyCoveredMarker) {
   std::array<cv::Mat, 2> covered;
   for (int side = 0; side < 2; ++side) {
     const cv::Mat& img = side == 0 ? c.frame.left.image_bgr : c.frame.right.image_bgr;
-    const CameraModel& cam = side == 0 ? rig.left : rig.right;
-    const Rigid3d cam_from_left = side == 0 ? Rigid3d() : rig.right_from_left;
-    const Eigen::Vector2d a = cam.Project(cam_from_left * c.k1_mm), b = cam.Project(cam_from_left * c.k2_mm);
+    const auto [a, b] = KeypointsInImage(c, rig, side);
     const double r = k1_marker->radius_ref_px * (a - b).norm() / (entry.keypoints_px[0] - entry.keypoints_px[1]).norm();
     const Eigen::Vector2d u = (a - b).normalized(), v(-u.y(), u.x());
     constexpr int kUp = 8;  // drawn 8x larger and averaged down: an anti-aliased edge

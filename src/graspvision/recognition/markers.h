@@ -125,9 +125,11 @@ std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vec
 // occluder covers part of a marker, FitMarkerRim takes the occluder's edge for rim as well (its
 // ellipse is free in all five parameters), and the centre moves by up to a third of the covered
 // width: 1.3 px on a bench pair with a quarter of a marker covered, 1.5 mm of grasp point. Here the
-// marker's shape is given (`predicted`: its semi-axes' ratio and direction, from the tool's plane
-// or a transfer; its size only to within max_scale_error, its centre unused) and only the centre
-// and the size are fitted, so the part of the outline that is not the marker's rim stands out:
+// marker's shape is given (`predicted`: its semi-axes' ratio and direction, from the tool's plane;
+// its size only to within max_scale_error, its centre unused) and only the centre and the size are
+// fitted, so the part of the outline that is not the marker's rim stands out. A poorly predicted
+// shape gives a wrong centre, so the caller must check it (localization/marker_stereo.h: the key
+// points' distance):
 //   1. a rough fit on `outline_px` (the blob's boundary pixels, in order along it): the predicted
 //      ellipse through three of them, spread along the outline, that the most outline points lie
 //      on (within 0.75 px) and the fewest lie outside (an occluder only removes marker);

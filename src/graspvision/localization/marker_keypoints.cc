@@ -19,6 +19,18 @@ double HueDiffDeg(double a, double b) {
   return std::min(d, 360.0 - d);
 }
 
+// The disc of `radius_px` around `center_ref` mapped through `h`: a 64-gon.
+constexpr int kDiscSides = 64;
+std::array<Eigen::Vector2d, kDiscSides> DiscImage(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
+                                                  double radius_px) {
+  std::array<Eigen::Vector2d, kDiscSides> poly;
+  for (int i = 0; i < kDiscSides; ++i) {
+    const double a = 2 * kPi * i / kDiscSides;
+    poly[i] = geometry::Apply(h, center_ref + radius_px * Eigen::Vector2d(std::cos(a), std::sin(a)));
+  }
+  return poly;
+}
+
 }  // namespace
 
 void MarkerSearchOptions::Check() const {
@@ -117,17 +129,12 @@ std::optional<Eigen::Vector2d> FindMarkerNear(const cv::Mat& image_bgr, const Ei
 
 void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, double radius_px, double* area_px,
                    Eigen::Vector2d* centroid_bias_px) {
-  constexpr int kSides = 64;
-  std::array<Eigen::Vector2d, kSides> poly;
-  for (int i = 0; i < kSides; ++i) {
-    const double a = 2 * kPi * i / kSides;
-    poly[i] = geometry::Apply(h, center_ref + radius_px * Eigen::Vector2d(std::cos(a), std::sin(a)));
-  }
+  const std::array<Eigen::Vector2d, kDiscSides> poly = DiscImage(h, center_ref, radius_px);
   double area2 = 0;
   Eigen::Vector2d c = Eigen::Vector2d::Zero();
-  for (int i = 0; i < kSides; ++i) {
+  for (int i = 0; i < kDiscSides; ++i) {
     const Eigen::Vector2d& p = poly[i];
-    const Eigen::Vector2d& q = poly[(i + 1) % kSides];
+    const Eigen::Vector2d& q = poly[(i + 1) % kDiscSides];
     const double cross = p.x() * q.y() - q.x() * p.y();
     area2 += cross;
     c += cross * (p + q);
@@ -139,14 +146,12 @@ void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, 
 
 recognition::MarkerBlob PredictMarkerEllipse(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
                                              double radius_px, const CameraModel& cam) {
-  constexpr int kSides = 64;
-  std::vector<cv::Point2f> poly(kSides);
+  std::vector<cv::Point2f> poly;
+  poly.reserve(kDiscSides);
   const Eigen::Matrix3d k_inv = cam.camera_matrix.inverse();
-  for (int i = 0; i < kSides; ++i) {
-    const double a = 2 * kPi * i / kSides;
-    const Eigen::Vector2d u = geometry::Apply(h, center_ref + radius_px * Eigen::Vector2d(std::cos(a), std::sin(a)));
+  for (const Eigen::Vector2d& u : DiscImage(h, center_ref, radius_px)) {
     const Eigen::Vector2d d = cam.DistortNormalized((k_inv * u.homogeneous()).hnormalized());
-    poly[i] = cv::Point2f(static_cast<float>(d.x()), static_cast<float>(d.y()));
+    poly.emplace_back(static_cast<float>(d.x()), static_cast<float>(d.y()));
   }
   return recognition::EllipseOfMoments(cv::moments(poly));
 }

@@ -200,12 +200,24 @@ TEST(FitMarkerArc, RefusesWhatItCannotMeasure) {
   const Scene s = DrawCovered(205.5);
   const std::vector<Eigen::Vector2d> outline = Outline(s.image);
   ASSERT_TRUE(recognition::FitMarkerArc(s.image, outline, EllipseOf(s), 0.0).has_value());
-  // Too little rim left: two thirds covered.
+  // Too little rim left: two thirds covered. Refused by the rim's share and gap, not for want of
+  // a fit: without those gates the same call gives one.
   const Scene most = DrawCovered(196.0);
-  EXPECT_FALSE(recognition::FitMarkerArc(most.image, Outline(most.image), EllipseOf(most), 0.0).has_value());
-  // Another hue; a predicted size 1.5x off; too short an outline.
+  const std::vector<Eigen::Vector2d> most_outline = Outline(most.image);
+  EXPECT_FALSE(recognition::FitMarkerArc(most.image, most_outline, EllipseOf(most), 0.0).has_value());
+  recognition::MarkerArcOptions no_gates;
+  no_gates.min_rim_fraction = 0.01;
+  no_gates.max_gap_deg = 359;
+  EXPECT_TRUE(recognition::FitMarkerArc(most.image, most_outline, EllipseOf(most), 0.0, {}, no_gates).has_value());
+  // Another hue; too short an outline.
   EXPECT_FALSE(recognition::FitMarkerArc(s.image, outline, EllipseOf(s), 120.0).has_value());
+  // A predicted size 1.5x off: the fitted size (about 2/3) is outside max_scale_error.
   EXPECT_FALSE(recognition::FitMarkerArc(s.image, outline, EllipseOf(s, 1.5), 0.0).has_value());
+  recognition::MarkerArcOptions any_size;
+  any_size.max_scale_error = 0.5;
+  const auto sized = recognition::FitMarkerArc(s.image, outline, EllipseOf(s, 1.5), 0.0, {}, any_size);
+  ASSERT_TRUE(sized.has_value());
+  EXPECT_NEAR(sized->scale, 1 / 1.5, 0.05);
   EXPECT_FALSE(recognition::FitMarkerArc(s.image, std::vector<Eigen::Vector2d>(outline.begin(), outline.begin() + 5),
                                          EllipseOf(s), 0.0)
                    .has_value());

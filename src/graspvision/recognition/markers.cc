@@ -283,6 +283,21 @@ std::optional<std::vector<RimCrossing>> RimCrossings(const cv::Mat& image_bgr, c
   return rim;
 }
 
+// An ellipse's shape: semi-axis a along (c, s), b across it.
+struct EllipseShape {
+  double a = 1, b = 1, c = 1, s = 0;
+};
+
+// How far p lies outside the ellipse `e` scaled by `scale` and centred at `center`, along the ray
+// from the centre through p (negative inside).
+double RadialResidual(const EllipseShape& e, const Eigen::Vector2d& center, double scale, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d d = p - center;
+  const double u = e.c * d.x() + e.s * d.y(), v = -e.s * d.x() + e.c * d.y();
+  const double n = std::hypot(u / e.a, v / e.b);
+  if (!(n > 0)) return -scale * e.b;
+  return d.norm() * (1 - scale / n);
+}
+
 }  // namespace
 
 std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vector2d& center_px, double semi_major_px,
@@ -305,16 +320,13 @@ std::optional<MarkerRim> FitMarkerRim(const cv::Mat& image_bgr, const Eigen::Vec
   if (static_cast<int>(rim.size()) < min_rays) return std::nullopt;
   // Each crossing's distance from a fitted ellipse along its ray from the fit's centre.
   const auto residuals = [](const cv::RotatedRect& e, const std::vector<cv::Point2f>& pts) {
-    const double a = 0.5 * e.size.width, b = 0.5 * e.size.height, ang = e.angle * CV_PI / 180;
-    const double c = std::cos(ang), s = std::sin(ang);
+    const double ang = e.angle * CV_PI / 180;
+    const EllipseShape shape{0.5 * e.size.width, 0.5 * e.size.height, std::cos(ang), std::sin(ang)};
+    const Eigen::Vector2d center(e.center.x, e.center.y);
     std::vector<double> r;
     r.reserve(pts.size());
-    for (const cv::Point2f& p : pts) {
-      const double dx = p.x - e.center.x, dy = p.y - e.center.y;
-      const double u = c * dx + s * dy, v = -s * dx + c * dy;
-      const double n = std::hypot(u / a, v / b);
-      r.push_back(n > 0 ? std::abs(std::hypot(u, v) * (1 - 1 / n)) : 1e300);
-    }
+    for (const cv::Point2f& p : pts)
+      r.push_back(std::abs(RadialResidual(shape, center, 1.0, Eigen::Vector2d(p.x, p.y))));
     return r;
   };
   std::vector<cv::Point2f> kept = rim;
@@ -362,21 +374,6 @@ void MarkerArcOptions::Check() const {
 }
 
 namespace {
-
-// An ellipse's shape: semi-axes a >= b, the major axis along (c, s).
-struct EllipseShape {
-  double a = 1, b = 1, c = 1, s = 0;
-};
-
-// How far p lies outside the ellipse `e` scaled by `scale` and centred at `center`, along the ray
-// from the centre through p (negative inside).
-double RadialResidual(const EllipseShape& e, const Eigen::Vector2d& center, double scale, const Eigen::Vector2d& p) {
-  const Eigen::Vector2d d = p - center;
-  const double u = e.c * d.x() + e.s * d.y(), v = -e.s * d.x() + e.c * d.y();
-  const double n = std::hypot(u / e.a, v / e.b);
-  if (!(n > 0)) return -scale * e.b;
-  return d.norm() * (1 - scale / n);
-}
 
 // The centre and scale of `e` that put `pts` on it, by Gauss-Newton from *center, *scale (Eigen
 // has no robust fit of a fixed-shape ellipse; OpenCV's ellipse fits free all five parameters).

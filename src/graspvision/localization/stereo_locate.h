@@ -135,11 +135,15 @@ struct LocalizationOptions {
   // (one outside the cylinder); at p = 0.99 (2.47 mm) the 2.30 mm one would pass.
   double min_scope_confidence = 0.999;
   // 1-sigma of a marker centre per axis, the covariance the triangulation propagates for a
-  // refined key point: 0.090 px RMS per axis over 168 marker centres (84 key points, both images)
-  // of bench localization's 63 located pairs, against the exact projections (2026-12-17, the
-  // centre from the rim, the bias as marker_bias_min_points; 0.108 over 42 centres with the
-  // threshold's centroid before; docs/localization.md).
-  double marker_sigma_px = 0.09;
+  // refined key point. The reported sigma is meant to cover the actual error in about 68 % of the
+  // cases, so this is the 68th percentile of the per-axis centre error, not its RMS: the errors
+  // have a tail (partly covered markers, blends) that the RMS follows and a 1-sigma should not.
+  // Measured on bench localization's 65 located pairs (2026-12-17, 382f4bb), 84 key points
+  // measured on markers after a transfer, both images (168 centres), against the exact
+  // projections: 68th percentile 0.065 px, RMS 0.089 (1.4826 x median |error| 0.062). With the RMS
+  // here (0.09) and markers_alone_sigma_px's RMS (0.16) the sigma covered the error in 81.5 % of
+  // the 65 pairs; with both percentiles in 69.2 %, the pairs located and their errors unchanged.
+  double marker_sigma_px = 0.065;
   // The correlation, per axis, of one marker's centre errors in the left and the right image (not
   // in the paper), which the propagation gives every key point measured on its marker in both:
   // both images see the same marker against the same background under the same light, from
@@ -189,11 +193,12 @@ struct LocalizationOptions {
   // max_length_error, 2 %), and the reference's edges found in both images on the tool plane
   // through them (the best roll about K2'K1'). K1', K2' are the marker centres, then the length and
   // confidence checks above; no full pose (has_full_pose false). Each centre's error is taken as
-  // markers_alone_sigma_px: 0.16 px RMS per coordinate measured on the 50 bench localization pairs
-  // this step locates on its own, against 0.11 (marker_sigma_px then) where a transfer predicts the
-  // marker. Needs colour images and a tool with both markers and size_mm. false = off.
+  // markers_alone_sigma_px: the 68th percentile of the per-axis centre error (as marker_sigma_px)
+  // over the 40 key points (160 centres) of the 20 bench localization pairs this step locates
+  // (2026-12-17, 382f4bb): 0.118 px, RMS 0.212 (0.16 before: an RMS over 50 pairs, before the
+  // centre from the rim). Needs colour images and a tool with both markers and size_mm. false = off.
   bool markers_in_both_views = true;
-  double markers_alone_sigma_px = 0.16;
+  double markers_alone_sigma_px = 0.12;
   MarkerStereoOptions marker_stereo;
   void Check() const;  // InvalidArgument naming the field
 };

@@ -80,6 +80,10 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--no-markers-alone", no_markers_alone,
                "do not locate a tool no recognition finds from its two markers in both images, checked by the "
                "tool's length and its edges (docs/localization.md)");
+  bool no_rigid = false;
+  app.add_flag("--no-rigid-pose", no_rigid,
+               "take a key point whose marker is not measured from each image's own transfer, as the paper, not "
+               "from the tool plane's rigid pose fitted to both images at once (docs/localization.md)");
   app.add_flag("--retry", options.retry_reference_to_scene,
                "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
                "more wrong ones (docs/localization.md)");
@@ -90,6 +94,7 @@ int RunLocate(int argc, char** argv) {
   options.share_matches = !no_sharing;
   options.markers_from_one_view = !no_one_view;
   options.markers_in_both_views = !no_markers_alone;
+  options.rigid_pose = !no_rigid;
   options.recognition.second_pass = !single_pass;
   options.recognition.marker_pass = !no_marker_pass;
   options.transfer_model = geometry::Model2dFromString(model);

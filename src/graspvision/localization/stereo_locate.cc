@@ -306,6 +306,26 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
   return "";
 }
 
+// The rigid pose of the tool plane from both views' inlier matches (reference px, undistorted px)
+// and the key points measured on their markers in both images (LocalizationOptions::rigid_pose);
+// nullopt when it cannot be fitted or its RMS residual is over max_rigid_rms_px.
+std::optional<RigidStereoFit> RigidFromBothViews(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                                 const std::vector<Vec2>& ref_l, const std::vector<Vec2>& und_l,
+                                                 const std::vector<Vec2>& ref_r, const std::vector<Vec2>& und_r,
+                                                 const StereoLocalization& loc, const LocalizationOptions& o) {
+  std::vector<PlaneObservation> obs;
+  for (size_t i = 0; i < ref_l.size(); ++i) obs.push_back({0, ref_l[i], und_l[i], 0});
+  for (size_t i = 0; i < ref_r.size(); ++i) obs.push_back({1, ref_r[i], und_r[i], 0});
+  for (int k = 0; k < 2; ++k) {
+    if (!loc.keypoints_on_markers[k]) continue;
+    obs.push_back({0, tool.keypoints_px[k], loc.left_transfer.keypoints_undistorted_px[k], o.marker_sigma_px});
+    obs.push_back({1, tool.keypoints_px[k], loc.right_transfer.keypoints_undistorted_px[k], o.marker_sigma_px});
+  }
+  RigidStereoFit fit = FitRigidStereo(rig, tool.size_mm.x() / tool.reference_bgr.cols, obs, o.rigid);
+  if (!fit.valid || !(fit.rms_px <= o.max_rigid_rms_px)) return std::nullopt;
+  return fit;
+}
+
 int64_t CellKey(int64_t x, int64_t y) { return (x << 32) ^ (y & 0xffffffff); }
 int64_t CellOf(double v, double cell) { return static_cast<int64_t>(std::floor(v / cell)); }
 
@@ -341,6 +361,9 @@ void LocalizationOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(one_view_max_area_ratio) && one_view_max_area_ratio >= 1,
                "LocalizationOptions: one_view_max_area_ratio must be >= 1, got ", one_view_max_area_ratio);
   cross_view.Check();
+  GV_CHECK_ARG(std::isfinite(max_rigid_rms_px) && max_rigid_rms_px > 0,
+               "LocalizationOptions: max_rigid_rms_px must be positive, got ", max_rigid_rms_px);
+  rigid.Check();
   GV_CHECK_ARG(std::isfinite(markers_alone_sigma_px) && markers_alone_sigma_px > 0,
                "LocalizationOptions: markers_alone_sigma_px must be positive, got ", markers_alone_sigma_px);
   marker_stereo.Check();
@@ -415,6 +438,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     return out;
   };
   std::vector<Vec2> ref_l, und_l, ref_r, und_r;
+  std::optional<RigidStereoFit> rigid;  // set where rigid_pose applies and the fit is kept
   if (on_markers) {
     out.markers_alone = true;
     out.marker_edge_support = on_markers->edge_support();
@@ -470,6 +494,8 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     }
     if (options.refine_on_markers && !left_image.empty() && !right_image.empty())
       RefineOnMarkers(tool, rig, left_image, right_image, options, &out);
+    if (options.rigid_pose && tool.size_mm.x() > 0 && !(out.keypoints_on_markers[0] && out.keypoints_on_markers[1]))
+      rigid = RigidFromBothViews(tool, rig, ref_l, und_l, ref_r, und_r, out, options);
   }
   const Eigen::Matrix3d k1_inv = rig.left.camera_matrix.inverse(), k2_inv = rig.right.camera_matrix.inverse();
   for (int k = 0; k < 2; ++k) {
@@ -507,7 +533,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   out.reprojection_rms_px = std::sqrt(0.5 * (tp[0].reprojection_rms_px() * tp[0].reprojection_rms_px() +
                                              tp[1].reprojection_rms_px() * tp[1].reprojection_rms_px()));
   out.grasp_point_mm = 0.5 * (out.k1_mm + out.k2_mm);
-  const Vec3 v_obs = out.k1_mm - out.k2_mm;
+  Vec3 v_obs = out.k1_mm - out.k2_mm;
   if (!(v_obs.norm() > 1e-6)) return finish("K1' and K2' coincide");
   out.keypoint_distance_mm = v_obs.norm();
   if (tool.size_mm.x() > 0) {
@@ -523,6 +549,31 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
       out.k1_mm = out.k2_mm = out.grasp_point_mm = Vec3::Zero();  // no 3D point from a rejected result
       return finish(buf);
     }
+  }
+  // The rigid pose's key points replace the transferred ones (which passed the checks above).
+  Eigen::Matrix<double, 6, 6> cov_rigid = Eigen::Matrix<double, 6, 6>::Zero();
+  if (rigid) {
+    const double mm_per_px = tool.size_mm.x() / tool.reference_bgr.cols;
+    Eigen::Matrix<double, 6, 6> jk;
+    for (int k = 0; k < 2; ++k) {
+      const Vec3 p = rigid->Point(tool.keypoints_px[k], mm_per_px);
+      (k == 0 ? out.k1_mm : out.k2_mm) = p;
+      jk.middleRows<3>(3 * k) = rigid->PointJacobian(tool.keypoints_px[k], mm_per_px);
+      for (int side = 0; side < 2; ++side) {
+        ViewTransfer& t = side == 0 ? out.left_transfer : out.right_transfer;
+        const CameraModel& cam = side == 0 ? rig.left : rig.right;
+        const Vec3 q = side == 0 ? p : Vec3(rig.right_from_left * p);
+        t.keypoints_undistorted_px[k] = (cam.camera_matrix * q).hnormalized();
+        t.keypoints_px[k] = cam.Project(q);
+      }
+    }
+    cov_rigid = jk * rigid->covariance * jk.transpose();
+    out.keypoints_from_rigid_pose = true;
+    out.rigid_rms_px = rigid->rms_px;
+    out.rigid_match_sigma_px = rigid->match_sigma_px;
+    out.grasp_point_mm = 0.5 * (out.k1_mm + out.k2_mm);
+    v_obs = out.k1_mm - out.k2_mm;
+    out.keypoint_distance_mm = v_obs.norm();
   }
   out.rotation_from_reference = Eigen::Quaterniond::FromTwoVectors(out.reference_vector_mm, v_obs);
   out.euler_zyx_rad = EulerZYXFromRotation(out.rotation_from_reference.toRotationMatrix());
@@ -547,7 +598,8 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     jac.block<3, 2>(3 * k, 2 * k) = tp[k].point_from_pixels.leftCols<2>();
     jac.block<3, 2>(3 * k, 4 + 2 * k) = tp[k].point_from_pixels.rightCols<2>();
   }
-  const Eigen::Matrix<double, 6, 6> cov_k = jac * cov_px * jac.transpose();
+  const Eigen::Matrix<double, 6, 6> cov_k =
+      rigid ? cov_rigid : Eigen::Matrix<double, 6, 6>(jac * cov_px * jac.transpose());
   Eigen::Matrix<double, 3, 6> mid;
   mid << 0.5 * Eigen::Matrix3d::Identity(), 0.5 * Eigen::Matrix3d::Identity();
   out.grasp_point_covariance_mm2 = mid * cov_k * mid.transpose();
@@ -789,6 +841,8 @@ Json ToJson(const StereoLocalization& loc) {
   j["shared_matches"] = loc.shared_matches;
   j["one_view"] = loc.one_view ? Json(*loc.one_view == StereoSide::kLeft ? "left" : "right") : Json(nullptr);
   j["markers_alone"] = loc.markers_alone;
+  j["keypoints_from_rigid_pose"] = loc.keypoints_from_rigid_pose;
+  j["rigid_rms_px"] = loc.keypoints_from_rigid_pose ? JsonNumber(loc.rigid_rms_px) : Json(nullptr);
   j["marker_edge_support"] = loc.markers_alone ? Json(loc.marker_edge_support) : Json(nullptr);
   j["marker_background_support"] =
       loc.markers_alone && loc.marker_background_support >= 0 ? Json(loc.marker_background_support) : Json(nullptr);

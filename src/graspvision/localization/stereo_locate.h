@@ -14,6 +14,10 @@
 //      points (a wrong match in one image): a negative result, never a 3D point.
 //   5. Triangulate K1', K2' (linear DLT + Gauss-Newton on the reprojection error in both images,
 //      geometry/triangulation.h), left camera frame, mm (x right, y down, z forward).
+//   5b. [Rigid pose, not in the paper] where a key point is not measured on its marker in both
+//      images, K1' and K2' come from the tool plane's rigid pose fitted to both images' matches at
+//      once (rigid_stereo.h) instead of each image's transfer, once the epipolar check (4) and the
+//      length check (max_length_error) passed on the transferred ones.
 //   6. Grasp point O' = (K1' + K2') / 2. Orientation (paper A.5): the rotation q taking the
 //      reference vector K2K1 to K2'K1' (the smallest such rotation, Eigen FromTwoVectors), as
 //      Euler Z-Y-X (psi, theta, phi).
@@ -46,7 +50,8 @@
 //
 // Uncertainty (first order): the transferred key points' covariances (step 2) are propagated
 // through the triangulation Jacobians (geometry::TriangulatedPoint::point_from_pixels) to a joint
-// covariance of K1', K2', then to O' and to the direction of K2'K1'. sigma.position_mm is
+// covariance of K1', K2' (with the rigid pose: the pose's covariance through K1', K2'), then to O'
+// and to the direction of K2'K1'. sigma.position_mm is
 // sqrt(trace(Cov(O'))), sigma.rotation_deg the 1-sigma angle of the direction K2'K1'.
 //
 // Grasp scope (paper A.6): a cylinder centred at the grasp point, axis along K2K1, height
@@ -73,6 +78,7 @@
 #include "graspvision/localization/cross_view.h"
 #include "graspvision/localization/marker_keypoints.h"
 #include "graspvision/localization/marker_stereo.h"
+#include "graspvision/localization/rigid_stereo.h"
 #include "graspvision/recognition/recognize.h"
 #include "graspvision/recognition/tool_library.h"
 
@@ -200,6 +206,16 @@ struct LocalizationOptions {
   bool markers_in_both_views = true;
   double markers_alone_sigma_px = 0.12;
   MarkerStereoOptions marker_stereo;
+  // Not in the paper (localization/rigid_stereo.h): where a key point is not measured on its
+  // marker in both images (its marker covered), the two images' own transfers extrapolate to it,
+  // each on its own. Then K1', K2' come instead from the tool plane's rigid pose fitted to both
+  // images' inlier matches and the key points that are measured on markers (each with
+  // marker_sigma_px), after the epipolar and length checks have passed on the transferred key
+  // points; their covariance is the pose's. Kept only when the pose's RMS residual over all its
+  // observations is at most max_rigid_rms_px. false = the transfers' key points, as the paper.
+  bool rigid_pose = true;
+  double max_rigid_rms_px = 1.5;
+  RigidStereoOptions rigid;
   void Check() const;  // InvalidArgument naming the field
 };
 
@@ -241,6 +257,11 @@ struct StereoLocalization {
   double marker_edge_support = 0;         // the smaller of the two images' edge support, when markers_alone
   double marker_background_support = -1;  // the same search moved beside it (marker_stereo.h step 4); -1 none
   std::array<bool, 2> keypoints_on_markers{false, false};  // k1, k2 measured on markers (refine_on_markers)
+  // K1', K2' from the rigid pose of both views (LocalizationOptions::rigid_pose); its RMS residual
+  // and the matches' sigma it estimated.
+  bool keypoints_from_rigid_pose = false;
+  double rigid_rms_px = 0;
+  double rigid_match_sigma_px = 0;
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
 
@@ -298,7 +319,8 @@ Eigen::Vector3d ReferenceVectorMm(const recognition::ToolEntry& tool);
 
 // JSON: tool, found, reason, left, right (recognition records), shared_matches, one_view ("left",
 // "right" or null), markers_alone, marker_edge_support and marker_background_support (null unless
-// markers_alone; the latter also where it was not measured), k1_mm, k2_mm,
+// markers_alone; the latter also where it was not measured), keypoints_from_rigid_pose and
+// rigid_rms_px (null unless the former), k1_mm, k2_mm,
 // grasp_point_mm,
 // euler_zyx_deg, quaternion_xyzw, cam_from_tool {R, t_mm, ...} (null without a plane), sigma
 // {position_mm, rotation_deg, grasp_point_covariance_mm2}, epipolar_error_px, reprojection_rms_px,

@@ -118,7 +118,9 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   // several times closer to the truth (measured: 0.06 against 0.39 mm, the centres from the rim).
   EXPECT_TRUE(loc.keypoints_on_markers[0] && loc.keypoints_on_markers[1]);
   o.refine_on_markers = false;
+  o.rigid_pose = false;  // each image's transfer, not the pose of both (RigidPoseOfBothViews... below)
   const StereoLocalization transferred = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
+  o.rigid_pose = true;
   ASSERT_TRUE(transferred.found) << transferred.reason;
   EXPECT_FALSE(transferred.keypoints_on_markers[0] || transferred.keypoints_on_markers[1]);
   const double transferred_mm = (transferred.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
@@ -173,6 +175,50 @@ recognition::ToolEntry CapturedWrench(const std::shared_ptr<const sim::PlanarObj
       sim::CaptureReference(wrench, 560.0 / std::max(wrench->width_mm, wrench->height_mm));
   return recognition::MakeToolEntry("wrench", capture.image_bgr,
                                     {capture.keypoints_px.at(0), capture.keypoints_px.at(1)}, capture.size_mm);
+}
+
+// The scene above with k2's marker painted over in both images (a disc of the table's gray): k1 is
+// measured on its marker, k2 is not. Each image's own transfer extrapolates to k2; the rigid pose
+// of both views (rigid_pose, rigid_stereo.h) takes k2 from one pose fitted to both images' matches
+// and k1's marker centres.
+TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const auto wrench = sim::MakeEmbeddedObject("wrench");
+  const recognition::ToolEntry entry = CapturedWrench(wrench);
+  const auto c = testing::RenderSimCase(wrench, rig, {470, 25, 185, 55, 6, 0.0, 5});
+  std::array<cv::Mat, 2> images = {c.frame.left.image_bgr.clone(), c.frame.right.image_bgr.clone()};
+  for (int side = 0; side < 2; ++side) {
+    const Eigen::Vector2d k2 = KeypointsInImage(c, rig, side)[1];
+    cv::circle(images[side], cv::Point(int(k2.x()), int(k2.y())), 18, cv::Scalar(90, 90, 90), cv::FILLED);
+  }
+  const Eigen::Vector3d truth = 0.5 * (c.k1_mm + c.k2_mm);
+  LocalizationOptions o;
+  const StereoLocalization loc = Locate(entry, rig, images[0], images[1], o);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  EXPECT_TRUE(loc.keypoints_on_markers[0]);
+  EXPECT_FALSE(loc.keypoints_on_markers[1]);
+  EXPECT_TRUE(loc.keypoints_from_rigid_pose);
+  EXPECT_TRUE(ToJson(loc).at("keypoints_from_rigid_pose").get<bool>());
+  EXPECT_LE(loc.rigid_rms_px, o.max_rigid_rms_px);
+  o.rigid_pose = false;
+  const StereoLocalization transfers = Locate(entry, rig, images[0], images[1], o);
+  ASSERT_TRUE(transfers.found) << transfers.reason;
+  EXPECT_FALSE(transfers.keypoints_from_rigid_pose);
+  EXPECT_TRUE(ToJson(transfers).at("rigid_rms_px").is_null());
+  const double rigid_mm = (loc.grasp_point_mm - truth).norm(), transfer_mm = (transfers.grasp_point_mm - truth).norm();
+  const double rigid_k2 = (loc.k2_mm - c.k2_mm).norm(), transfer_k2 = (transfers.k2_mm - c.k2_mm).norm();
+  std::printf(
+      "k2 covered: grasp point %.3f mm from the truth with the rigid pose (sigma %.3f, k2 %.3f mm off, rms %.2f px), "
+      "%.3f mm with each image's transfer (sigma %.3f, k2 %.3f mm off)\n",
+      rigid_mm, loc.sigma_position_mm, rigid_k2, loc.rigid_rms_px, transfer_mm, transfers.sigma_position_mm,
+      transfer_k2);
+  // Measured: 0.032 mm (k2 0.10 mm off) against 0.262 mm (k2 0.56 mm off).
+  EXPECT_TRUE(InScope(loc, c.k1_mm, c.k2_mm));
+  EXPECT_LT(rigid_mm, 0.15);
+  EXPECT_LT(rigid_mm, 0.5 * transfer_mm);
+  EXPECT_LT(rigid_k2, 0.5 * transfer_k2);
+  // k1 stays on its marker: the pose's k1 lies within its marker centres' sigma of the transfers'.
+  EXPECT_LT((loc.k1_mm - transfers.k1_mm).norm(), 0.2);
 }
 
 // The wrench 511 mm away, tilted 31 deg, under level 2: the right image finds it (8 inliers), the

@@ -55,9 +55,10 @@ struct Case {
 };
 
 // A tool pose 400-700 mm away with a viewpoint tilt up to `max_tilt_deg`, and its recognitions:
-// `n` reference points, their exact images plus N(0, sigma_px) noise.
+// `n` reference points, their exact images plus N(0, sigma_px) noise; only those at reference x >=
+// min_ref_x are kept (the rest of the tool covered).
 Case MakeCase(const StereoRig& rig, const recognition::ToolEntry& tool, std::mt19937_64* rng, double max_tilt_deg,
-              double sigma_px, int n = 300) {
+              double sigma_px, int n = 300, double min_ref_x = 0) {
   std::uniform_real_distribution<double> u01(0, 1);
   std::normal_distribution<double> noise(0, sigma_px);
   Case c;
@@ -81,12 +82,13 @@ Case MakeCase(const StereoRig& rig, const recognition::ToolEntry& tool, std::mt1
     const Vec2 l = rig.left.Project(p_left) + Vec2(noise(*rng), noise(*rng));
     const Vec2 rr = rig.right.Project(rig.right_from_left * p_left) + Vec2(noise(*rng), noise(*rng));
     // Left and right see mostly, not only, the same features: drop some on each side.
-    if (u01(*rng) > 0.15) {
+    const bool seen = ref.x() >= min_ref_x;
+    if (u01(*rng) > 0.15 && seen) {
       c.left.reference_px.push_back(ref);
       c.left.scene_px.push_back(l);
       c.left.inlier_mask.push_back(1);
     }
-    if (u01(*rng) > 0.15) {
+    if (u01(*rng) > 0.15 && seen) {
       c.right.reference_px.push_back(ref);
       c.right.scene_px.push_back(rr);
       c.right.inlier_mask.push_back(1);
@@ -107,15 +109,16 @@ struct Stats {
   int covered = 0, in_scope = 0, n = 0;
 };
 
-Stats RunCases(geometry::Model2d model, double max_tilt_deg, double sigma_px, int trials, uint64_t seed) {
+Stats RunCases(geometry::Model2d model, double max_tilt_deg, double sigma_px, int trials, uint64_t seed,
+               const LocalizationOptions& options = {}, int n = 300, double min_ref_x = 0) {
   const StereoRig rig = TestRig();
   const recognition::ToolEntry tool = TestTool();
-  LocalizationOptions o;
+  LocalizationOptions o = options;
   o.transfer_model = model;
   std::mt19937_64 rng(seed);
   Stats s;
   for (int i = 0; i < trials; ++i) {
-    const Case c = MakeCase(rig, tool, &rng, max_tilt_deg, sigma_px);
+    const Case c = MakeCase(rig, tool, &rng, max_tilt_deg, sigma_px, n, min_ref_x);
     const StereoLocalization loc = LocateFromRecognitions(tool, rig, c.left, c.right, o);
     EXPECT_TRUE(loc.found) << loc.reason;
     if (!loc.found) continue;
@@ -164,10 +167,53 @@ TEST(LocateFromRecognitions, AccurateAndSigmaCalibratedOnSyntheticMatches) {
 
 TEST(LocateFromRecognitions, HomographyTransferBeatsAffineAtObliqueViews) {
   // Same seeds, same cases: the affine model cannot follow the perspective of a tilted plane.
-  const Stats h = RunCases(geometry::Model2d::kHomography, 60.0, 0.5, 40, 11);
-  const Stats a = RunCases(geometry::Model2d::kAffine, 60.0, 0.5, 40, 11);
+  // Each view's transfer alone (rigid_pose off): the key points come from the model compared.
+  LocalizationOptions transfers;
+  transfers.rigid_pose = false;
+  const Stats h = RunCases(geometry::Model2d::kHomography, 60.0, 0.5, 40, 11, transfers);
+  const Stats a = RunCases(geometry::Model2d::kAffine, 60.0, 0.5, 40, 11, transfers);
   std::printf("grasp point median: homography %.3f mm, affine %.3f mm\n", Median(h.pos_err), Median(a.pos_err));
   EXPECT_LT(Median(h.pos_err), 0.6 * Median(a.pos_err));
+}
+
+TEST(LocateFromRecognitions, RigidPoseOfBothViewsBeatsEachViewsTransfer) {
+  // No key point is measured on a marker (no images), so rigid_pose takes K1', K2' from the tool
+  // plane's pose fitted to both views' matches at once; against each view's homography transfer on
+  // the same cases.
+  struct Row {
+    double median, worst, coverage;
+  };
+  auto run = [](bool rigid, int n, double min_ref_x) {
+    // Every case located, so that both rows hold the same cases: the checks on the transferred key
+    // points (epipolar, length, confidence) off; the extrapolating homographies fail them in some.
+    LocalizationOptions o;
+    o.rigid_pose = rigid;
+    o.max_epipolar_error_px = 1e6;
+    o.max_length_error = 0;
+    o.min_scope_confidence = 0;
+    Stats s = RunCases(geometry::Model2d::kHomography, 60.0, 0.5, 40, 11, o, n, min_ref_x);
+    EXPECT_EQ(s.n, 40);
+    return Row{Median(s.pos_err), *std::max_element(s.pos_err.begin(), s.pos_err.end()),
+               static_cast<double>(s.covered) / std::max(1, s.n)};
+  };
+  // Matches over the whole tool: the key points lie among them.
+  const Row whole_rigid = run(true, 300, 0), whole_h = run(false, 300, 0);
+  // 40 matches on the k1 half only (k2's end covered): each view extrapolates to k2.
+  const Row half_rigid = run(true, 40, 540), half_h = run(false, 40, 540);
+  std::printf(
+      "grasp point median / worst (sigma coverage): whole tool: rigid pose %.3f / %.3f mm (%.2f), "
+      "homographies %.3f / %.3f mm (%.2f); k1 half: rigid pose %.3f / %.3f mm (%.2f), homographies %.3f / "
+      "%.3f mm (%.2f)\n",
+      whole_rigid.median, whole_rigid.worst, whole_rigid.coverage, whole_h.median, whole_h.worst, whole_h.coverage,
+      half_rigid.median, half_rigid.worst, half_rigid.coverage, half_h.median, half_h.worst, half_h.coverage);
+  EXPECT_LT(whole_rigid.median, whole_h.median);
+  EXPECT_LT(whole_rigid.worst, whole_h.worst);
+  EXPECT_LT(half_rigid.median, 0.5 * half_h.median);
+  EXPECT_LT(half_rigid.worst, 0.5 * half_h.worst);
+  EXPECT_LT(half_rigid.worst, 3.0);
+  // The pose's covariance is the propagated sigma: it covers the error in roughly 68 % of cases.
+  EXPECT_GT(half_rigid.coverage, 0.5);
+  EXPECT_LT(half_rigid.coverage, 0.9);
 }
 
 TEST(LocateFromRecognitions, NegativeResultsNeverGiveAPoint) {

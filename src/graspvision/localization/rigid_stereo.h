@@ -1,0 +1,79 @@
+// The tool plane's rigid pose from both images of a calibrated stereo rig at once (not in the
+// paper).
+//
+// The paper maps k1 and k2 into each image by that image's own 2D transform (affine, or here a
+// homography) fitted to its matches, and triangulates. Where a key point lies under an occluder,
+// its marker is not measured and the transform *extrapolates* to it from matches on the rest of the
+// tool. Each image's transform then has 6 (affine) or 8 (homography) free parameters of its own,
+// a few matches over part of a 100-270 mm tool leave them loose, and the two images' errors at the
+// key point go independently into the disparity: on bench localization's pairs with one marker
+// covered the transferred key point was 2-8 mm off (harness, 2026-12-17).
+//
+// The tool is a rigid plane, so both images see one pose with 6 degrees of freedom. A reference
+// point x (reference px) lies at X = (x mm_per_px, 0) in the reference's frame (x right, y down,
+// z into the tool, the frontal reference as in stereo_locate.h); the pose maps it to
+// P = R X + t in the left camera frame, and P projects through the rig (undistorted px) into both
+// images. The pose is fitted by Gauss-Newton to every inlier match of both images together with
+// the key points measured on their markers (their own, smaller sigma), Huber-weighted; the
+// matches' sigma is estimated from the fit's own residuals. Perspective is exact in this model (the 2D affine
+// transform cannot follow it over a long tool), and an image's matches constrain the other
+// image's key point through the shared pose.
+//
+// OpenCV's solvePnP fits one camera; its IPPE solution for a plane (both of its solutions) starts
+// the joint fit, which OpenCV has no function for (cv::stereoCalibrate refines the rig, not an
+// object's pose), so the two-camera Gauss-Newton is written here.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "graspvision/core/camera.h"
+#include "graspvision/core/transform.h"
+
+namespace graspvision::localization {
+
+// One image observation of a point of the reference plane.
+struct PlaneObservation {
+  int camera = 0;                                          // 0 left, 1 right
+  Eigen::Vector2d reference_px = Eigen::Vector2d::Zero();  // the point on the reference
+  Eigen::Vector2d undistorted_px = Eigen::Vector2d::Zero();
+  // Its 1-sigma per axis (px); <= 0: a match, whose sigma the fit estimates from the matches'
+  // residual (one for all matches of both images).
+  double sigma_px = 0;
+};
+
+struct RigidStereoOptions {
+  int max_iterations = 30;
+  double huber_sigmas = 2.0;        // residuals beyond this many sigmas are down-weighted
+  double min_match_sigma_px = 0.1;  // floor of the matches' estimated sigma
+  void Check() const;               // InvalidArgument naming the field
+};
+
+struct RigidStereoFit {
+  bool valid = false;
+  std::string reason;  // why not, when !valid
+  // Left camera from the reference plane: P = R (x mm_per_px, 0) + t, mm.
+  Rigid3d cam_from_reference;
+  // Of the pose's perturbation (rotation vector about `pivot_mm`, rad; then translation, mm),
+  // P' = exp(w) (P - pivot) + pivot + dt.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Vector3d pivot_mm = Eigen::Vector3d::Zero();
+  // The matches' estimated sigma per axis: from the median of their residuals (robust to a few
+  // wrong ones), corrected for the pose's 6 degrees of freedom.
+  double match_sigma_px = 0;
+  double rms_px = 0;  // RMS residual over all observations
+  int matches = 0;    // observations with sigma_px <= 0
+
+  // The reference point `reference_px` in the left camera frame, and its 3x3 covariance.
+  Eigen::Vector3d Point(const Eigen::Vector2d& reference_px, double mm_per_px) const;
+  Eigen::Matrix<double, 3, 6> PointJacobian(const Eigen::Vector2d& reference_px, double mm_per_px) const;
+};
+
+// The pose from the observations (at least 4 matches in one image, 6 observations in all). Not
+// valid (with the reason) when there are too few, no start is found, or the fit does not converge.
+RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std::vector<PlaneObservation>& observations,
+                              const RigidStereoOptions& options = {});
+
+}  // namespace graspvision::localization

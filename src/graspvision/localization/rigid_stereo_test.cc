@@ -1,0 +1,133 @@
+#include "graspvision/localization/rigid_stereo.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "graspvision/core/error.h"
+
+namespace graspvision::localization {
+namespace {
+
+using Vec2 = Eigen::Vector2d;
+using Vec3 = Eigen::Vector3d;
+
+StereoRig Rig() {
+  StereoRig rig;
+  for (CameraModel* c : {&rig.left, &rig.right}) {
+    c->image_width = 800;
+    c->image_height = 600;
+    c->camera_matrix << 800, 0, 400, 0, 800, 300, 0, 0, 1;
+  }
+  const Rigid3d left_from_right(Eigen::Matrix3d(Eigen::AngleAxisd(DegToRad(-4.0), Vec3::UnitY())),
+                                Vec3(120.0, 0.0, 0.0));
+  rig.right_from_left = left_from_right.inverse();
+  return rig;
+}
+
+constexpr double kMmPerPx = 0.25;  // a 1080 px reference of a 270 mm tool
+
+// The tool plane 500 mm away, tilted 40 deg about a slanted axis.
+Rigid3d TruePose() {
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(DegToRad(40), Vec3(0.6, 0.8, 0).normalized()).matrix() *
+                            Eigen::AngleAxisd(DegToRad(20), Vec3::UnitZ()).matrix();
+  return Rigid3d(r, Vec3(-80, -20, 500));
+}
+
+Vec2 ProjectUndistorted(const StereoRig& rig, int cam, const Vec3& p_left) {
+  const Vec3 q = cam == 0 ? p_left : Vec3(rig.right_from_left * p_left);
+  return ((cam == 0 ? rig.left : rig.right).camera_matrix * q).hnormalized();
+}
+
+// n matches per image on reference x in [x0, 1080) (y in [20, 190)), N(0, sigma) noise.
+std::vector<PlaneObservation> Observe(const StereoRig& rig, const Rigid3d& pose, int n, double x0, double sigma,
+                                      std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> ux(x0, 1080), uy(20, 190);
+  std::normal_distribution<double> noise(0, sigma);
+  std::vector<PlaneObservation> obs;
+  for (int cam = 0; cam < 2; ++cam)
+    for (int i = 0; i < n; ++i) {
+      const Vec2 ref(ux(*rng), uy(*rng));
+      const Vec3 p = pose * Vec3(ref.x() * kMmPerPx, ref.y() * kMmPerPx, 0);
+      obs.push_back({cam, ref, ProjectUndistorted(rig, cam, p) + Vec2(noise(*rng), noise(*rng)), 0});
+    }
+  return obs;
+}
+
+TEST(FitRigidStereo, RecoversThePoseAndAPointFarFromTheMatches) {
+  const StereoRig rig = Rig();
+  const Rigid3d truth = TruePose();
+  std::mt19937_64 rng(5);
+  // Matches on the right half of the reference only; k2 at reference x 150, 600 px beyond them.
+  const Vec2 k2(150, 100);
+  const Vec3 k2_true = truth * Vec3(k2.x() * kMmPerPx, k2.y() * kMmPerPx, 0);
+  std::vector<double> err2, chi2;
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::vector<PlaneObservation> obs = Observe(rig, truth, 25, 600, 0.5, &rng);
+    const RigidStereoFit fit = FitRigidStereo(rig, kMmPerPx, obs);
+    ASSERT_TRUE(fit.valid) << fit.reason;
+    EXPECT_EQ(fit.matches, 50);
+    const Vec3 d = fit.Point(k2, kMmPerPx) - k2_true;
+    const Eigen::Matrix3d cov =
+        fit.PointJacobian(k2, kMmPerPx) * fit.covariance * fit.PointJacobian(k2, kMmPerPx).transpose();
+    err2.push_back(d.squaredNorm());
+    chi2.push_back(d.dot(cov.inverse() * d));
+    if (trial == 0) {
+      EXPECT_NEAR(fit.match_sigma_px, 0.5, 0.15);
+      EXPECT_LT(Rigid3d::AngularDistance(fit.cam_from_reference, truth), DegToRad(1.0));
+    }
+  }
+  double mean_err2 = 0, mean_chi2 = 0;
+  for (size_t i = 0; i < err2.size(); ++i) mean_err2 += err2[i] / err2.size(), mean_chi2 += chi2[i] / chi2.size();
+  std::printf("k2 600 px beyond the matches: RMS error %.3f mm, mean chi2 %.2f (3 expected)\n", std::sqrt(mean_err2),
+              mean_chi2);
+  EXPECT_LT(std::sqrt(mean_err2), 1.0);
+  // The covariance is the error's: chi-square with 3 degrees of freedom, mean 3.
+  EXPECT_NEAR(mean_chi2, 3.0, 0.6);
+}
+
+TEST(FitRigidStereo, AStrongObservationPinsItsPointAndOutliersAreDownWeighted) {
+  const StereoRig rig = Rig();
+  const Rigid3d truth = TruePose();
+  std::mt19937_64 rng(9);
+  std::vector<PlaneObservation> obs = Observe(rig, truth, 20, 0, 0.5, &rng);
+  const Vec2 k1(930, 104);
+  const Vec3 k1_true = truth * Vec3(k1.x() * kMmPerPx, k1.y() * kMmPerPx, 0);
+  for (int cam = 0; cam < 2; ++cam) obs.push_back({cam, k1, ProjectUndistorted(rig, cam, k1_true), 0.05});
+  // Three wrong matches, 15-25 px off.
+  for (int i = 0; i < 3; ++i) obs[i].undistorted_px += Vec2(15 + 5 * i, -10);
+  const RigidStereoFit fit = FitRigidStereo(rig, kMmPerPx, obs);
+  ASSERT_TRUE(fit.valid) << fit.reason;
+  EXPECT_LT((fit.Point(k1, kMmPerPx) - k1_true).norm(), 0.1);
+  EXPECT_LT(fit.match_sigma_px, 1.0);  // the wrong matches do not set the matches' sigma
+}
+
+TEST(FitRigidStereo, RefusesWhatCannotGiveAPose) {
+  const StereoRig rig = Rig();
+  std::mt19937_64 rng(1);
+  std::vector<PlaneObservation> obs = Observe(rig, TruePose(), 3, 0, 0.5, &rng);
+  RigidStereoFit fit = FitRigidStereo(rig, kMmPerPx, obs);  // 3 + 3: no image has 4
+  EXPECT_FALSE(fit.valid);
+  EXPECT_NE(fit.reason.find("too few"), std::string::npos) << fit.reason;
+  // Collinear matches: the plane's pose is not fixed.
+  obs.clear();
+  for (int cam = 0; cam < 2; ++cam)
+    for (int i = 0; i < 10; ++i) {
+      const Vec2 ref(100 + 90 * i, 100);
+      obs.push_back({cam, ref, ProjectUndistorted(rig, cam, TruePose() * Vec3(ref.x() * kMmPerPx, 25, 0)), 0});
+    }
+  fit = FitRigidStereo(rig, kMmPerPx, obs);
+  EXPECT_FALSE(fit.valid);
+  EXPECT_FALSE(fit.reason.empty());
+  // Bad calls.
+  obs = Observe(rig, TruePose(), 10, 0, 0.5, &rng);
+  EXPECT_THROW(FitRigidStereo(rig, 0.0, obs), InvalidArgument);
+  obs[0].camera = 2;
+  EXPECT_THROW(FitRigidStereo(rig, kMmPerPx, obs), InvalidArgument);
+  RigidStereoOptions bad;
+  bad.huber_sigmas = 0;
+  EXPECT_THROW(FitRigidStereo(rig, kMmPerPx, Observe(rig, TruePose(), 10, 0, 0.5, &rng), bad), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace graspvision::localization

@@ -271,7 +271,7 @@ struct StereoLocalization {
   Eigen::Vector3d reference_vector_mm = Eigen::Vector3d::UnitX();               // K2K1 in the frontal reference frame
   Eigen::Quaterniond rotation_from_reference = Eigen::Quaterniond::Identity();  // q: K2K1 -> K2'K1'
   Eigen::Vector3d euler_zyx_rad = Eigen::Vector3d::Zero();                      // of q
-  double reprojection_rms_px = 0;                                               // of the two triangulations
+  double reprojection_rms_px = 0;  // of the two triangulations (of the transferred key points)
   // |K2'K1'| as triangulated, and as the library entry says (NaN without size_mm).
   double keypoint_distance_mm = std::nan("");
   double expected_keypoint_distance_mm = std::nan("");

@@ -52,5 +52,19 @@ assert math.dist(k1, loc["k1_mm"]) < 2.0 and math.dist(k2, loc["k2_mm"]) < 2.0
 assert loc["keypoints_on_markers"] == [False, False], loc["keypoints_on_markers"]
 assert abs(loc["expected_keypoint_distance_mm"] - 170 * s) < 1e-6, loc["expected_keypoint_distance_mm"]
 assert abs(loc["keypoint_distance_mm"] / loc["expected_keypoint_distance_mm"] - 1) < 0.05
+# No key point on a marker: K1', K2' from the rigid pose of both views (docs/localization.md step 5).
+assert loc["keypoints_from_rigid_pose"] is True and 0 < loc["rigid_rms_px"] <= 1.5, loc["rigid_rms_px"]
+PY
+# --no-rigid-pose: each image's own transfer, as the paper.
+"$GV" locate --library "$tmp/lib" --tool box --stereo "$D/rigs/stereo_800x600.yaml" --left "$tmp/s/left.png" \
+  --right "$tmp/s/right.png" --no-rigid-pose --json > "$tmp/loc2.json" 2> "$tmp/err"; rc=$?
+[ $rc -eq 0 ] || fail "locate --no-rigid-pose exit $rc: $(cat "$tmp/err")"
+python3 - "$tmp/loc.json" "$tmp/loc2.json" <<'PY' || fail "--no-rigid-pose"
+import json, math, sys
+a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert b["found"] and b["keypoints_from_rigid_pose"] is False and b["rigid_rms_px"] is None
+d = math.dist(a["grasp_point_mm"], b["grasp_point_mm"])
+print("rigid pose vs transfers: grasp points %.3f mm apart" % d)
+assert 0 < d < 1.5, d
 PY
 echo "locate found: ok"

@@ -7,7 +7,7 @@
 // tool. Each image's transform then has 6 (affine) or 8 (homography) free parameters of its own,
 // a few matches over part of a 100-270 mm tool leave them loose, and the two images' errors at the
 // key point go independently into the disparity: on bench localization's pairs with one marker
-// covered the transferred key point was 2-8 mm off (harness, 2026-12-17).
+// covered (39, 83, 95, 98) the transferred key point was 2.0-7.6 mm off (harness, 2026-12-17).
 //
 // The tool is a rigid plane, so both images see one pose with 6 degrees of freedom. A reference
 // point x (reference px) lies at X = (x mm_per_px, 0) in the reference's frame (x right, y down,
@@ -15,9 +15,9 @@
 // P = R X + t in the left camera frame, and P projects through the rig (undistorted px) into both
 // images. The pose is fitted by Gauss-Newton to every inlier match of both images together with
 // the key points measured on their markers (their own, smaller sigma), Huber-weighted; the
-// matches' sigma is estimated from the fit's own residuals. Perspective is exact in this model (the 2D affine
-// transform cannot follow it over a long tool), and an image's matches constrain the other
-// image's key point through the shared pose.
+// matches' sigma is estimated from the fit's own residuals. Perspective is exact in this model
+// (the 2D affine transform cannot follow it over a long tool), and an image's matches constrain
+// the other image's key point through the shared pose.
 //
 // OpenCV's solvePnP fits one camera; its IPPE solution for a plane (both of its solutions) starts
 // the joint fit, which OpenCV has no function for (cv::stereoCalibrate refines the rig, not an

@@ -417,7 +417,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
                               const recognition::Recognition& left, const recognition::Recognition& right,
                               const LocalizationOptions& options, const cv::Mat& left_image, const cv::Mat& right_image,
                               const std::optional<StereoSide>& one_view,
-                              const MarkerStereoHypothesis* on_markers = nullptr) {
+                              const MarkerStereoHypothesis* on_markers = nullptr, bool rigid_over_checks = false) {
   const auto t0 = std::chrono::steady_clock::now();
   options.Check();
   rig.Check();
@@ -506,12 +506,18 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     out.right_transfer.keypoints_px[k] = rig.right.DistortNormalized(nr);
   }
 
+  // With rigid_over_checks (FallBackOnMarkers' last step) and a key point measured on its marker,
+  // the epipolar and length checks see that key point only: the other one's transfers, which the
+  // rigid pose replaces, are what failed them.
+  out.rigid_over_transfer_checks =
+      rigid_over_checks && rigid && (out.keypoints_on_markers[0] || out.keypoints_on_markers[1]);
   // Epipolar constraint on the transferred key points (undistorted pixels).
   const Eigen::Matrix3d f = rig.fundamental();
   for (int k = 0; k < 2; ++k)
-    out.epipolar_error_px =
-        std::max(out.epipolar_error_px, geometry::EpipolarDistancePx(f, out.left_transfer.keypoints_undistorted_px[k],
-                                                                     out.right_transfer.keypoints_undistorted_px[k]));
+    if (!out.rigid_over_transfer_checks || out.keypoints_on_markers[k])
+      out.epipolar_error_px =
+          std::max(out.epipolar_error_px, geometry::EpipolarDistancePx(f, out.left_transfer.keypoints_undistorted_px[k],
+                                                                       out.right_transfer.keypoints_undistorted_px[k]));
   if (!(out.epipolar_error_px <= options.max_epipolar_error_px)) {
     char buf[160];
     std::snprintf(buf, sizeof(buf), "key points violate the epipolar constraint: %.2f px > %.2f px",
@@ -539,7 +545,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   if (tool.size_mm.x() > 0) {
     out.expected_keypoint_distance_mm = out.reference_vector_mm.norm();
     const double off = out.keypoint_distance_mm / out.expected_keypoint_distance_mm - 1;
-    if (options.max_length_error > 0 && std::abs(off) > options.max_length_error) {
+    if (!out.rigid_over_transfer_checks && options.max_length_error > 0 && std::abs(off) > options.max_length_error) {
       char buf[240];
       std::snprintf(buf, sizeof(buf),
                     "K2'K1' triangulates to %.1f mm but the tool's key points are %.1f mm apart (%+.1f %%, more "
@@ -737,6 +743,17 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
     }
     both.time_ms += ms;
   }
+  // Last: both recognitions with a key point on its marker, their transfers refused by the
+  // epipolar or the length check at the other key point, which the rigid pose then gives.
+  if (options.rigid_pose && left.found && right.found) {
+    StereoLocalization last =
+        LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr, true);
+    if (last.found && last.rigid_over_transfer_checks) {
+      last.shared_matches = both.shared_matches;
+      return last;
+    }
+    if (last.rigid_over_transfer_checks) why += "; from the rigid pose over the transfers' checks: " + last.reason;
+  }
   both.reason += why;
   return both;
 }
@@ -842,6 +859,7 @@ Json ToJson(const StereoLocalization& loc) {
   j["one_view"] = loc.one_view ? Json(*loc.one_view == StereoSide::kLeft ? "left" : "right") : Json(nullptr);
   j["markers_alone"] = loc.markers_alone;
   j["keypoints_from_rigid_pose"] = loc.keypoints_from_rigid_pose;
+  j["rigid_over_transfer_checks"] = loc.rigid_over_transfer_checks;
   j["rigid_rms_px"] = loc.keypoints_from_rigid_pose ? JsonNumber(loc.rigid_rms_px) : Json(nullptr);
   j["marker_edge_support"] = loc.markers_alone ? Json(loc.marker_edge_support) : Json(nullptr);
   j["marker_background_support"] =

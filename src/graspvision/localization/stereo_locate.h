@@ -30,6 +30,10 @@
 //   9. [Markers alone] no recognition locates it: both markers found in both images on their own,
 //      checked by the tool's length and by its edges on the best roll's plane (marker_stereo.h);
 //      K1', K2' triangulated from the marker centres.
+//   10. [Rigid pose over the transfers' checks, rigid_pose] both images found the tool and a key
+//      point is measured on its marker, but the other key point's transfers failed the epipolar or
+//      the length check: the checks on the measured key point only, K1', K2' from the rigid pose
+//      (rigid_over_transfer_checks in the result).
 //   A view the recognition anchored on the markers (its marker pass) is trusted only where each
 //   anchor is a whole marker where the view's re-fitted transfer puts it (the refinement's gates);
 //   a partly covered marker's centre is off, and so is every match chosen to agree with it.
@@ -212,7 +216,10 @@ struct LocalizationOptions {
   // images' inlier matches and the key points that are measured on markers (each with
   // marker_sigma_px), after the epipolar and length checks have passed on the transferred key
   // points; their covariance is the pose's. Kept only when the pose's RMS residual over all its
-  // observations is at most max_rigid_rms_px. false = the transfers' key points, as the paper.
+  // observations is at most max_rigid_rms_px. Where those checks fail at the key point the pose
+  // replaces, and no later step (one view, markers alone) locates the tool, the last step runs
+  // them on the measured key point only (step 10 above). false = the transfers' key points, as
+  // the paper.
   bool rigid_pose = true;
   double max_rigid_rms_px = 1.5;
   RigidStereoOptions rigid;
@@ -262,6 +269,9 @@ struct StereoLocalization {
   bool keypoints_from_rigid_pose = false;
   double rigid_rms_px = 0;
   double rigid_match_sigma_px = 0;
+  // Located by the last step (rigid_pose): both recognitions, a key point on its marker, the
+  // epipolar and length checks on that key point only (the other's transfers failed them).
+  bool rigid_over_transfer_checks = false;
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
 
@@ -320,7 +330,7 @@ Eigen::Vector3d ReferenceVectorMm(const recognition::ToolEntry& tool);
 // JSON: tool, found, reason, left, right (recognition records), shared_matches, one_view ("left",
 // "right" or null), markers_alone, marker_edge_support and marker_background_support (null unless
 // markers_alone; the latter also where it was not measured), keypoints_from_rigid_pose and
-// rigid_rms_px (null unless the former), k1_mm, k2_mm,
+// rigid_rms_px (null unless the former), rigid_over_transfer_checks, k1_mm, k2_mm,
 // grasp_point_mm,
 // euler_zyx_deg, quaternion_xyzw, cam_from_tool {R, t_mm, ...} (null without a plane), sigma
 // {position_mm, rotation_deg, grasp_point_covariance_mm2}, epipolar_error_px, reprojection_rms_px,

@@ -219,6 +219,22 @@ TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
   EXPECT_LT(rigid_k2, 0.5 * transfer_k2);
   // k1 stays on its marker: the pose's k1 lies within its marker centres' sigma of the transfers'.
   EXPECT_LT((loc.k1_mm - transfers.k1_mm).norm(), 0.2);
+
+  // A length check the transferred k2 cannot pass (0.001 %): the pair is refused, the one-view and
+  // markers-alone steps find no k2 marker, and the last step (rigid_over_transfer_checks) gives the
+  // same rigid pose with the checks on k1 only.
+  o.rigid_pose = true;
+  o.max_length_error = 1e-5;
+  const StereoLocalization last = Locate(entry, rig, images[0], images[1], o);
+  ASSERT_TRUE(last.found) << last.reason;
+  EXPECT_TRUE(last.rigid_over_transfer_checks);
+  EXPECT_TRUE(ToJson(last).at("rigid_over_transfer_checks").get<bool>());
+  EXPECT_FALSE(loc.rigid_over_transfer_checks);
+  EXPECT_LT((last.grasp_point_mm - loc.grasp_point_mm).norm(), 1e-9);
+  o.rigid_pose = false;
+  const StereoLocalization refused = Locate(entry, rig, images[0], images[1], o);
+  EXPECT_FALSE(refused.found);
+  EXPECT_NE(refused.reason.find("apart"), std::string::npos) << refused.reason;
 }
 
 // The wrench 511 mm away, tilted 31 deg, under level 2: the right image finds it (8 inliers), the

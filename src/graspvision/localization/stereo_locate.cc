@@ -716,6 +716,7 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
     if (right.found) order.insert(right.inliers > left.inliers ? order.begin() : order.end(), StereoSide::kRight);
   }
   std::string why;
+  double markers_alone_ms = 0;  // the markers-alone search, spent before the last step
   for (StereoSide side : order) {
     StereoLocalization one = LocateImpl(tool, rig, left, right, options, left_image, right_image, side);
     if (one.found) {
@@ -729,6 +730,7 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
     const auto t0 = std::chrono::steady_clock::now();
     const MarkerStereoResult m = LocateOnMarkers(tool, rig, left_image, right_image, options.marker_stereo);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    markers_alone_ms = ms;
     if (m.best) {
       StereoLocalization alone =
           LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, &*m.best);
@@ -750,6 +752,7 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
         LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr, true);
     if (last.found && last.rigid_over_transfer_checks) {
       last.shared_matches = both.shared_matches;
+      last.time_ms += markers_alone_ms;
       return last;
     }
     if (last.rigid_over_transfer_checks) why += "; from the rigid pose over the transfers' checks: " + last.reason;

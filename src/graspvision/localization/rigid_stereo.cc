@@ -62,9 +62,10 @@ struct Cost {
   bool ok = true;
 };
 
-// Normal equations of the whitened, Huber-weighted residuals at (r, t) about `pivot`.
+// Normal equations of the whitened, Huber-weighted residuals at (r, t), for the perturbation
+// P' = exp(w) (P - t) + t + dt (the rotation about the pose's origin, on the tool's plane).
 Cost Linearize(const std::vector<PlaneObservation>& obs, const std::array<Camera, 2>& cams, double mm_per_px,
-               const Mat3& r, const Vec3& t, const Vec3& pivot, double match_sigma, double huber, Mat6* a, Vec6* b) {
+               const Mat3& r, const Vec3& t, double match_sigma, double huber, Mat6* a, Vec6* b) {
   Cost c;
   if (a) a->setZero();
   if (b) b->setZero();
@@ -85,7 +86,7 @@ Cost Linearize(const std::vector<PlaneObservation>& obs, const std::array<Camera
     if (o.sigma_px <= 0) c.match_residuals.push_back(res.norm());
     if (a) {
       Eigen::Matrix<double, 3, 6> dp;
-      dp.leftCols<3>() = -Skew(p - pivot);
+      dp.leftCols<3>() = -Skew(p - t);
       dp.rightCols<3>() = Mat3::Identity();
       const Eigen::Matrix<double, 2, 6> j = du_dp * dp;
       const double ws = w / (sigma * sigma);
@@ -111,7 +112,7 @@ Eigen::Vector3d RigidStereoFit::Point(const Eigen::Vector2d& reference_px, doubl
 
 Eigen::Matrix<double, 3, 6> RigidStereoFit::PointJacobian(const Eigen::Vector2d& reference_px, double mm_per_px) const {
   Eigen::Matrix<double, 3, 6> j;
-  j.leftCols<3>() = -Skew(Point(reference_px, mm_per_px) - pivot_mm);
+  j.leftCols<3>() = -Skew(Point(reference_px, mm_per_px) - cam_from_reference.translation_mm());
   j.rightCols<3>() = Mat3::Identity();
   return j;
 }
@@ -164,7 +165,7 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
     // Left frame from the start camera's: p_left = R_c^T (p_c - t_c).
     const Mat3 rl = cams[start_cam].r.transpose() * rc;
     const Vec3 tl = cams[start_cam].r.transpose() * (tc - cams[start_cam].t);
-    const Cost c = Linearize(obs, cams, mm_per_px, rl, tl, tl, start_sigma, o.huber_sigmas, nullptr, nullptr);
+    const Cost c = Linearize(obs, cams, mm_per_px, rl, tl, start_sigma, o.huber_sigmas, nullptr, nullptr);
     if (c.ok && c.chi2 < best_chi2) best_chi2 = c.chi2, r = rl, t = tl;
   }
   if (!std::isfinite(best_chi2)) {
@@ -176,11 +177,9 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
   double match_sigma = start_sigma;
   Mat6 a;
   Vec6 b;
-  Vec3 pivot = t;
   for (int round = 0; round < 2; ++round) {
     for (int it = 0; it < o.max_iterations; ++it) {
-      pivot = t;  // the pose's origin, near the tool: the rotation and translation decouple there
-      const Cost c = Linearize(obs, cams, mm_per_px, r, t, pivot, match_sigma, o.huber_sigmas, &a, &b);
+      const Cost c = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, &a, &b);
       if (!c.ok) {
         out.reason = "the pose's fit put the tool behind a camera";
         return out;
@@ -190,15 +189,14 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
         out.reason = "the pose's fit is singular (the matches do not constrain it)";
         return out;
       }
-      const Mat3 dr = ExpRotation(dx.head<3>());
-      t = dr * (t - pivot) + pivot + dx.tail<3>();
-      r = dr * r;
+      r = ExpRotation(dx.head<3>()) * r;  // about t, which moves by dt
+      t += dx.tail<3>();
       if (dx.head<3>().norm() < 1e-9 && dx.tail<3>().norm() < 1e-6) break;
     }
     // The matches' sigma per axis, robustly: |residual| of a 2D Gaussian error has its median at
     // sigma sqrt(2 ln 2) = 1.1774 sigma (wrong matches among the inliers do not set it), corrected
     // for the pose's 6 degrees of freedom.
-    Cost c = Linearize(obs, cams, mm_per_px, r, t, t, match_sigma, o.huber_sigmas, nullptr, nullptr);
+    Cost c = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, nullptr, nullptr);
     const int dof = 2 * out.matches - 6;
     if (dof > 0) {
       std::vector<double>& m = c.match_residuals;
@@ -207,8 +205,7 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
                              m[m.size() / 2] / 1.1774 * std::sqrt(2.0 * out.matches / static_cast<double>(dof)));
     }
   }
-  pivot = t;
-  const Cost c = Linearize(obs, cams, mm_per_px, r, t, pivot, match_sigma, o.huber_sigmas, &a, &b);
+  const Cost c = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, &a, &b);
   if (!c.ok) {
     out.reason = "the pose's fit put the tool behind a camera";
     return out;
@@ -221,7 +218,6 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
   out.valid = true;
   out.cam_from_reference = Rigid3d(r, t);
   out.covariance = lu.inverse();
-  out.pivot_mm = pivot;
   out.match_sigma_px = match_sigma;
   out.rms_px = std::sqrt(c.all_ss / (2.0 * obs.size()));
   return out;

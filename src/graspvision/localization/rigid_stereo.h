@@ -56,10 +56,9 @@ struct RigidStereoFit {
   std::string reason;  // why not, when !valid
   // Left camera from the reference plane: P = R (x mm_per_px, 0) + t, mm.
   Rigid3d cam_from_reference;
-  // Of the pose's perturbation (rotation vector about `pivot_mm`, rad; then translation, mm),
-  // P' = exp(w) (P - pivot) + pivot + dt.
+  // Of the pose's perturbation (rotation vector, rad, about the pose's origin t; then translation,
+  // mm): P' = exp(w) (P - t) + t + dt.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
-  Eigen::Vector3d pivot_mm = Eigen::Vector3d::Zero();
   // The matches' estimated sigma per axis: from the median of their residuals (robust to a few
   // wrong ones), corrected for the pose's 6 degrees of freedom.
   double match_sigma_px = 0;

@@ -62,6 +62,7 @@ TEST(FitRigidStereo, RecoversThePoseAndAPointFarFromTheMatches) {
   const Vec2 k2(150, 100);
   const Vec3 k2_true = truth * Vec3(k2.x() * kMmPerPx, k2.y() * kMmPerPx, 0);
   std::vector<double> err2, chi2;
+  double mean_sigma = 0;
   for (int trial = 0; trial < 200; ++trial) {
     const std::vector<PlaneObservation> obs = Observe(rig, truth, 25, 600, 0.5, &rng);
     const RigidStereoFit fit = FitRigidStereo(rig, kMmPerPx, obs);
@@ -70,17 +71,18 @@ TEST(FitRigidStereo, RecoversThePoseAndAPointFarFromTheMatches) {
     const Vec3 d = fit.Point(k2, kMmPerPx) - k2_true;
     const Eigen::Matrix3d cov =
         fit.PointJacobian(k2, kMmPerPx) * fit.covariance * fit.PointJacobian(k2, kMmPerPx).transpose();
+    mean_sigma += fit.match_sigma_px / 200;
     err2.push_back(d.squaredNorm());
     chi2.push_back(d.dot(cov.inverse() * d));
-    if (trial == 0) {
-      EXPECT_NEAR(fit.match_sigma_px, 0.5, 0.15);
-      EXPECT_LT(Rigid3d::AngularDistance(fit.cam_from_reference, truth), DegToRad(1.0));
-    }
+    EXPECT_LT(Rigid3d::AngularDistance(fit.cam_from_reference, truth), DegToRad(1.0));
   }
   double mean_err2 = 0, mean_chi2 = 0;
   for (size_t i = 0; i < err2.size(); ++i) mean_err2 += err2[i] / err2.size(), mean_chi2 += chi2[i] / chi2.size();
-  std::printf("k2 600 px beyond the matches: RMS error %.3f mm, mean chi2 %.2f (3 expected)\n", std::sqrt(mean_err2),
-              mean_chi2);
+  std::printf(
+      "k2 600 px beyond the matches: RMS error %.3f mm, mean chi2 %.2f (3 expected), matches' sigma %.3f px "
+      "(0.5 true)\n",
+      std::sqrt(mean_err2), mean_chi2, mean_sigma);
+  EXPECT_NEAR(mean_sigma, 0.5, 0.05);
   EXPECT_LT(std::sqrt(mean_err2), 1.0);
   // The covariance is the error's: chi-square with 3 degrees of freedom, mean 3.
   EXPECT_NEAR(mean_chi2, 3.0, 0.6);
@@ -99,7 +101,8 @@ TEST(FitRigidStereo, AStrongObservationPinsItsPointAndOutliersAreDownWeighted) {
   const RigidStereoFit fit = FitRigidStereo(rig, kMmPerPx, obs);
   ASSERT_TRUE(fit.valid) << fit.reason;
   EXPECT_LT((fit.Point(k1, kMmPerPx) - k1_true).norm(), 0.1);
-  EXPECT_LT(fit.match_sigma_px, 1.0);  // the wrong matches do not set the matches' sigma
+  std::printf("with 3 wrong matches of 40: matches' sigma %.3f px (0.5 true)\n", fit.match_sigma_px);
+  EXPECT_LT(fit.match_sigma_px, 0.7);  // the wrong matches do not set the matches' sigma (their RMS: 4.4 px)
 }
 
 TEST(FitRigidStereo, RefusesWhatCannotGiveAPose) {

@@ -204,9 +204,9 @@ struct LocalizationOptions {
   // through them (the best roll about K2'K1'). K1', K2' are the marker centres, then the length and
   // confidence checks above; no full pose (has_full_pose false). Each centre's error is taken as
   // markers_alone_sigma_px: the 68th percentile of the per-axis centre error (as marker_sigma_px)
-  // over the 40 key points (160 centres) of the 20 bench localization pairs this step locates
-  // (2026-12-17, 382f4bb): 0.118 px, RMS 0.212 (0.16 before: an RMS over 50 pairs, before the
-  // centre from the rim). Needs colour images and a tool with both markers and size_mm. false = off.
+  // over the 40 key points (80 centres, 160 coordinates) of the 20 bench localization pairs this
+  // step locates (2026-12-17, 382f4bb): 0.118 px, RMS 0.212 (0.16 before: an RMS over 50 pairs,
+  // before the centre from the rim). Needs colour images and a tool with both markers and size_mm. false = off.
   bool markers_in_both_views = true;
   double markers_alone_sigma_px = 0.12;
   MarkerStereoOptions marker_stereo;

@@ -62,11 +62,12 @@ jq -e '.shared_matches == true and .one_view == null and .left.borrowed_matches 
 [ $rc -eq 1 ] || fail "--no-shared-matches, tool absent: exit $rc, want 1"
 jq -e '.found == false and .shared_matches == false and .one_view == null' "$tmp/own.json" > /dev/null \
   || fail "--no-shared-matches JSON: $(jq -c '{found, shared_matches, one_view}' "$tmp/own.json")"
-# The box has no markers: the step from both images' markers alone runs last and says why it
-# cannot; --no-markers-alone leaves it out.
+# The box has no markers: the steps from both images' markers alone and from one marker and the
+# matches run and say why they cannot; --no-markers-alone leaves the first out.
 jq -e '.markers_alone == false and .marker_edge_support == null and .marker_background_support == null and
-       has("marker_background_support") and
-       (.reason | contains("from both images\u0027 markers alone: the reference has no marker under k1"))' \
+       has("marker_background_support") and .one_marker == null and
+       (.reason | contains("from both images\u0027 markers alone: the reference has no marker under k1")) and
+       (.reason | contains("from one marker and the matches: the reference has no marker under either key point"))' \
   "$tmp/out.json" > /dev/null || fail "markers alone: $(jq -c '{markers_alone, reason}' "$tmp/out.json")"
 "$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --json \
   --no-markers-alone > "$tmp/nm.json" 2> /dev/null; rc=$?

@@ -54,10 +54,12 @@ assert abs(loc["expected_keypoint_distance_mm"] - 170 * s) < 1e-6, loc["expected
 assert abs(loc["keypoint_distance_mm"] / loc["expected_keypoint_distance_mm"] - 1) < 0.05
 # No key point on a marker: K1', K2' from the rigid pose of both views (docs/localization.md step 5).
 assert loc["keypoints_from_rigid_pose"] is True and 0 < loc["rigid_rms_px"] <= 1.5, loc["rigid_rms_px"]
+# Located by its recognitions, not by the one-marker step (box.png has no markers anyway).
+assert "one_marker" in loc and loc["one_marker"] is None, loc.get("one_marker")
 PY
-# --no-rigid-pose: each image's own transfer, as the paper.
+# --no-rigid-pose: each image's own transfer, as the paper (and the one-marker step off: no change).
 "$GV" locate --library "$tmp/lib" --tool box --stereo "$D/rigs/stereo_800x600.yaml" --left "$tmp/s/left.png" \
-  --right "$tmp/s/right.png" --no-rigid-pose --json > "$tmp/loc2.json" 2> "$tmp/err"; rc=$?
+  --right "$tmp/s/right.png" --no-rigid-pose --no-one-marker --json > "$tmp/loc2.json" 2> "$tmp/err"; rc=$?
 [ $rc -eq 0 ] || fail "locate --no-rigid-pose exit $rc: $(cat "$tmp/err")"
 python3 - "$tmp/loc.json" "$tmp/loc2.json" <<'PY' || fail "--no-rigid-pose"
 import json, math, sys

@@ -84,6 +84,10 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--no-rigid-pose", no_rigid,
                "take a key point whose marker is not measured from each image's own transfer, as the paper, not "
                "from the tool plane's rigid pose fitted to both images at once (docs/localization.md)");
+  bool no_one_marker = false;
+  app.add_flag("--no-one-marker", no_one_marker,
+               "do not locate a tool from one marker seen whole in both images and the pose that both "
+               "recognitions' matches give through it (docs/localization.md)");
   app.add_flag("--retry", options.retry_reference_to_scene,
                "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
                "more wrong ones (docs/localization.md)");
@@ -95,6 +99,7 @@ int RunLocate(int argc, char** argv) {
   options.markers_from_one_view = !no_one_view;
   options.markers_in_both_views = !no_markers_alone;
   options.rigid_pose = !no_rigid;
+  options.one_marker_with_matches = !no_one_marker;
   options.recognition.second_pass = !single_pass;
   options.recognition.marker_pass = !no_marker_pass;
   options.transfer_model = geometry::Model2dFromString(model);
@@ -118,8 +123,14 @@ int RunLocate(int argc, char** argv) {
   for (const auto* tool : tools) {
     if (tools.size() > 1) Note("locating " + tool->name + " ...");
     localization::StereoLocalization loc = localization::Locate(*tool, rig, left, right, options);
-    const int score = loc.found ? loc.left.inliers + loc.right.inliers : -1;
-    const int best_score = have && best.found ? best.left.inliers + best.right.inliers : -1;
+    // The matches the result rests on: the one-marker step's own support where it located the tool.
+    auto support = [](const localization::StereoLocalization& l) {
+      if (!l.found) return -1;
+      return l.one_marker_keypoint >= 0 ? l.one_marker_left_inliers + l.one_marker_right_inliers
+                                        : l.left.inliers + l.right.inliers;
+    };
+    const int score = support(loc);
+    const int best_score = have ? support(best) : -1;
     if (!have || score > best_score) best = std::move(loc), have = true;
   }
   if (!draw_path.empty()) WriteImage(draw_path, localization::DrawLocalization(rig, left, right, best));
@@ -143,6 +154,10 @@ int RunLocate(int argc, char** argv) {
       if (best.marker_background_support >= 0)
         std::cout << ", " << static_cast<int>(std::lround(100 * best.marker_background_support)) << " % beside it";
       std::cout << "; no full 6-DoF pose)";
+    } else if (best.one_marker_keypoint >= 0) {
+      std::cout << " (from " << (best.one_marker_keypoint == 0 ? "k1" : "k2") << "'s marker in both images and "
+                << best.one_marker_left_inliers << " + " << best.one_marker_right_inliers
+                << " matches agreeing with the pose through it)";
     } else if (best.shared_matches) {
       std::cout << " (the images shared their matches)";
     }

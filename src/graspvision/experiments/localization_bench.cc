@@ -34,7 +34,7 @@ struct MethodOutcome {
   double rmse_px = std::nan("");
   double sigma_position_mm = std::nan("");  // the reported 1-sigma of the grasp point
   double ms = 0;
-  std::string path;  // how it was located: "own", "shared", "one view", "markers alone"; "" when not
+  std::string path;  // how it was located: "own", "shared", "one view", "markers alone", "one marker"; "" when not
 };
 
 // Frame plan of Table 2's three rows.
@@ -98,7 +98,11 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
       o.found = loc.found;
       o.ms = loc.time_ms;
       if (loc.found)
-        o.path = loc.markers_alone ? "markers alone" : loc.one_view ? "one view" : loc.shared_matches ? "shared" : "own";
+        o.path = loc.markers_alone            ? "markers alone"
+                 : loc.one_marker_keypoint >= 0 ? "one marker"
+                 : loc.one_view                 ? "one view"
+                 : loc.shared_matches           ? "shared"
+                                                : "own";
       if (loc.found) {
         o.grasp_error_mm = (loc.grasp_point_mm - truth_grasp).norm();
         o.sigma_position_mm = loc.sigma_position_mm;
@@ -114,15 +118,17 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
         const Eigen::Matrix3d& truth = right_only ? truth_right : truth_left;
         double sum = 0;
         int n = 0;
-        for (size_t i = 0; !loc.markers_alone && i < view.reference_px.size(); ++i) {
+        // A pair located from the markers alone, or from one marker and the matches (whose
+        // recognitions found nothing: their inliers are no evidence of the result), is measured at
+        // the two key points its transfer stands on.
+        const bool at_keypoints = loc.markers_alone || loc.one_marker_keypoint >= 0;
+        for (size_t i = 0; !at_keypoints && i < view.reference_px.size(); ++i) {
           if (!view.inlier_mask.empty() && !view.inlier_mask[i]) continue;
           const Eigen::Vector2d& x = view.reference_px[i];
           sum += (geometry::Apply(transfer, x) - geometry::Apply(truth, x)).squaredNorm();
           ++n;
         }
-        // A pair located from the markers alone has no matches: its transfer is measured at the two
-        // key points it stands on.
-        if (loc.markers_alone)
+        if (at_keypoints)
           for (int k = 0; k < 2; ++k) {
             const Eigen::Vector2d& x = subj.entry.keypoints_px[k];
             sum += (loc.left_transfer.keypoints_undistorted_px[k] - geometry::Apply(truth_left, x)).squaredNorm();
@@ -234,16 +240,17 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
     tools.rows.push_back({name, std::to_string(hits.size()), Fixed(100 * Fraction(hits), 2)});
   }
   report.tables.push_back(tools);
-  // How asift-ransac located its frames (stereo_locate.h steps 1-9): the fallbacks' share and
+  // How asift-ransac located its frames (stereo_locate.h steps 1-11): the fallbacks' share and
   // their accuracy.
   Table paths{"table2_paths",
               "asift-ransac: how the located frames were located",
               {"condition", "frames", "own recognitions", "shared matches", "one view", "markers alone",
-               "not located", "accurate of located (%)"},
+               "one marker", "not located", "accurate of located (%)"},
               {},
               "own recognitions: both images' recognitions (steps 1-6); shared matches: after borrowing each "
               "other's matches (7); one view: one image's recognition and both images' markers (8); markers "
-              "alone: both images' markers, no recognition (9)."};
+              "alone: both images' markers, no recognition (9); one marker: one marker whole in both images and "
+              "the pose both recognitions' matches give through it (11)."};
   for (const std::string& c : conditions) {
     std::map<std::string, int> n;
     std::vector<bool> acc;
@@ -253,9 +260,10 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
       if (o.found) acc.push_back(o.accurate);
     }
     paths.rows.push_back({c, std::to_string(outs.size()), std::to_string(n["own"]), std::to_string(n["shared"]),
-                          std::to_string(n["one view"]), std::to_string(n["markers alone"]), std::to_string(n[""]),
+                          std::to_string(n["one view"]), std::to_string(n["markers alone"]),
+                          std::to_string(n["one marker"]), std::to_string(n[""]),
                           acc.empty() ? std::string("-") : Fixed(100 * Fraction(acc), 2)});
-    for (const char* key : {"own", "shared", "one view", "markers alone"})
+    for (const char* key : {"own", "shared", "one view", "markers alone", "one marker"})
       report.summary["located_by"][c][key] = n[key];
   }
   report.tables.push_back(paths);

@@ -89,13 +89,46 @@ bool BestRoll(const recognition::ToolEntry& tool, const StereoRig& rig, const Ed
   return any;
 }
 
-struct Candidate3d {
-  Vec2 left_px, right_px;  // undistorted blob centroids
-  Vec3 point_mm;
-  double axis_ratio_l = 1, axis_ratio_r = 1;  // minor / major semi-axis: cos of the disc's tilt
-};
-
 }  // namespace
+
+std::array<std::vector<MarkerCandidate3d>, 2> MarkerCandidates3d(
+    const recognition::ToolEntry& tool, const StereoRig& rig, const std::array<KeypointMarker, 2>& markers,
+    const std::vector<std::vector<recognition::MarkerBlob>>& blobs_l,
+    const std::vector<std::vector<recognition::MarkerBlob>>& blobs_r, const MarkerStereoOptions& o) {
+  GV_CHECK_ARG(blobs_l.size() == 2 && blobs_r.size() == 2 && tool.size_mm.x() > 0 && !tool.reference_bgr.empty(),
+               "MarkerCandidates3d: needs both key points' blobs in both images and a tool of known size");
+  const double mm_per_px = tool.size_mm.x() / tool.reference_bgr.cols;
+  const Eigen::Matrix3d fm = rig.fundamental();
+  const geometry::Matrix34d pl = rig.left_projection(), pr = rig.right_projection();
+  const double focal = 0.5 * (rig.left.camera_matrix(0, 0) + rig.left.camera_matrix(1, 1));
+  std::array<std::vector<MarkerCandidate3d>, 2> cands;
+  for (int k = 0; k < 2; ++k) {
+    if (!(markers[k].radius_ref_px > 0)) continue;
+    const double r_mm = markers[k].radius_ref_px * mm_per_px;
+    std::vector<Vec2> centers_l, centers_r;
+    for (const auto& b : blobs_l[k]) centers_l.push_back(b.center_px);
+    for (const auto& b : blobs_r[k]) centers_r.push_back(b.center_px);
+    const std::vector<Vec2> und_l = rig.left.UndistortPixels(centers_l), und_r = rig.right.UndistortPixels(centers_r);
+    for (size_t i = 0; i < blobs_l[k].size(); ++i) {
+      const auto& bl = blobs_l[k][i];
+      const Vec2& ul = und_l[i];
+      for (size_t j = 0; j < blobs_r[k].size(); ++j) {
+        const auto& br = blobs_r[k][j];
+        const Vec2& ur = und_r[j];
+        if (!(geometry::EpipolarDistancePx(fm, ul, ur) <= o.max_epipolar_px)) continue;
+        const geometry::TriangulatedPoint p = geometry::Triangulate(pl, pr, ul, ur);
+        if (!p.valid) continue;
+        const double zl = p.point.z(), zr = (rig.right_from_left * p.point).z();
+        if (!(zl >= o.min_depth_mm && zl <= o.max_depth_mm && zr >= o.min_depth_mm && zr <= o.max_depth_mm)) continue;
+        const double expect_l = focal * r_mm / zl, expect_r = focal * r_mm / zr;
+        auto size_ok = [&](double a, double b) { return a <= o.max_size_ratio * b && b <= o.max_size_ratio * a; };
+        if (!size_ok(bl.semi_major_px, expect_l) || !size_ok(br.semi_major_px, expect_r)) continue;
+        cands[k].push_back({ul, ur, p.point, bl.semi_minor_px / bl.semi_major_px, br.semi_minor_px / br.semi_major_px});
+      }
+    }
+  }
+  return cands;
+}
 
 void MarkerStereoOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(max_epipolar_px) && max_epipolar_px > 0,
@@ -177,36 +210,11 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
   const std::vector<double> hues = {markers[0].hue_deg, markers[1].hue_deg};
   const auto blobs_l = recognition::FindMarkerBlobs(left_bgr, hues, o.blobs);
   const auto blobs_r = recognition::FindMarkerBlobs(right_bgr, hues, o.blobs);
-  const Eigen::Matrix3d fm = rig.fundamental();
   const geometry::Matrix34d pl = rig.left_projection(), pr = rig.right_projection();
   const double focal = 0.5 * (rig.left.camera_matrix(0, 0) + rig.left.camera_matrix(1, 1));
 
   // Step 1: 3D marker candidates per key point.
-  std::array<std::vector<Candidate3d>, 2> cands;
-  for (int k = 0; k < 2; ++k) {
-    const double r_mm = markers[k].radius_ref_px * mm_per_px;
-    std::vector<Vec2> centers_l, centers_r;
-    for (const auto& b : blobs_l[k]) centers_l.push_back(b.center_px);
-    for (const auto& b : blobs_r[k]) centers_r.push_back(b.center_px);
-    const std::vector<Vec2> und_l = rig.left.UndistortPixels(centers_l), und_r = rig.right.UndistortPixels(centers_r);
-    for (size_t i = 0; i < blobs_l[k].size(); ++i) {
-      const auto& bl = blobs_l[k][i];
-      const Vec2& ul = und_l[i];
-      for (size_t j = 0; j < blobs_r[k].size(); ++j) {
-        const auto& br = blobs_r[k][j];
-        const Vec2& ur = und_r[j];
-        if (!(geometry::EpipolarDistancePx(fm, ul, ur) <= o.max_epipolar_px)) continue;
-        const geometry::TriangulatedPoint p = geometry::Triangulate(pl, pr, ul, ur);
-        if (!p.valid) continue;
-        const double zl = p.point.z(), zr = (rig.right_from_left * p.point).z();
-        if (!(zl >= o.min_depth_mm && zl <= o.max_depth_mm && zr >= o.min_depth_mm && zr <= o.max_depth_mm)) continue;
-        const double expect_l = focal * r_mm / zl, expect_r = focal * r_mm / zr;
-        auto size_ok = [&](double a, double b) { return a <= o.max_size_ratio * b && b <= o.max_size_ratio * a; };
-        if (!size_ok(bl.semi_major_px, expect_l) || !size_ok(br.semi_major_px, expect_r)) continue;
-        cands[k].push_back({ul, ur, p.point, bl.semi_minor_px / bl.semi_major_px, br.semi_minor_px / br.semi_major_px});
-      }
-    }
-  }
+  const std::array<std::vector<MarkerCandidate3d>, 2> cands = MarkerCandidates3d(tool, rig, markers, blobs_l, blobs_r, o);
   if (cands[0].empty() || cands[1].empty()) {
     const int k = cands[0].empty() ? 0 : 1;
     out.reason = std::string(k == 0 ? "k1" : "k2") +
@@ -225,8 +233,8 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
   Vec3 best_k1_mm = Vec3::Zero(), best_k2_mm = Vec3::Zero();
   double best_cos_tilt = -1;
   const EdgeTemplate* best_template = nullptr;
-  for (const Candidate3d& c1 : cands[0])
-    for (const Candidate3d& c2 : cands[1]) {
+  for (const MarkerCandidate3d& c1 : cands[0])
+    for (const MarkerCandidate3d& c2 : cands[1]) {
       const double len = (c1.point_mm - c2.point_mm).norm();
       if (!(std::abs(len / length_mm - 1) <= o.max_length_error)) continue;
       ++out.hypotheses;

@@ -103,6 +103,20 @@ struct MarkerStereoResult {
   double background_support = -1;              // step 4's b for it; -1: not measured
 };
 
+// Step 1's 3D candidates of each key point's marker from both images' blobs of its hue (blobs_l[k],
+// blobs_r[k]: recognition::FindMarkerBlobs with the two markers' hues): undistorted blob centroids
+// on each other's epipolar line, triangulated within the depth range, at the size a disc of the
+// marker's radius has there. A key point whose marker has radius_ref_px <= 0 gets none.
+struct MarkerCandidate3d {
+  Eigen::Vector2d left_px, right_px;  // undistorted blob centroids
+  Eigen::Vector3d point_mm;           // left camera frame
+  double axis_ratio_l = 1, axis_ratio_r = 1;  // minor / major semi-axis: cos of the disc's tilt
+};
+std::array<std::vector<MarkerCandidate3d>, 2> MarkerCandidates3d(
+    const recognition::ToolEntry& tool, const StereoRig& rig, const std::array<KeypointMarker, 2>& markers,
+    const std::vector<std::vector<recognition::MarkerBlob>>& blobs_l,
+    const std::vector<std::vector<recognition::MarkerBlob>>& blobs_r, const MarkerStereoOptions& options);
+
 // Steps 1-4 on the raw (distorted) colour images. Needs a tool whose reference has a marker under
 // each key point and a known size_mm; else a result with the reason. InvalidArgument for bad
 // options or images that are not the rig's size.

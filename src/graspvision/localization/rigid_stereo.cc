@@ -117,8 +117,20 @@ Eigen::Matrix<double, 3, 6> RigidStereoFit::PointJacobian(const Eigen::Vector2d&
   return j;
 }
 
+Eigen::Matrix3d PlaneImageFromReference(const StereoRig& rig, const Rigid3d& cam_from_reference, double mm_per_px,
+                                        int camera) {
+  GV_CHECK_ARG(camera == 0 || camera == 1, "PlaneImageFromReference: camera must be 0 (left) or 1 (right)");
+  const Rigid3d cam_from_plane = camera == 0 ? cam_from_reference : rig.right_from_left * cam_from_reference;
+  const Mat3 r = cam_from_plane.rotation_matrix();
+  Mat3 m;
+  m.col(0) = r.col(0) * mm_per_px;
+  m.col(1) = r.col(1) * mm_per_px;
+  m.col(2) = cam_from_plane.translation_mm();
+  return (camera == 0 ? rig.left.camera_matrix : rig.right.camera_matrix) * m;
+}
+
 RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std::vector<PlaneObservation>& obs,
-                              const RigidStereoOptions& o) {
+                              const RigidStereoOptions& o, const Rigid3d* start) {
   o.Check();
   GV_CHECK_ARG(std::isfinite(mm_per_px) && mm_per_px > 0, "FitRigidStereo: mm_per_px must be positive");
   RigidStereoFit out;
@@ -133,7 +145,12 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
     image[ob.camera].emplace_back(ob.undistorted_px.x(), ob.undistorted_px.y());
   }
   const int start_cam = object[0].size() >= object[1].size() ? 0 : 1;
-  if (obs.size() < 6 || object[start_cam].size() < 4) {
+  if (start && (obs.size() < 6 || out.matches < 3)) {
+    out.reason = detail::Concat("too few observations for a pose from a start (", obs.size(), ", of them ",
+                                out.matches, " matches; 6 and 3 needed)");
+    return out;
+  }
+  if (!start && (obs.size() < 6 || object[start_cam].size() < 4)) {
     out.reason = detail::Concat("too few observations for a pose (", obs.size(), ", of them ", object[start_cam].size(),
                                 " matches in one image; 6 and 4 needed)");
     return out;
@@ -142,19 +159,27 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
   cams[0] = {rig.left.camera_matrix, Mat3::Identity(), Vec3::Zero()};
   cams[1] = {rig.right.camera_matrix, rig.right_from_left.rotation_matrix(), rig.right_from_left.translation_mm()};
 
-  // Starts: IPPE's two solutions for the plane in the image with more matches.
+  // Starts: the given one, else IPPE's two solutions for the plane in the image with more matches.
   std::vector<cv::Mat> rvecs, tvecs;
-  cv::Mat k_cv;
-  cv::eigen2cv(cams[start_cam].k, k_cv);
-  try {
-    cv::solvePnPGeneric(object[start_cam], image[start_cam], k_cv, cv::Mat(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE);
-  } catch (const cv::Exception&) {
-    rvecs.clear();  // degenerate points (collinear): no start
+  if (!start) {
+    cv::Mat k_cv;
+    cv::eigen2cv(cams[start_cam].k, k_cv);
+    try {
+      cv::solvePnPGeneric(object[start_cam], image[start_cam], k_cv, cv::Mat(), rvecs, tvecs, false,
+                          cv::SOLVEPNP_IPPE);
+    } catch (const cv::Exception&) {
+      rvecs.clear();  // degenerate points (collinear): no start
+    }
   }
   double best_chi2 = std::numeric_limits<double>::infinity();
   Mat3 r = Mat3::Identity();
   Vec3 t = Vec3::Zero();
   const double start_sigma = 1.0;  // px, for choosing the start only
+  if (start) {
+    const Cost c = Linearize(obs, cams, mm_per_px, start->rotation_matrix(), start->translation_mm(), start_sigma,
+                             o.huber_sigmas, nullptr, nullptr);
+    if (c.ok) best_chi2 = c.chi2, r = start->rotation_matrix(), t = start->translation_mm();
+  }
   for (size_t s = 0; s < rvecs.size(); ++s) {
     cv::Mat rm;
     cv::Rodrigues(rvecs[s], rm);

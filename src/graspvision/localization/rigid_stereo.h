@@ -70,9 +70,17 @@ struct RigidStereoFit {
   Eigen::Matrix<double, 3, 6> PointJacobian(const Eigen::Vector2d& reference_px, double mm_per_px) const;
 };
 
+// Undistorted px of camera `camera` (0 left, 1 right) from reference px of the plane at the pose
+// `cam_from_reference` (left camera frame, as RigidStereoFit's): a homography.
+Eigen::Matrix3d PlaneImageFromReference(const StereoRig& rig, const Rigid3d& cam_from_reference, double mm_per_px,
+                                        int camera);
+
 // The pose from the observations (at least 4 matches in one image, 6 observations in all). Not
 // valid (with the reason) when there are too few, no start is found, or the fit does not converge.
+// The fit starts from `start` where given (left camera from the reference plane, as
+// RigidStereoFit::cam_from_reference), else from IPPE's two solutions in the image with more
+// matches; with a start, 3 matches and 6 observations in all are enough.
 RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std::vector<PlaneObservation>& observations,
-                              const RigidStereoOptions& options = {});
+                              const RigidStereoOptions& options = {}, const Rigid3d* start = nullptr);
 
 }  // namespace graspvision::localization

@@ -133,4 +133,49 @@ TEST(FitRigidStereo, RefusesWhatCannotGiveAPose) {
 }
 
 }  // namespace
+// A start given: the fit converges from a pose several degrees and millimetres off to the one the
+// IPPE start gives, and 3 matches of one image (2 of the other) with a point's two observations
+// are enough where IPPE needs 4 in one image. PlaneImageFromReference maps reference px as the
+// pose projects them.
+TEST(FitRigidStereo, FromAGivenStart) {
+  const StereoRig rig = Rig();
+  const Rigid3d truth = TruePose();
+  std::mt19937_64 rng(11);
+  const std::vector<PlaneObservation> obs = Observe(rig, truth, 20, 100, 0.3, &rng);
+  const RigidStereoFit ippe = FitRigidStereo(rig, kMmPerPx, obs);
+  ASSERT_TRUE(ippe.valid) << ippe.reason;
+  const Rigid3d off(Eigen::AngleAxisd(DegToRad(6), Vec3(0.2, 0.9, 0.3).normalized()).matrix() *
+                        truth.rotation_matrix(),
+                    truth.translation_mm() + Vec3(8, -5, 20));
+  const RigidStereoFit started = FitRigidStereo(rig, kMmPerPx, obs, {}, &off);
+  ASSERT_TRUE(started.valid) << started.reason;
+  EXPECT_LT(Rigid3d::AngularDistance(started.cam_from_reference, ippe.cam_from_reference), 1e-7);
+  EXPECT_LT((started.cam_from_reference.translation_mm() - ippe.cam_from_reference.translation_mm()).norm(), 1e-5);
+
+  std::vector<PlaneObservation> few = {obs[0], obs[1], obs[2], obs[20], obs[21]};
+  const Vec2 k(540, 100);
+  const Vec3 k_true = truth * Vec3(k.x() * kMmPerPx, k.y() * kMmPerPx, 0);
+  few.push_back({0, k, ProjectUndistorted(rig, 0, k_true), 0.1});
+  few.push_back({1, k, ProjectUndistorted(rig, 1, k_true), 0.1});
+  EXPECT_FALSE(FitRigidStereo(rig, kMmPerPx, few).valid);  // 3 matches in one image: no IPPE start
+  const RigidStereoFit from_few = FitRigidStereo(rig, kMmPerPx, few, {}, &off);
+  ASSERT_TRUE(from_few.valid) << from_few.reason;
+  EXPECT_LT((from_few.Point(k, kMmPerPx) - k_true).norm(), 0.2);
+  EXPECT_LT(Rigid3d::AngularDistance(from_few.cam_from_reference, truth), DegToRad(1.0));
+  // With a start: 6 observations and 3 matches are the least.
+  EXPECT_TRUE(FitRigidStereo(rig, kMmPerPx, {obs[0], obs[1], obs[20], obs[21], few[5], few[6]}, {}, &off).valid);
+  EXPECT_FALSE(FitRigidStereo(rig, kMmPerPx, {obs[0], obs[1], obs[20], few[5], few[6]}, {}, &off).valid);
+  const RigidStereoFit two = FitRigidStereo(rig, kMmPerPx, {obs[0], obs[20], few[5], few[6], few[5], few[6]}, {}, &off);
+  EXPECT_FALSE(two.valid);
+  EXPECT_NE(two.reason.find("3 needed"), std::string::npos) << two.reason;
+
+  for (int cam = 0; cam < 2; ++cam) {
+    const Eigen::Matrix3d h = PlaneImageFromReference(rig, truth, kMmPerPx, cam);
+    const Vec2 x(300, 150);
+    const Vec3 p = truth * Vec3(x.x() * kMmPerPx, x.y() * kMmPerPx, 0);
+    EXPECT_LT(((h * x.homogeneous()).hnormalized() - ProjectUndistorted(rig, cam, p)).norm(), 1e-9);
+  }
+  EXPECT_THROW(PlaneImageFromReference(rig, truth, kMmPerPx, 2), InvalidArgument);
+}
+
 }  // namespace graspvision::localization

@@ -367,6 +367,7 @@ void LocalizationOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(markers_alone_sigma_px) && markers_alone_sigma_px > 0,
                "LocalizationOptions: markers_alone_sigma_px must be positive, got ", markers_alone_sigma_px);
   marker_stereo.Check();
+  one_marker.Check();
 }
 
 bool GraspScope::Contains(const Vec3& p_mm) const {
@@ -417,7 +418,8 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
                               const recognition::Recognition& left, const recognition::Recognition& right,
                               const LocalizationOptions& options, const cv::Mat& left_image, const cv::Mat& right_image,
                               const std::optional<StereoSide>& one_view,
-                              const MarkerStereoHypothesis* on_markers = nullptr, bool rigid_over_checks = false) {
+                              const MarkerStereoHypothesis* on_markers = nullptr, bool rigid_over_checks = false,
+                              const OneMarkerResult* on_one_marker = nullptr) {
   const auto t0 = std::chrono::steady_clock::now();
   options.Check();
   rig.Check();
@@ -453,6 +455,25 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
       }
     }
     out.keypoints_on_markers = {true, true};
+  } else if (on_one_marker) {
+    GV_CHECK_ARG(on_one_marker->found && on_one_marker->fit.valid && tool.size_mm.x() > 0,
+                 "LocateImpl: one marker needs its pose and the tool's size");
+    const double mm_per_px = tool.size_mm.x() / tool.reference_bgr.cols;
+    const int km = on_one_marker->keypoint;
+    out.one_marker_keypoint = km;
+    out.one_marker_left_inliers = on_one_marker->left_inliers;
+    out.one_marker_right_inliers = on_one_marker->right_inliers;
+    out.one_marker_rival_inliers = on_one_marker->rival_inliers;
+    rigid = on_one_marker->fit;
+    for (int side = 0; side < 2; ++side) {
+      ViewTransfer& t = side == 0 ? out.left_transfer : out.right_transfer;
+      t.undistorted_from_reference = PlaneImageFromReference(rig, rigid->cam_from_reference, mm_per_px, side);
+      t.residual_sigma_px = rigid->match_sigma_px;
+      t.fitted_points = side == 0 ? on_one_marker->left_inliers : on_one_marker->right_inliers;
+      for (int k = 0; k < 2; ++k)
+        t.keypoints_undistorted_px[k] = geometry::Apply(t.undistorted_from_reference, tool.keypoints_px[k]);
+    }
+    out.keypoints_on_markers[km] = true;
   } else if (one_view) {
     const bool a_left = *one_view == StereoSide::kLeft;
     const recognition::Recognition& a = a_left ? left : right;
@@ -639,6 +660,22 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   // One image's matches and two marker centres give no plane, the markers alone only a coarse one
   // (the best roll on the edges): no full pose.
   if (one_view || on_markers) return finish("");
+  // One marker and the matches: the plane is the pose's (its normal, the reference's z).
+  if (on_one_marker) {
+    const Vec3 n = rigid->cam_from_reference.rotation_matrix().col(2);
+    Vec3 z = n - n.dot(d) * d;
+    if (z.norm() > 1e-6) {
+      z.normalize();
+      Eigen::Matrix3d r;
+      r.col(0) = d;
+      r.col(2) = z;
+      r.col(1) = z.cross(d);
+      out.cam_from_tool = Rigid3d(r, out.k2_mm);
+      out.has_full_pose = true;
+      out.plane_points = on_one_marker->inliers;
+    }
+    return finish("");
+  }
   // Tool plane from the inlier matches common to both images (same reference point).
   std::vector<Vec3> plane_pts;
   {
@@ -745,7 +782,7 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
     }
     both.time_ms += ms;
   }
-  // Last: both recognitions with a key point on its marker, their transfers refused by the
+  // Then: both recognitions with a key point on its marker, their transfers refused by the
   // epipolar or the length check at the other key point, which the rigid pose then gives.
   if (options.rigid_pose && left.found && right.found) {
     StereoLocalization last =
@@ -756,6 +793,41 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
       return last;
     }
     if (last.rigid_over_transfer_checks) why += "; from the rigid pose over the transfers' checks: " + last.reason;
+  }
+  // Last of all: one marker whole in both images and the matches of both recognitions.
+  if (options.one_marker_with_matches) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<PlaneObservation> matches;
+    for (int side = 0; side < 2; ++side) {
+      const recognition::Recognition& rec = side == 0 ? left : right;
+      const std::vector<Vec2> und = (side == 0 ? rig.left : rig.right).UndistortPixels(rec.scene_px);
+      for (size_t i = 0; i < und.size(); ++i) matches.push_back({side, rec.reference_px[i], und[i], 0});
+    }
+    OneMarkerOptions om = options.one_marker;
+    om.candidates = options.marker_stereo;
+    om.markers = options.markers;
+    om.marker_sigma_px = options.marker_sigma_px;
+    om.rigid = options.rigid;
+    const OneMarkerResult r = LocateOnOneMarker(tool, rig, left_image, right_image, matches, om);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (r.found && !(r.fit.rms_px <= options.max_rigid_rms_px)) {
+      char buf[160];
+      std::snprintf(buf, sizeof(buf), "; from one marker and the matches: the pose's RMS residual %.2f px > %.2f px",
+                    r.fit.rms_px, options.max_rigid_rms_px);
+      why += buf;
+    } else if (r.found) {
+      StereoLocalization one =
+          LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr, false, &r);
+      one.time_ms += ms + markers_alone_ms;
+      if (one.found) {
+        one.shared_matches = both.shared_matches;
+        return one;
+      }
+      why += "; from one marker and the matches: " + one.reason;
+    } else {
+      why += "; from one marker and the matches: " + r.reason;
+    }
+    both.time_ms += ms;
   }
   both.reason += why;
   return both;
@@ -864,6 +936,14 @@ Json ToJson(const StereoLocalization& loc) {
   j["keypoints_from_rigid_pose"] = loc.keypoints_from_rigid_pose;
   j["rigid_over_transfer_checks"] = loc.rigid_over_transfer_checks;
   j["rigid_rms_px"] = loc.keypoints_from_rigid_pose ? JsonNumber(loc.rigid_rms_px) : Json(nullptr);
+  if (loc.one_marker_keypoint >= 0) {
+    j["one_marker"] = {{"keypoint", loc.one_marker_keypoint == 0 ? "k1" : "k2"},
+                       {"left_inliers", loc.one_marker_left_inliers},
+                       {"right_inliers", loc.one_marker_right_inliers},
+                       {"rival_inliers", loc.one_marker_rival_inliers}};
+  } else {
+    j["one_marker"] = nullptr;
+  }
   j["marker_edge_support"] = loc.markers_alone ? Json(loc.marker_edge_support) : Json(nullptr);
   j["marker_background_support"] =
       loc.markers_alone && loc.marker_background_support >= 0 ? Json(loc.marker_background_support) : Json(nullptr);
@@ -886,7 +966,8 @@ Json ToJson(const StereoLocalization& loc) {
   sigma["max_radial_mm"] = JsonNumber(loc.max_sigma_radial_mm);
   sigma["grasp_point_covariance_mm2"] = f ? JsonMatrix(loc.grasp_point_covariance_mm2) : Json(nullptr);
   j["sigma"] = sigma;
-  const bool transferred = loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0;
+  const bool transferred = loc.left.found && loc.right.found && loc.left_transfer.residual_sigma_px > 0 &&
+                           loc.one_marker_keypoint < 0;
   j["epipolar_error_px"] = transferred ? JsonNumber(loc.epipolar_error_px) : Json(nullptr);
   j["reprojection_rms_px"] = f ? JsonNumber(loc.reprojection_rms_px) : Json(nullptr);
   j["keypoints_on_markers"] = Json::array({loc.keypoints_on_markers[0], loc.keypoints_on_markers[1]});

@@ -34,6 +34,9 @@
 //      point is measured on its marker, but the other key point's transfers failed the epipolar or
 //      the length check: the checks on the measured key point only, K1', K2' from the rigid pose
 //      (rigid_over_transfer_checks in the result).
+//   11. [One marker and the matches, one_marker_with_matches] one marker seen whole in both
+//      images, the other not: the tool plane's pose through it from pairs of both images' matches
+//      (one_marker.h), K1', K2' from the pose (one_marker_keypoint in the result).
 //   A view the recognition anchored on the markers (its marker pass) is trusted only where each
 //   anchor is a whole marker where the view's re-fitted transfer puts it (the refinement's gates);
 //   a partly covered marker's centre is off, and so is every match chosen to agree with it.
@@ -82,6 +85,7 @@
 #include "graspvision/localization/cross_view.h"
 #include "graspvision/localization/marker_keypoints.h"
 #include "graspvision/localization/marker_stereo.h"
+#include "graspvision/localization/one_marker.h"
 #include "graspvision/localization/rigid_stereo.h"
 #include "graspvision/recognition/recognize.h"
 #include "graspvision/recognition/tool_library.h"
@@ -223,6 +227,15 @@ struct LocalizationOptions {
   bool rigid_pose = true;
   double max_rigid_rms_px = 1.5;
   RigidStereoOptions rigid;
+  // Not in the paper (localization/one_marker.h), the last step: when nothing above locates the
+  // tool and one of its markers is seen whole in both images, the pose through that marker from
+  // pairs of both recognitions' matches (every merged match, found or not), refined by the rigid
+  // fit of both views. K1', K2' and their covariance from the pose; the confidence check and
+  // max_rigid_rms_px apply. The step's marker candidates, marker gates and marker sigma are
+  // marker_stereo's, markers' and marker_sigma_px above (one_marker's own are not used). Needs
+  // colour images and size_mm. false = off.
+  bool one_marker_with_matches = true;
+  OneMarkerOptions one_marker;
   void Check() const;  // InvalidArgument naming the field
 };
 
@@ -272,6 +285,12 @@ struct StereoLocalization {
   // Located by the last step (rigid_pose): both recognitions, a key point on its marker, the
   // epipolar and length checks on that key point only (the other's transfers failed them).
   bool rigid_over_transfer_checks = false;
+  // Located from one marker and the matches of both images (one_marker_with_matches): the key
+  // point measured on its marker (0 k1, 1 k2; -1 not this way), the matches supporting the pose in
+  // each image, and the support of the best rival pose (one_marker.h step 6).
+  int one_marker_keypoint = -1;
+  int one_marker_left_inliers = 0, one_marker_right_inliers = 0;
+  int one_marker_rival_inliers = 0;
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
 

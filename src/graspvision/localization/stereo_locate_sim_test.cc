@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <random>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -97,6 +98,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   o.share_matches = false;  // the left view's matches would find the right view (stereo_locate.h)
   o.markers_from_one_view = false;
   o.markers_in_both_views = false;
+  o.one_marker_with_matches = false;
   const StereoLocalization first = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(first.found);
   EXPECT_TRUE(first.left.found) << first.left.reason;
@@ -177,20 +179,33 @@ recognition::ToolEntry CapturedWrench(const std::shared_ptr<const sim::PlanarObj
                                     {capture.keypoints_px.at(0), capture.keypoints_px.at(1)}, capture.size_mm);
 }
 
+// The wrench 470 mm away, tilted 55 deg, under level 6, with k2's marker painted over in both
+// images (a disc of the table's gray).
+struct CoveredK2 {
+  testing::SimCase c;
+  std::array<cv::Mat, 2> images;
+};
+CoveredK2 WrenchWithK2Covered(const StereoRig& rig) {
+  CoveredK2 s;
+  s.c = testing::RenderSimCase(sim::MakeEmbeddedObject("wrench"), rig, {470, 25, 185, 55, 6, 0.0, 5});
+  s.images = {s.c.frame.left.image_bgr.clone(), s.c.frame.right.image_bgr.clone()};
+  for (int side = 0; side < 2; ++side) {
+    const Eigen::Vector2d k2 = KeypointsInImage(s.c, rig, side)[1];
+    cv::circle(s.images[side], cv::Point(int(k2.x()), int(k2.y())), 18, cv::Scalar(90, 90, 90), cv::FILLED);
+  }
+  return s;
+}
+
 // The scene above with k2's marker painted over in both images (a disc of the table's gray): k1 is
 // measured on its marker, k2 is not. Each image's own transfer extrapolates to k2; the rigid pose
 // of both views (rigid_pose, rigid_stereo.h) takes k2 from one pose fitted to both images' matches
 // and k1's marker centres.
 TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
   const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
-  const auto wrench = sim::MakeEmbeddedObject("wrench");
-  const recognition::ToolEntry entry = CapturedWrench(wrench);
-  const auto c = testing::RenderSimCase(wrench, rig, {470, 25, 185, 55, 6, 0.0, 5});
-  std::array<cv::Mat, 2> images = {c.frame.left.image_bgr.clone(), c.frame.right.image_bgr.clone()};
-  for (int side = 0; side < 2; ++side) {
-    const Eigen::Vector2d k2 = KeypointsInImage(c, rig, side)[1];
-    cv::circle(images[side], cv::Point(int(k2.x()), int(k2.y())), 18, cv::Scalar(90, 90, 90), cv::FILLED);
-  }
+  const recognition::ToolEntry entry = CapturedWrench(sim::MakeEmbeddedObject("wrench"));
+  const CoveredK2 s = WrenchWithK2Covered(rig);
+  const testing::SimCase& c = s.c;
+  const std::array<cv::Mat, 2>& images = s.images;
   const Eigen::Vector3d truth = 0.5 * (c.k1_mm + c.k2_mm);
   LocalizationOptions o;
   const StereoLocalization loc = Locate(entry, rig, images[0], images[1], o);
@@ -231,10 +246,144 @@ TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
   EXPECT_TRUE(ToJson(last).at("rigid_over_transfer_checks").get<bool>());
   EXPECT_FALSE(loc.rigid_over_transfer_checks);
   EXPECT_LT((last.grasp_point_mm - loc.grasp_point_mm).norm(), 1e-9);
+  // Without the rigid pose the transfers' length check refuses the pair, and the one-marker step
+  // (k1's marker and the matches, one_marker.h) locates it, near the rigid pose's grasp point.
   o.rigid_pose = false;
+  const StereoLocalization one = Locate(entry, rig, images[0], images[1], o);
+  ASSERT_TRUE(one.found) << one.reason;
+  EXPECT_EQ(one.one_marker_keypoint, 0);
+  std::printf("length gate, no rigid pose: one marker %.3f mm from the rigid pose's grasp point, %.3f from the truth\n",
+              (one.grasp_point_mm - loc.grasp_point_mm).norm(), (one.grasp_point_mm - truth).norm());
+  EXPECT_LT((one.grasp_point_mm - truth).norm(), 0.1);  // measured: 0.022
+  o.one_marker_with_matches = false;
   const StereoLocalization refused = Locate(entry, rig, images[0], images[1], o);
   EXPECT_FALSE(refused.found);
   EXPECT_NE(refused.reason.find("apart"), std::string::npos) << refused.reason;
+}
+
+// The scene above, k2's marker painted over in both images, and no recognition found (their decision
+// asks for 1000 inliers, as where a cluttered view leaves RANSAC too few): the merged matches are
+// still there. Neither the one-view step (no recognition) nor the markers alone (k2's marker
+// missing) locates the tool; the last step does, from k1's marker and the matches of both images
+// (one_marker_with_matches, one_marker.h).
+TEST(LocateRendered, OneMarkerAndTheMatchesWhereNoRecognitionFoundTheTool) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const recognition::ToolEntry entry = CapturedWrench(sim::MakeEmbeddedObject("wrench"));
+  const CoveredK2 s = WrenchWithK2Covered(rig);
+  const testing::SimCase& c = s.c;
+  const std::array<cv::Mat, 2>& images = s.images;
+  const Eigen::Vector3d truth = 0.5 * (c.k1_mm + c.k2_mm);
+  LocalizationOptions o;
+  o.recognition.decision.min_inliers = 1000;
+  const StereoLocalization loc = Locate(entry, rig, images[0], images[1], o);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  EXPECT_FALSE(loc.left.found);
+  EXPECT_FALSE(loc.right.found);
+  EXPECT_EQ(loc.one_marker_keypoint, 0);
+  EXPECT_TRUE(loc.keypoints_on_markers[0]);
+  EXPECT_FALSE(loc.keypoints_on_markers[1]);
+  EXPECT_TRUE(loc.keypoints_from_rigid_pose);
+  EXPECT_TRUE(loc.has_full_pose);
+  const int inliers = loc.one_marker_left_inliers + loc.one_marker_right_inliers;
+  const double error_mm = (loc.grasp_point_mm - truth).norm();
+  std::printf("one marker: grasp point %.3f mm from the truth (sigma %.3f), k2 %.3f mm off, %d + %d matches, "
+              "rival %d, rms %.2f px\n",
+              error_mm, loc.sigma_position_mm, (loc.k2_mm - c.k2_mm).norm(), loc.one_marker_left_inliers,
+              loc.one_marker_right_inliers, loc.one_marker_rival_inliers, loc.rigid_rms_px);
+  EXPECT_TRUE(InScope(loc, c.k1_mm, c.k2_mm));
+  EXPECT_LT(error_mm, 0.3);
+  EXPECT_LT((loc.k2_mm - c.k2_mm).norm(), 0.6);
+  EXPECT_GE(loc.one_marker_left_inliers, 3);
+  EXPECT_GE(loc.one_marker_right_inliers, 3);
+  EXPECT_GE(inliers - loc.one_marker_rival_inliers, o.one_marker.min_rival_margin);
+  // The plane's normal is the pose's: within 2 deg of the truth's.
+  const Eigen::Vector3d n_true = c.cam_from_object.rotation_matrix().col(2);
+  EXPECT_GT(std::abs(loc.cam_from_tool.rotation_matrix().col(2).dot(n_true)), std::cos(DegToRad(2.0)));
+  const Json j = ToJson(loc);
+  EXPECT_EQ(j.at("one_marker").at("keypoint").get<std::string>(), "k1");
+  EXPECT_EQ(j.at("one_marker").at("left_inliers").get<int>(), loc.one_marker_left_inliers);
+  EXPECT_TRUE(j.at("epipolar_error_px").is_null());
+
+  // Off: nothing locates the tool, and the reason says which steps were tried.
+  o.one_marker_with_matches = false;
+  const StereoLocalization off = Locate(entry, rig, images[0], images[1], o);
+  EXPECT_FALSE(off.found);
+  EXPECT_EQ(off.reason.find("one marker"), std::string::npos) << off.reason;
+  EXPECT_TRUE(ToJson(off).at("one_marker").is_null());
+  EXPECT_NE(off.reason.find("markers alone"), std::string::npos) << off.reason;
+}
+
+// LocateOnOneMarker on the scene above: the pose through k1's marker from the recognitions' matches;
+// nothing from matches whose scene points are shuffled, nor for the pliers' entry (which has a red
+// and a blue marker too); bad input is InvalidArgument.
+TEST(LocateOnOneMarker, PoseThroughTheVisibleMarkerAndRefusals) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const recognition::ToolEntry entry = CapturedWrench(sim::MakeEmbeddedObject("wrench"));
+  const CoveredK2 s = WrenchWithK2Covered(rig);
+  const testing::SimCase& c = s.c;
+  const std::array<cv::Mat, 2>& images = s.images;
+  const LocalizationOptions lo;
+  auto matches_of = [&](const recognition::ToolEntry& e) {
+    std::vector<PlaneObservation> m;
+    for (int side = 0; side < 2; ++side) {
+      const recognition::Recognition r = recognition::Recognize(e, images[side], lo.recognition);
+      const auto und = (side == 0 ? rig.left : rig.right).UndistortPixels(r.scene_px);
+      for (size_t i = 0; i < und.size(); ++i) m.push_back({side, r.reference_px[i], und[i], 0});
+    }
+    return m;
+  };
+  const std::vector<PlaneObservation> matches = matches_of(entry);
+  const OneMarkerResult r = LocateOnOneMarker(entry, rig, images[0], images[1], matches);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_EQ(r.keypoint, 0);
+  EXPECT_GE(r.candidates, 1);
+  const double mm_per_px = entry.size_mm.x() / entry.reference_bgr.cols;
+  const double k1_err = (r.fit.Point(entry.keypoints_px[0], mm_per_px) - c.k1_mm).norm();
+  const double k2_err = (r.fit.Point(entry.keypoints_px[1], mm_per_px) - c.k2_mm).norm();
+  std::printf("one marker: %zu matches, %d candidates, %d pair poses, %d + %d inliers, rival %d; k1 %.3f mm, "
+              "k2 %.3f mm off\n",
+              matches.size(), r.candidates, r.hypotheses, r.left_inliers, r.right_inliers, r.rival_inliers, k1_err,
+              k2_err);
+  EXPECT_LT(k1_err, 0.3);
+  EXPECT_LT(k2_err, 0.6);
+  EXPECT_EQ(r.inliers, r.left_inliers + r.right_inliers);
+  // k1's measured centres lie where the truth projects k1 (the centroid's bias removed).
+  const Eigen::Vector2d k1_left = rig.left.camera_matrix.topRows<2>() * c.k1_mm / c.k1_mm.z();
+  EXPECT_LT((r.left_px - k1_left).norm(), 0.3);
+
+  // The same matches with their scene points shuffled: no pose gathers the support.
+  std::vector<PlaneObservation> shuffled = matches;
+  std::mt19937 rng(7);
+  for (size_t i = shuffled.size() - 1; i > 0; --i)
+    std::swap(shuffled[i].undistorted_px, shuffled[std::uniform_int_distribution<size_t>(0, i)(rng)].undistorted_px);
+  const OneMarkerResult none = LocateOnOneMarker(entry, rig, images[0], images[1], shuffled);
+  EXPECT_FALSE(none.found);
+  EXPECT_FALSE(none.reason.empty());
+  // The pliers' entry: its markers' hues are the wrench's, its matches on this scene are wrong.
+  const auto pliers_object = sim::MakeEmbeddedObject("pliers");
+  const sim::ReferenceCapture pc =
+      sim::CaptureReference(pliers_object, 560.0 / std::max(pliers_object->width_mm, pliers_object->height_mm));
+  const recognition::ToolEntry pliers =
+      recognition::MakeToolEntry("pliers", pc.image_bgr, {pc.keypoints_px.at(0), pc.keypoints_px.at(1)}, pc.size_mm);
+  const OneMarkerResult other = LocateOnOneMarker(pliers, rig, images[0], images[1], matches_of(pliers));
+  EXPECT_FALSE(other.found) << other.inliers << " inliers, rival " << other.rival_inliers;
+  // A gray image has no markers.
+  cv::Mat gray;
+  cv::cvtColor(images[0], gray, cv::COLOR_BGR2GRAY);
+  EXPECT_NE(LocateOnOneMarker(entry, rig, gray, gray, matches).reason.find("colour"), std::string::npos);
+
+  std::vector<PlaneObservation> bad = matches;
+  bad[0].camera = 2;
+  EXPECT_THROW(LocateOnOneMarker(entry, rig, images[0], images[1], bad), InvalidArgument);
+  bad = matches;
+  bad[0].sigma_px = 0.1;
+  EXPECT_THROW(LocateOnOneMarker(entry, rig, images[0], images[1], bad), InvalidArgument);
+  OneMarkerOptions bad_options;
+  bad_options.min_inliers = 2;
+  EXPECT_THROW(LocateOnOneMarker(entry, rig, images[0], images[1], matches, bad_options), InvalidArgument);
+  cv::Mat small;
+  cv::resize(images[0], small, cv::Size(400, 300));
+  EXPECT_THROW(LocateOnOneMarker(entry, rig, small, images[1], matches), InvalidArgument);
 }
 
 // The wrench 511 mm away, tilted 31 deg, under level 2: the right image finds it (8 inliers), the
@@ -312,11 +461,22 @@ TEST(LocateRendered, MarkersFromOneViewWhenTheOtherImageFindsNothing) {
   cv::Mat left = c.frame.left.image_bgr.clone();
   const Eigen::Vector2d k2_left = rig.left.Project(c.k2_mm);
   cv::circle(left, cv::Point(int(k2_left.x()), int(k2_left.y())), 14, cv::Scalar(90, 90, 90), cv::FILLED);
-  const StereoLocalization covered = Locate(entry, rig, left, c.frame.right.image_bgr, LocalizationOptions());
+  // The one-marker step (k1's marker and both images' matches) locates it instead.
+  LocalizationOptions no_one_marker;
+  no_one_marker.one_marker_with_matches = false;
+  const StereoLocalization covered = Locate(entry, rig, left, c.frame.right.image_bgr, no_one_marker);
   EXPECT_FALSE(covered.found);
   EXPECT_NE(covered.reason.find("k2's marker: 0 blobs of its hue on the epipolar line in the left image"),
             std::string::npos)
       << covered.reason;
+  const StereoLocalization one = Locate(entry, rig, left, c.frame.right.image_bgr, LocalizationOptions());
+  ASSERT_TRUE(one.found) << one.reason;
+  EXPECT_EQ(one.one_marker_keypoint, 0);
+  const double one_mm = (one.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  std::printf("k2 covered in the left image: one marker %.3f mm from the truth (sigma %.3f), %d + %d matches\n",
+              one_mm, one.sigma_position_mm, one.one_marker_left_inliers, one.one_marker_right_inliers);
+  EXPECT_LT(one_mm, 0.35);  // measured: 0.164 (sigma 0.374), 1 + 12 matches
+  EXPECT_TRUE(InScope(one, c.k1_mm, c.k2_mm));
 }
 
 }  // namespace
@@ -335,6 +495,7 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   const auto c = testing::RenderSimCase(wrench, rig, {640, 45, 111, 69, 2, 0.0, 3});
   LocalizationOptions o;
   o.markers_in_both_views = false;
+  o.one_marker_with_matches = false;  // it would locate it from k2's marker and the matches
   const StereoLocalization without = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(without.found);
   EXPECT_FALSE(without.right.found) << without.reason;

@@ -412,12 +412,21 @@ TEST(LocateFromRecognitions, AnAnchorThatIsNoWholeMarkerIsNotTrusted) {
                 cv::Point(int(k_right[1].x() + 2 * radius), int(k_right[1].y() + 2 * radius)), cv::Scalar(60, 60, 60),
                 cv::FILLED);
   c.right.keypoints_px[1] = k_right[1] - Vec2(0.3 * radius, 0);  // the centre of what is left of it
+  o.one_marker_with_matches = false;  // checked below
   const StereoLocalization covered = LocateFromRecognitions(tool, rig, c.left, c.right, o, left, right);
   EXPECT_FALSE(covered.found);
   EXPECT_EQ(covered.grasp_point_mm, Vec3::Zero());
   EXPECT_NE(covered.reason.find("the right image's recognition is anchored on a marker that is not whole there (k2)"),
             std::string::npos)
       << covered.reason;
+  // The last step locates it from k1's whole marker and the two recognitions' matches.
+  o.one_marker_with_matches = true;
+  const StereoLocalization one = LocateFromRecognitions(tool, rig, c.left, c.right, o, left, right);
+  ASSERT_TRUE(one.found) << one.reason;
+  EXPECT_EQ(one.one_marker_keypoint, 0);
+  std::printf("k2 a quarter covered: one marker %.3f mm from the truth\n",
+              (one.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm());
+  EXPECT_LT((one.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.2);  // measured: 0.060
 
   // Not anchored: the right view's k2 stays transferred (the refinement needs the marker whole in
   // both images), k1 is measured, the pair is located.

@@ -1,0 +1,89 @@
+// The tool from one marker and the matches of both images of a calibrated stereo rig (not in the
+// paper).
+//
+// Where an occluder covers one of the two markers in both images, the markers alone
+// (marker_stereo.h) cannot locate the tool, and the recognitions often do not find it either: on
+// bench localization's pairs of that kind (2026-12-17, harness) the merged matches of each image
+// held 4-25 true ones among 50-330, too few for RANSAC's inlier ratio (recognize.h). The visible
+// marker, measured in both images, is a 3D point of the tool; with it, two matches fix the pose:
+//   1. 3D candidates of each key point's marker (MarkerCandidates3d: blob pairs on each other's
+//      epipolar line at the marker's size). Each is tried as the measured key point K.
+//   2. A match (reference point x, scene pixel u, in either image) puts the tool point X on u's ray
+//      at the distance |x - k| mm_per_px from K: at most two points (the ray meets a sphere).
+//   3. Two matches whose two 3D points lie as far apart as their reference points do (within
+//      max_pair_length_error_mm), with K, give the rigid pose of the tool plane (the three points'
+//      least-squares rotation, the reference's face towards the cameras, tilted at most
+//      max_tilt_deg). Its support: the matches of both images within inlier_px of where it
+//      projects their reference points.
+//   4. The best-supported poses (up to max_refined distinct ones) are refined by the rigid fit of
+//      both views (rigid_stereo.h) on their supporting matches and K's two marker centres, and the
+//      support is taken again, refine_rounds times.
+//   5. The marker is measured again in both images where the refined pose puts it, as a whole
+//      disc (MarkerSearchOptions' gates with the ellipse the pose predicts, no part of a rim); its
+//      centres (the centroid's perspective bias removed) replace the blob centroids and the fit
+//      runs once more.
+//   6. The best pose is the tool when at least min_inliers matches support it and it has at least
+//      min_rival_margin more than any rival pose (one that puts K1' or K2' more than
+//      rival_distance_mm elsewhere): matches near the visible marker leave the far end free to
+//      swing, and a plane seen from one side can fit a few matches tilted either way. The
+//      difference of two poses' support is the number of matches one explains and the other does
+//      not; a rival's support is mostly the best one's (docs/localization.md, step 14).
+// The other key point comes from the pose, with its covariance (stereo_locate.h).
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "graspvision/core/camera.h"
+#include "graspvision/localization/marker_keypoints.h"
+#include "graspvision/localization/marker_stereo.h"
+#include "graspvision/localization/rigid_stereo.h"
+#include "graspvision/recognition/tool_library.h"
+
+namespace graspvision::localization {
+
+struct OneMarkerOptions {
+  double inlier_px = 3.0;                 // a match supports a pose within this (undistorted px)
+  double max_pair_length_error_mm = 3.0;  // step 3
+  double min_pair_separation_mm = 10.0;   // the two matches' reference points, and each from k
+  double min_pair_angle_deg = 6.0;        // between their directions from k on the reference
+  double max_tilt_deg = 75.0;             // the plane's normal from the line of sight to K
+  int max_refined = 10;
+  int refine_rounds = 4;
+  int min_inliers = 10;
+  int min_rival_margin = 3;
+  double rival_distance_mm = 5.0;
+  double marker_sigma_px = 0.065;  // the marker centres' sigma in the fit (as LocalizationOptions')
+  MarkerStereoOptions candidates;  // step 1's blobs, epipolar and size gates
+  MarkerSearchOptions markers;     // step 5's gates (fit_part is not used)
+  RigidStereoOptions rigid;
+  void Check() const;  // InvalidArgument naming the field
+};
+
+struct OneMarkerResult {
+  bool found = false;
+  std::string reason;  // why not
+  int keypoint = -1;   // the key point whose marker was measured (0: k1, 1: k2)
+  // That marker's centres, undistorted px, the centroid's bias removed.
+  Eigen::Vector2d left_px = Eigen::Vector2d::Zero(), right_px = Eigen::Vector2d::Zero();
+  RigidStereoFit fit;          // the pose (valid when found)
+  int candidates = 0;          // 3D marker candidates tried
+  int hypotheses = 0;          // poses from match pairs (step 3)
+  int inliers = 0;             // matches supporting the best pose
+  int left_inliers = 0, right_inliers = 0;
+  int rival_inliers = 0;       // the best rival's support
+};
+
+// One observation per match of both images (PlaneObservation, sigma_px <= 0, undistorted px); the
+// raw colour images for the markers. A tool without a marker under either key point or without
+// size_mm gives a result with the reason. InvalidArgument for bad options or images that are not
+// the rig's size.
+OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
+                                  const cv::Mat& right_bgr, const std::vector<PlaneObservation>& matches,
+                                  const OneMarkerOptions& options = {});
+
+}  // namespace graspvision::localization

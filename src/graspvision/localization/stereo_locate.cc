@@ -1063,6 +1063,10 @@ cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const 
     }
   }
   const std::string how = loc.markers_alone ? " (from both images' markers alone)"
+                          : loc.one_marker_keypoint >= 0
+                              ? std::string(" (from ") + (loc.one_marker_keypoint == 0 ? "k1" : "k2") +
+                                    "'s marker and " + std::to_string(loc.one_marker_left_inliers) + " + " +
+                                    std::to_string(loc.one_marker_right_inliers) + " matches)"
                           : loc.one_view
                               ? std::string(" (from the ") + (*loc.one_view == StereoSide::kLeft ? "left" : "right") +
                                     " image's recognition and both images' markers)"

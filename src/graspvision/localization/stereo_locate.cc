@@ -753,13 +753,20 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
     if (right.found) order.insert(right.inliers > left.inliers ? order.begin() : order.end(), StereoSide::kRight);
   }
   std::string why;
-  double markers_alone_ms = 0;  // the markers-alone search, spent before the last step
+  // The steps that ran and did not locate the tool: their own time (not the recognitions'), which
+  // the result of a later step, or the refusal, carries too.
+  double spent_ms = 0;
+  const auto own_ms = [&](const StereoLocalization& l) {
+    return l.time_ms - left.time_ms.total - right.time_ms.total;
+  };
   for (StereoSide side : order) {
     StereoLocalization one = LocateImpl(tool, rig, left, right, options, left_image, right_image, side);
     if (one.found) {
       one.shared_matches = both.shared_matches;
+      one.time_ms += spent_ms;
       return one;
     }
+    spent_ms += own_ms(one);
     why +=
         std::string("; from the ") + (side == StereoSide::kLeft ? "left" : "right") + " image's markers: " + one.reason;
   }
@@ -767,20 +774,20 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
     const auto t0 = std::chrono::steady_clock::now();
     const MarkerStereoResult m = LocateOnMarkers(tool, rig, left_image, right_image, options.marker_stereo);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    markers_alone_ms = ms;
     if (m.best) {
       StereoLocalization alone =
           LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, &*m.best);
-      alone.time_ms += ms;
       if (alone.found) {
         alone.shared_matches = both.shared_matches;
+        alone.time_ms += ms + spent_ms;
         return alone;
       }
+      spent_ms += own_ms(alone);
       why += "; from both images' markers alone: " + alone.reason;
     } else {
       why += "; from both images' markers alone: " + m.reason;
     }
-    both.time_ms += ms;
+    spent_ms += ms;
   }
   // Then: both recognitions with a key point on its marker, their transfers refused by the
   // epipolar or the length check at the other key point, which the rigid pose then gives.
@@ -789,9 +796,10 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
         LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr, true);
     if (last.found && last.rigid_over_transfer_checks) {
       last.shared_matches = both.shared_matches;
-      last.time_ms += markers_alone_ms;
+      last.time_ms += spent_ms;
       return last;
     }
+    spent_ms += own_ms(last);
     if (last.rigid_over_transfer_checks) why += "; from the rigid pose over the transfers' checks: " + last.reason;
   }
   // Last of all: one marker whole in both images and the matches of both recognitions.
@@ -818,17 +826,19 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
     } else if (r.found) {
       StereoLocalization one =
           LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr, false, &r);
-      one.time_ms += ms + markers_alone_ms;
       if (one.found) {
         one.shared_matches = both.shared_matches;
+        one.time_ms += ms + spent_ms;
         return one;
       }
+      spent_ms += own_ms(one);
       why += "; from one marker and the matches: " + one.reason;
     } else {
       why += "; from one marker and the matches: " + r.reason;
     }
-    both.time_ms += ms;
+    spent_ms += ms;
   }
+  both.time_ms += spent_ms;
   both.reason += why;
   return both;
 }

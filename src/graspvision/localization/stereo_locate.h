@@ -319,6 +319,8 @@ struct StereoLocalization {
   double sigma_rotation_deg = 0;  // 1 sigma of the direction K2'K1'
 
   GraspScope scope;  // around the estimate
+  // Wall time, ms: both recognitions (with their retries and shared matches), the step that gave
+  // this result, and the fallback steps that ran before it without locating the tool.
   double time_ms = 0;
 };
 

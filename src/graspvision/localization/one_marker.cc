@@ -175,6 +175,10 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
       rays[i] = {-r_rl.transpose() * t_rl, (r_rl.transpose() * (kr_inv * m.undistorted_px.homogeneous())).normalized()};
     }
   }
+  // The fits weigh the matches by their robust sigma, and their covariance takes the RMS residual
+  // where that is larger (covariance_sigma_from_rms): the support is within inlier_px already.
+  RigidStereoOptions rigid = o.rigid;
+  rigid.covariance_sigma_from_rms = true;
   const double sin_min_angle = std::sin(o.min_pair_angle_deg * M_PI / 180);
   const double cos_max_tilt = std::cos(o.max_tilt_deg * M_PI / 180);
 
@@ -210,7 +214,7 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
     obs.push_back({0, tool.keypoints_px[k], marker_px[0], o.marker_sigma_px});
     obs.push_back({1, tool.keypoints_px[k], marker_px[1], o.marker_sigma_px});
     const Rigid3d start(p->r, p->t);
-    RigidStereoFit f = FitRigidStereo(rig, mm_per_px, obs, o.rigid, &start);
+    RigidStereoFit f = FitRigidStereo(rig, mm_per_px, obs, rigid, &start);
     if (!f.valid) return false;
     p->r = f.cam_from_reference.rotation_matrix();
     p->t = f.cam_from_reference.translation_mm();

@@ -60,6 +60,9 @@ struct OneMarkerOptions {
   double marker_sigma_px = 0.065;  // the marker centres' sigma in the fit (as LocalizationOptions')
   MarkerStereoOptions candidates;  // step 1's blobs, epipolar and size gates
   MarkerSearchOptions markers;     // step 5's gates (fit_part is not used)
+  // Steps 4-5's fits; their covariance_sigma_from_rms is always on here. On 30 rendered scenes
+  // with a marker painted over and no recognition (2026-12-17, harness) the error was within the
+  // grasp point's sigma on 5 of the 12 located with the robust sigma alone, on 8 with it.
   RigidStereoOptions rigid;
   void Check() const;  // InvalidArgument naming the field
 };

@@ -230,6 +230,14 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
                              m[m.size() / 2] / 1.1774 * std::sqrt(2.0 * out.matches / static_cast<double>(dof)));
     }
   }
+  // The covariance's sigma: the robust one, or with covariance_sigma_from_rms the matches' RMS
+  // residual (dof-corrected) where that is larger.
+  if (o.covariance_sigma_from_rms && 2 * out.matches > 6) {
+    const Cost at = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, nullptr, nullptr);
+    double ss = 0;
+    for (const double v : at.match_residuals) ss += v * v;
+    match_sigma = std::max(match_sigma, std::sqrt(ss / (2.0 * out.matches - 6)));
+  }
   const Cost c = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, &a, &b);
   if (!c.ok) {
     out.reason = "the pose's fit put the tool behind a camera";

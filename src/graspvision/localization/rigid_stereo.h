@@ -48,6 +48,10 @@ struct RigidStereoOptions {
   int max_iterations = 30;
   double huber_sigmas = 2.0;        // residuals beyond this many sigmas are down-weighted
   double min_match_sigma_px = 0.1;  // floor of the matches' estimated sigma
+  // The covariance from the matches' RMS residual where it is larger than the robust sigma the
+  // fit weighs them by: for a set of matches already within a few px of the pose (one_marker.h),
+  // whose tail of coarse but true matches the median does not see.
+  bool covariance_sigma_from_rms = false;
   void Check() const;               // InvalidArgument naming the field
 };
 

@@ -178,4 +178,36 @@ TEST(FitRigidStereo, FromAGivenStart) {
   EXPECT_THROW(PlaneImageFromReference(rig, truth, kMmPerPx, 2), InvalidArgument);
 }
 
+// covariance_sigma_from_rms: matches within a few px of the pose whose errors have a tail (a fifth
+// of them 1-3 px off, the rest 0.3 px): the robust sigma follows the core, the RMS the tail. The
+// option leaves the pose as it was and takes the covariance from the RMS.
+TEST(FitRigidStereo, CovarianceFromTheRmsResidual) {
+  const StereoRig rig = Rig();
+  const Rigid3d truth = TruePose();
+  std::mt19937_64 rng(3);
+  std::vector<PlaneObservation> obs = Observe(rig, truth, 30, 100, 0.3, &rng);
+  std::uniform_real_distribution<double> tail(1.0, 3.0), angle(0, 2 * kPi);
+  for (size_t i = 0; i < obs.size(); i += 5) {
+    const double a = angle(rng);
+    obs[i].undistorted_px += tail(rng) * Vec2(std::cos(a), std::sin(a));
+  }
+  const RigidStereoFit robust = FitRigidStereo(rig, kMmPerPx, obs);
+  RigidStereoOptions o;
+  o.covariance_sigma_from_rms = true;
+  const RigidStereoFit rms = FitRigidStereo(rig, kMmPerPx, obs, o);
+  ASSERT_TRUE(robust.valid && rms.valid);
+  EXPECT_LT(Rigid3d::AngularDistance(robust.cam_from_reference, rms.cam_from_reference), 1e-12);
+  double ss = 0;
+  for (const PlaneObservation& ob : obs) {
+    const Vec3 p = rms.cam_from_reference * Vec3(ob.reference_px.x() * kMmPerPx, ob.reference_px.y() * kMmPerPx, 0);
+    ss += (ProjectUndistorted(rig, ob.camera, p) - ob.undistorted_px).squaredNorm();
+  }
+  const double rms_sigma = std::sqrt(ss / (2.0 * obs.size() - 6));
+  std::printf("robust sigma %.3f px, RMS sigma %.3f px\n", robust.match_sigma_px, rms.match_sigma_px);
+  EXPECT_LT(robust.match_sigma_px, 0.45);
+  EXPECT_NEAR(rms.match_sigma_px, rms_sigma, 1e-9);
+  EXPECT_GT(rms.match_sigma_px, 1.5 * robust.match_sigma_px);
+  EXPECT_GT(rms.covariance.trace(), 2.0 * robust.covariance.trace());
+}
+
 }  // namespace graspvision::localization

@@ -26,9 +26,12 @@
 //      min_rival_margin more than any rival pose (one that puts K1' or K2' more than
 //      rival_distance_mm elsewhere): matches near the visible marker leave the far end free to
 //      swing, and a plane seen from one side can fit a few matches tilted either way. The
-//      difference of two poses' support is the number of matches one explains and the other does
-//      not; a rival's support is mostly the best one's (docs/localization.md, step 14).
-// The other key point comes from the pose, with its covariance (stereo_locate.h).
+//      difference of two poses' support is the count of matches only the one explains minus those
+//      only the other explains; a rival's support is mostly the best one's (docs/localization.md,
+//      step 14).
+// The other key point comes from the pose, with its covariance: from the matches' RMS residual
+// where that exceeds their robust sigma (RigidStereoOptions::covariance_sigma_from_rms;
+// stereo_locate.h).
 #pragma once
 
 #include <array>

@@ -527,7 +527,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     out.right_transfer.keypoints_px[k] = rig.right.DistortNormalized(nr);
   }
 
-  // With rigid_over_checks (FallBackOnMarkers' last step) and a key point measured on its marker,
+  // With rigid_over_checks (FallBackOnMarkers' step 10) and a key point measured on its marker,
   // the epipolar and length checks see that key point only: the other one's transfers, which the
   // rigid pose replaces, are what failed them.
   out.rigid_over_transfer_checks =

@@ -221,8 +221,8 @@ struct LocalizationOptions {
   // marker_sigma_px), after the epipolar and length checks have passed on the transferred key
   // points; their covariance is the pose's. Kept only when the pose's RMS residual over all its
   // observations is at most max_rigid_rms_px. Where those checks fail at the key point the pose
-  // replaces, and no later step (one view, markers alone) locates the tool, the last step runs
-  // them on the measured key point only (step 10 above). false = the transfers' key points, as
+  // replaces, and no later step (one view, markers alone) locates the tool, a step after those
+  // runs them on the measured key point only (step 10 above). false = the transfers' key points, as
   // the paper.
   bool rigid_pose = true;
   double max_rigid_rms_px = 1.5;
@@ -232,8 +232,8 @@ struct LocalizationOptions {
   // pairs of both recognitions' matches (every merged match, found or not), refined by the rigid
   // fit of both views. K1', K2' and their covariance from the pose; the confidence check and
   // max_rigid_rms_px apply. The step's marker candidates, marker gates and marker sigma are
-  // marker_stereo's, markers' and marker_sigma_px above (one_marker's own are not used). Needs
-  // colour images and size_mm. false = off.
+  // marker_stereo's, markers' and marker_sigma_px above, its fits' options rigid's (one_marker's
+  // own are not used). Needs colour images and size_mm. false = off.
   bool one_marker_with_matches = true;
   OneMarkerOptions one_marker;
   void Check() const;  // InvalidArgument naming the field
@@ -282,7 +282,7 @@ struct StereoLocalization {
   bool keypoints_from_rigid_pose = false;
   double rigid_rms_px = 0;
   double rigid_match_sigma_px = 0;
-  // Located by the last step (rigid_pose): both recognitions, a key point on its marker, the
+  // Located by step 10 (rigid_pose): both recognitions, a key point on its marker, the
   // epipolar and length checks on that key point only (the other's transfers failed them).
   bool rigid_over_transfer_checks = false;
   // Located from one marker and the matches of both images (one_marker_with_matches): the key

@@ -140,11 +140,15 @@ int RunLocate(int argc, char** argv) {
     char buf[320];
     const Eigen::Vector3d e = best.euler_zyx_rad * RadToDeg(1.0);
     std::snprintf(buf, sizeof(buf),
-                  "%s: grasp point (%.2f, %.2f, %.2f) mm +- %.2f mm, euler zyx (%.2f, %.2f, %.2f) deg +- %.2f deg, "
-                  "epipolar error %.2f px",
+                  "%s: grasp point (%.2f, %.2f, %.2f) mm +- %.2f mm, euler zyx (%.2f, %.2f, %.2f) deg +- %.2f deg",
                   best.tool.c_str(), best.grasp_point_mm.x(), best.grasp_point_mm.y(), best.grasp_point_mm.z(),
-                  best.sigma_position_mm, e.x(), e.y(), e.z(), best.sigma_rotation_deg, best.epipolar_error_px);
+                  best.sigma_position_mm, e.x(), e.y(), e.z(), best.sigma_rotation_deg);
     std::cout << buf;
+    // The one-marker step's key points are one pose's projections: no epipolar error to speak of.
+    if (best.one_marker_keypoint < 0) {
+      std::snprintf(buf, sizeof(buf), ", epipolar error %.2f px", best.epipolar_error_px);
+      std::cout << buf;
+    }
     if (best.one_view) {
       std::cout << " (from the " << (*best.one_view == localization::StereoSide::kLeft ? "left" : "right")
                 << " image's recognition and both images' markers; no full 6-DoF pose)";

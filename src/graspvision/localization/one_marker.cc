@@ -100,8 +100,11 @@ void OneMarkerOptions::Check() const {
   GV_CHECK_ARG(min_rival_margin >= 1, "OneMarkerOptions: min_rival_margin must be at least 1");
   GV_CHECK_ARG(std::isfinite(rival_distance_mm) && rival_distance_mm > 0,
                "OneMarkerOptions: rival_distance_mm must be positive");
+}
+
+void OneMarkerSharedOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(marker_sigma_px) && marker_sigma_px > 0,
-               "OneMarkerOptions: marker_sigma_px must be positive");
+               "OneMarkerSharedOptions: marker_sigma_px must be positive");
   candidates.Check();
   markers.Check();
   rigid.Check();
@@ -109,8 +112,9 @@ void OneMarkerOptions::Check() const {
 
 OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
                                   const cv::Mat& right_bgr, const std::vector<PlaneObservation>& matches,
-                                  const OneMarkerOptions& o) {
+                                  const OneMarkerOptions& o, const OneMarkerSharedOptions& shared) {
   o.Check();
+  shared.Check();
   rig.Check();
   GV_CHECK_ARG(left_bgr.cols == rig.left.image_width && left_bgr.rows == rig.left.image_height &&
                    right_bgr.cols == rig.right.image_width && right_bgr.rows == rig.right.image_height,
@@ -144,14 +148,14 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
   const double mm_per_px = tool.size_mm.x() / tool.reference_bgr.cols;
   std::vector<std::vector<recognition::MarkerBlob>> blobs_l(2), blobs_r(2);
   {
-    const auto bl = recognition::FindMarkerBlobs(left_bgr, hues, o.candidates.blobs);
-    const auto br = recognition::FindMarkerBlobs(right_bgr, hues, o.candidates.blobs);
+    const auto bl = recognition::FindMarkerBlobs(left_bgr, hues, shared.candidates.blobs);
+    const auto br = recognition::FindMarkerBlobs(right_bgr, hues, shared.candidates.blobs);
     for (size_t i = 0; i < hue_of.size(); ++i) {
       blobs_l[hue_of[i]] = bl[i];
       blobs_r[hue_of[i]] = br[i];
     }
   }
-  const auto cands = MarkerCandidates3d(tool, rig, markers, blobs_l, blobs_r, o.candidates);
+  const auto cands = MarkerCandidates3d(tool, rig, markers, blobs_l, blobs_r, shared.candidates);
   out.candidates = static_cast<int>(cands[0].size() + cands[1].size());
   if (out.candidates == 0) {
     out.reason = "no marker's blobs lie on each other's epipolar line at its size in the two images";
@@ -177,14 +181,14 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
   }
   // The fits weigh the matches by their robust sigma, and their covariance takes the RMS residual
   // where that is larger (covariance_sigma_from_rms): the support is within inlier_px already.
-  RigidStereoOptions rigid = o.rigid;
+  RigidStereoOptions rigid = shared.rigid;
   rigid.covariance_sigma_from_rms = true;
   const double sin_min_angle = std::sin(o.min_pair_angle_deg * M_PI / 180);
   const double cos_max_tilt = std::cos(o.max_tilt_deg * M_PI / 180);
 
   // Step 5: key point k's marker where the pose puts it, measured as a whole disc in both images
   // (centres undistorted, the centroid's bias removed); false where it is not.
-  MarkerSearchOptions whole = o.markers;
+  MarkerSearchOptions whole = shared.markers;
   whole.fit_part = false;
   const auto measure_whole = [&](int k, const Pose& p, std::array<Vec2, 2>* centre) {
     for (int cam = 0; cam < 2; ++cam) {
@@ -211,8 +215,8 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
     if (in.size() < 3) return false;
     std::vector<PlaneObservation> obs;
     for (const int i : in) obs.push_back(matches[i]);
-    obs.push_back({0, tool.keypoints_px[k], marker_px[0], o.marker_sigma_px});
-    obs.push_back({1, tool.keypoints_px[k], marker_px[1], o.marker_sigma_px});
+    obs.push_back({0, tool.keypoints_px[k], marker_px[0], shared.marker_sigma_px});
+    obs.push_back({1, tool.keypoints_px[k], marker_px[1], shared.marker_sigma_px});
     const Rigid3d start(p->r, p->t);
     RigidStereoFit f = FitRigidStereo(rig, mm_per_px, obs, rigid, &start);
     if (!f.valid) return false;

@@ -49,6 +49,7 @@
 
 namespace graspvision::localization {
 
+// The step's own gates.
 struct OneMarkerOptions {
   double inlier_px = 3.0;                 // a match supports a pose within this (undistorted px)
   double max_pair_length_error_mm = 3.0;  // step 3
@@ -60,7 +61,13 @@ struct OneMarkerOptions {
   int min_inliers = 10;
   int min_rival_margin = 3;
   double rival_distance_mm = 5.0;
-  double marker_sigma_px = 0.065;  // the marker centres' sigma in the fit (as LocalizationOptions')
+  void Check() const;  // InvalidArgument naming the field
+};
+
+// What the step shares with the pipeline's other marker and rigid-pose steps: the pipeline passes
+// its LocalizationOptions' marker_sigma_px, marker_stereo, markers and rigid (stereo_locate.h).
+struct OneMarkerSharedOptions {
+  double marker_sigma_px = 0.065;  // the marker centres' sigma in the fit
   MarkerStereoOptions candidates;  // step 1's blobs, epipolar and size gates
   MarkerSearchOptions markers;     // step 5's gates (fit_part is not used)
   // Steps 4-5's fits; their covariance_sigma_from_rms is always on here. On 30 rendered scenes
@@ -79,8 +86,8 @@ struct OneMarkerResult {
   RigidStereoFit fit;          // the pose (valid when found)
   int candidates = 0;          // 3D marker candidates tried
   int hypotheses = 0;          // poses from match pairs (step 3)
-  int inliers = 0;             // matches supporting the best pose
-  int left_inliers = 0, right_inliers = 0;
+  int inliers = 0;             // matches supporting the best pose (refused or not)
+  int left_inliers = 0, right_inliers = 0;  // of those, per image (set when found)
   int rival_inliers = 0;       // the best rival's support
 };
 
@@ -90,6 +97,7 @@ struct OneMarkerResult {
 // the rig's size.
 OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_bgr,
                                   const cv::Mat& right_bgr, const std::vector<PlaneObservation>& matches,
-                                  const OneMarkerOptions& options = {});
+                                  const OneMarkerOptions& options = {},
+                                  const OneMarkerSharedOptions& shared = {});
 
 }  // namespace graspvision::localization

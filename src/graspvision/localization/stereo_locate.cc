@@ -759,48 +759,51 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
   const auto own_ms = [&](const StereoLocalization& l) {
     return l.time_ms - left.time_ms.total - right.time_ms.total;
   };
-  for (StereoSide side : order) {
-    StereoLocalization one = LocateImpl(tool, rig, left, right, options, left_image, right_image, side);
-    if (one.found) {
-      one.shared_matches = both.shared_matches;
-      one.time_ms += spent_ms;
-      return one;
+  // A step's result `l` (`search_ms`: the step's own search before LocateImpl, not in l.time_ms):
+  // returned when it locates the tool, with the time of the steps before; else its time is kept
+  // and its reason joins the others after `from`.
+  const auto take = [&](StereoLocalization l, double search_ms,
+                        const std::string& from) -> std::optional<StereoLocalization> {
+    if (l.found) {
+      l.shared_matches = both.shared_matches;
+      l.time_ms += search_ms + spent_ms;
+      return l;
     }
-    spent_ms += own_ms(one);
-    why +=
-        std::string("; from the ") + (side == StereoSide::kLeft ? "left" : "right") + " image's markers: " + one.reason;
+    spent_ms += own_ms(l) + search_ms;
+    why += "; from " + from + ": " + l.reason;
+    return std::nullopt;
+  };
+  const auto since_ms = [](std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
+  for (StereoSide side : order) {
+    const std::string from = std::string("the ") + (side == StereoSide::kLeft ? "left" : "right") + " image's markers";
+    if (auto l = take(LocateImpl(tool, rig, left, right, options, left_image, right_image, side), 0, from)) return *l;
   }
   if (options.markers_in_both_views) {
     const auto t0 = std::chrono::steady_clock::now();
     const MarkerStereoResult m = LocateOnMarkers(tool, rig, left_image, right_image, options.marker_stereo);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms = since_ms(t0);
+    const std::string from = "both images' markers alone";
     if (m.best) {
-      StereoLocalization alone =
-          LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, &*m.best);
-      if (alone.found) {
-        alone.shared_matches = both.shared_matches;
-        alone.time_ms += ms + spent_ms;
-        return alone;
-      }
-      spent_ms += own_ms(alone);
-      why += "; from both images' markers alone: " + alone.reason;
+      if (auto l = take(LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, &*m.best),
+                        ms, from))
+        return *l;
     } else {
-      why += "; from both images' markers alone: " + m.reason;
+      spent_ms += ms;
+      why += "; from " + from + ": " + m.reason;
     }
-    spent_ms += ms;
   }
   // Then: both recognitions with a key point on its marker, their transfers refused by the
   // epipolar or the length check at the other key point, which the rigid pose then gives.
   if (options.rigid_pose && left.found && right.found) {
     StereoLocalization last =
         LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr, true);
-    if (last.found && last.rigid_over_transfer_checks) {
-      last.shared_matches = both.shared_matches;
-      last.time_ms += spent_ms;
-      return last;
+    if (!last.rigid_over_transfer_checks) {
+      spent_ms += own_ms(last);  // the step did not apply
+    } else if (auto l = take(std::move(last), 0, "the rigid pose over the transfers' checks")) {
+      return *l;
     }
-    spent_ms += own_ms(last);
-    if (last.rigid_over_transfer_checks) why += "; from the rigid pose over the transfers' checks: " + last.reason;
   }
   // Last of all: one marker whole in both images and the matches of both recognitions.
   if (options.one_marker_with_matches) {
@@ -811,32 +814,29 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
       const std::vector<Vec2> und = (side == 0 ? rig.left : rig.right).UndistortPixels(rec.scene_px);
       for (size_t i = 0; i < und.size(); ++i) matches.push_back({side, rec.reference_px[i], und[i], 0});
     }
-    OneMarkerOptions om = options.one_marker;
-    om.candidates = options.marker_stereo;
-    om.markers = options.markers;
-    om.marker_sigma_px = options.marker_sigma_px;
-    om.rigid = options.rigid;
-    const OneMarkerResult r = LocateOnOneMarker(tool, rig, left_image, right_image, matches, om);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    OneMarkerSharedOptions shared;
+    shared.marker_sigma_px = options.marker_sigma_px;
+    shared.candidates = options.marker_stereo;
+    shared.markers = options.markers;
+    shared.rigid = options.rigid;
+    const OneMarkerResult r = LocateOnOneMarker(tool, rig, left_image, right_image, matches, options.one_marker, shared);
+    const double ms = since_ms(t0);
+    const std::string from = "one marker and the matches";
     if (r.found && !(r.fit.rms_px <= options.max_rigid_rms_px)) {
       char buf[160];
-      std::snprintf(buf, sizeof(buf), "; from one marker and the matches: the pose's RMS residual %.2f px > %.2f px",
+      std::snprintf(buf, sizeof(buf), "; from %s: the pose's RMS residual %.2f px > %.2f px", from.c_str(),
                     r.fit.rms_px, options.max_rigid_rms_px);
+      spent_ms += ms;
       why += buf;
     } else if (r.found) {
-      StereoLocalization one =
-          LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr, false, &r);
-      if (one.found) {
-        one.shared_matches = both.shared_matches;
-        one.time_ms += ms + spent_ms;
-        return one;
-      }
-      spent_ms += own_ms(one);
-      why += "; from one marker and the matches: " + one.reason;
+      if (auto l = take(LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr,
+                                   false, &r),
+                        ms, from))
+        return *l;
     } else {
-      why += "; from one marker and the matches: " + r.reason;
+      spent_ms += ms;
+      why += "; from " + from + ": " + r.reason;
     }
-    spent_ms += ms;
   }
   both.time_ms += spent_ms;
   both.reason += why;

@@ -232,8 +232,9 @@ struct LocalizationOptions {
   // pairs of both recognitions' matches (every merged match, found or not), refined by the rigid
   // fit of both views. K1', K2' and their covariance from the pose; the confidence check and
   // max_rigid_rms_px apply. The step's marker candidates, marker gates and marker sigma are
-  // marker_stereo's, markers' and marker_sigma_px above, its fits' options rigid's (one_marker's
-  // own are not used). Needs colour images and size_mm. false = off.
+  // marker_stereo's, markers' and marker_sigma_px above, its fits' options rigid's
+  // (OneMarkerSharedOptions); one_marker holds its own gates. Needs colour images and size_mm.
+  // false = off.
   bool one_marker_with_matches = true;
   OneMarkerOptions one_marker;
   void Check() const;  // InvalidArgument naming the field

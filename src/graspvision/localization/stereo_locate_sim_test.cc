@@ -182,17 +182,24 @@ recognition::ToolEntry CapturedWrench(const std::shared_ptr<const sim::PlanarObj
 // The wrench 470 mm away, tilted 55 deg, under level 6, with k2's marker painted over in both
 // images (a disc of the table's gray).
 struct CoveredK2 {
+  StereoRig rig;
+  recognition::ToolEntry entry;  // the wrench as the benchmark references it
   testing::SimCase c;
   std::array<cv::Mat, 2> images;
+  Eigen::Vector3d truth;  // the grasp point
 };
-CoveredK2 WrenchWithK2Covered(const StereoRig& rig) {
+CoveredK2 WrenchWithK2Covered() {
   CoveredK2 s;
-  s.c = testing::RenderSimCase(sim::MakeEmbeddedObject("wrench"), rig, {470, 25, 185, 55, 6, 0.0, 5});
+  s.rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const auto wrench = sim::MakeEmbeddedObject("wrench");
+  s.entry = CapturedWrench(wrench);
+  s.c = testing::RenderSimCase(wrench, s.rig, {470, 25, 185, 55, 6, 0.0, 5});
   s.images = {s.c.frame.left.image_bgr.clone(), s.c.frame.right.image_bgr.clone()};
   for (int side = 0; side < 2; ++side) {
-    const Eigen::Vector2d k2 = KeypointsInImage(s.c, rig, side)[1];
+    const Eigen::Vector2d k2 = KeypointsInImage(s.c, s.rig, side)[1];
     cv::circle(s.images[side], cv::Point(int(k2.x()), int(k2.y())), 18, cv::Scalar(90, 90, 90), cv::FILLED);
   }
+  s.truth = 0.5 * (s.c.k1_mm + s.c.k2_mm);
   return s;
 }
 
@@ -201,12 +208,8 @@ CoveredK2 WrenchWithK2Covered(const StereoRig& rig) {
 // of both views (rigid_pose, rigid_stereo.h) takes k2 from one pose fitted to both images' matches
 // and k1's marker centres.
 TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
-  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
-  const recognition::ToolEntry entry = CapturedWrench(sim::MakeEmbeddedObject("wrench"));
-  const CoveredK2 s = WrenchWithK2Covered(rig);
-  const testing::SimCase& c = s.c;
-  const std::array<cv::Mat, 2>& images = s.images;
-  const Eigen::Vector3d truth = 0.5 * (c.k1_mm + c.k2_mm);
+  const CoveredK2 s = WrenchWithK2Covered();
+  const auto& [rig, entry, c, images, truth] = s;
   LocalizationOptions o;
   const StereoLocalization loc = Locate(entry, rig, images[0], images[1], o);
   ASSERT_TRUE(loc.found) << loc.reason;
@@ -267,12 +270,8 @@ TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
 // missing) locates the tool; the last step does, from k1's marker and the matches of both images
 // (one_marker_with_matches, one_marker.h).
 TEST(LocateRendered, OneMarkerAndTheMatchesWhereNoRecognitionFoundTheTool) {
-  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
-  const recognition::ToolEntry entry = CapturedWrench(sim::MakeEmbeddedObject("wrench"));
-  const CoveredK2 s = WrenchWithK2Covered(rig);
-  const testing::SimCase& c = s.c;
-  const std::array<cv::Mat, 2>& images = s.images;
-  const Eigen::Vector3d truth = 0.5 * (c.k1_mm + c.k2_mm);
+  const CoveredK2 s = WrenchWithK2Covered();
+  const auto& [rig, entry, c, images, truth] = s;
   LocalizationOptions o;
   o.recognition.decision.min_inliers = 1000;
   const StereoLocalization loc = Locate(entry, rig, images[0], images[1], o);
@@ -317,11 +316,8 @@ TEST(LocateRendered, OneMarkerAndTheMatchesWhereNoRecognitionFoundTheTool) {
 // nothing from matches whose scene points are shuffled, nor for the pliers' entry (which has a red
 // and a blue marker too); bad input is InvalidArgument.
 TEST(LocateOnOneMarker, PoseThroughTheVisibleMarkerAndRefusals) {
-  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
-  const recognition::ToolEntry entry = CapturedWrench(sim::MakeEmbeddedObject("wrench"));
-  const CoveredK2 s = WrenchWithK2Covered(rig);
-  const testing::SimCase& c = s.c;
-  const std::array<cv::Mat, 2>& images = s.images;
+  const CoveredK2 s = WrenchWithK2Covered();
+  const auto& [rig, entry, c, images, truth] = s;
   const LocalizationOptions lo;
   auto matches_of = [&](const recognition::ToolEntry& e) {
     std::vector<PlaneObservation> m;
@@ -381,6 +377,9 @@ TEST(LocateOnOneMarker, PoseThroughTheVisibleMarkerAndRefusals) {
   OneMarkerOptions bad_options;
   bad_options.min_inliers = 2;
   EXPECT_THROW(LocateOnOneMarker(entry, rig, images[0], images[1], matches, bad_options), InvalidArgument);
+  OneMarkerSharedOptions bad_shared;
+  bad_shared.marker_sigma_px = 0;
+  EXPECT_THROW(LocateOnOneMarker(entry, rig, images[0], images[1], matches, {}, bad_shared), InvalidArgument);
   cv::Mat small;
   cv::resize(images[0], small, cv::Size(400, 300));
   EXPECT_THROW(LocateOnOneMarker(entry, rig, small, images[1], matches), InvalidArgument);

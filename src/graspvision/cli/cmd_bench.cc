@@ -20,6 +20,9 @@ bool ParseBench(CLI::App& app, int argc, char** argv, BenchOptions* options, boo
   app.add_option("--tool", options->tools,
                  "tools: wrench, pliers, or a user image PATH:W_MM:H_MM with two coloured markers (repeatable)")
       ->capture_default_str();
+  app.add_flag("--anisotropic-filtering", options->anisotropic_filtering,
+               "render the frames with anisotropic texture filtering (sim scene key anisotropic_filtering; "
+               "docs/bench.md)");
   return Parse(app, argc, argv);
 }
 

@@ -133,8 +133,10 @@ double NominalDistanceMm(const Subject& subject) {
 }
 
 sim::Scene ToolScene(const Subject& subject, const Rigid3d& cam_from_object, int illumination_level, uint64_t seed,
-                     const std::optional<sim::OccluderKind>& occluder, double occluded_fraction) {
+                     const std::optional<sim::OccluderKind>& occluder, double occluded_fraction,
+                     bool anisotropic_filtering) {
   sim::Scene scene;
+  scene.conditions.anisotropic_filtering = anisotropic_filtering;
   scene.objects.push_back({subject.object, cam_from_object});
   scene.conditions.illumination_level = illumination_level;
   scene.conditions.noise_sigma = 2.0;

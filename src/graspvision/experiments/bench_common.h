@@ -28,6 +28,9 @@ struct BenchOptions {
   // Tools: embedded names ("wrench", "pliers") or user images "PATH:W_MM:H_MM" (two coloured
   // markers on the tool give its key points, as `library add`).
   std::vector<std::string> tools = {"wrench", "pliers"};
+  // The frames' texture filter (sim::ImagingConditions::anisotropic_filtering). Off: what every
+  // recorded run was measured on; docs/bench.md gives how the numbers move with it.
+  bool anisotropic_filtering = false;
   ProgressFn progress;  // may be empty
   void Check() const;
 };
@@ -91,9 +94,10 @@ double NominalDistanceMm(const Subject& subject);
 
 // The scene of one experiment frame: the tool at cam_from_object on the procedural table, sensor
 // noise sigma 2 and defocus 0.6 px (every bench frame), the illumination level, and optionally
-// one occluder covering `occluded_fraction` of the tool.
+// one occluder covering `occluded_fraction` of the tool; the texture filter as BenchOptions'.
 sim::Scene ToolScene(const Subject& subject, const Rigid3d& cam_from_object, int illumination_level, uint64_t seed,
-                     const std::optional<sim::OccluderKind>& occluder = std::nullopt, double occluded_fraction = 0.25);
+                     const std::optional<sim::OccluderKind>& occluder = std::nullopt, double occluded_fraction = 0.25,
+                     bool anisotropic_filtering = false);
 
 struct Stats {
   double mean = 0, median = 0, max = 0, p90 = 0;

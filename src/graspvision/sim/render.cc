@@ -5,6 +5,7 @@
 #include <list>
 #include <mutex>
 
+#include <Eigen/SVD>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -345,28 +346,76 @@ cv::Rect ImageBox(const PlanarObject& obj, const Rigid3d& cam_from_object, const
   return box & full;
 }
 
-// Mip level for the object's footprint: log2 of texels per pixel (geometric mean of the two
-// axes) at the object's centre, rounded.
-int MipLevel(const PlanarObject& obj, const Rigid3d& cam_from_object, const CameraModel& cam) {
+// How the texture is sampled for the object's footprint at its centre (one pixel's footprint on the
+// texture is an ellipse, its semi-axes the texels per pixel along its two axes).
+//   - isotropic (the default, ImagingConditions::anisotropic_filtering false): one bilinear sample
+//     from the mip level of both axes' geometric mean. Under a tilt this over-blurs the uncompressed
+//     axis (from about 57 deg at 1 texel per px the level halves its resolution) and under-filters
+//     the compressed one.
+//   - anisotropic: the level from the minor axis, and taps along the major axis, averaged, that
+//     cover it: a pixel's area integral along the compressed axis (as GPUs' anisotropic filtering).
+// Taps: offsets in level-`level` texels.
+struct Footprint {
+  int level = 0;
+  std::vector<cv::Point2f> taps{cv::Point2f(0, 0)};
+};
+Footprint TextureFootprint(const PlanarObject& obj, const Rigid3d& cam_from_object, const CameraModel& cam,
+                           bool anisotropic) {
+  Footprint f;
   const Eigen::Matrix3d hm = PlaneInducedHomography(cam.camera_matrix, cam_from_object, obj.object_from_texture());
   const Eigen::Vector2d c(0.5 * (obj.texture_bgr.cols - 1), 0.5 * (obj.texture_bgr.rows - 1));
   const Eigen::Vector3d q = hm * c.homogeneous();
-  if (q.z() <= 0) return 0;
+  if (q.z() <= 0) return f;
   const Eigen::Vector2d p0 = q.hnormalized();
-  const Eigen::Vector2d pu = ApplyHomography(hm, c + Eigen::Vector2d(1, 0)) - p0;
-  const Eigen::Vector2d pv = ApplyHomography(hm, c + Eigen::Vector2d(0, 1)) - p0;
-  const double px_per_texel2 = std::abs(pu.x() * pv.y() - pu.y() * pv.x());
-  if (!(px_per_texel2 > 0)) return 0;
-  const double texels_per_px = 1.0 / std::sqrt(px_per_texel2);
+  Eigen::Matrix2d px_per_texel;  // columns: image displacement per texel along u and v
+  px_per_texel.col(0) = ApplyHomography(hm, c + Eigen::Vector2d(1, 0)) - p0;
+  px_per_texel.col(1) = ApplyHomography(hm, c + Eigen::Vector2d(0, 1)) - p0;
+  if (!(std::abs(px_per_texel.determinant()) > 0) || !px_per_texel.allFinite()) return f;
+  const Eigen::JacobiSVD<Eigen::Matrix2d> svd(px_per_texel.inverse(), Eigen::ComputeFullU);
+  const double major = svd.singularValues()(0), minor = svd.singularValues()(1);  // texels per px
   const int max_level =
       static_cast<int>(std::floor(std::log2(std::min(obj.texture_bgr.cols, obj.texture_bgr.rows)))) - 2;
-  return std::clamp(static_cast<int>(std::lround(std::log2(std::max(1.0, texels_per_px)))), 0, std::max(0, max_level));
+  const double level_texels = anisotropic ? minor : 1.0 / std::sqrt(std::abs(px_per_texel.determinant()));
+  f.level =
+      std::clamp(static_cast<int>(std::lround(std::log2(std::max(1.0, level_texels)))), 0, std::max(0, max_level));
+  if (!anisotropic) return f;
+  const double texel = std::ldexp(1.0, f.level);  // level-0 texels per level texel
+  constexpr int kMaxTaps = 16;
+  const int n = std::clamp(static_cast<int>(std::ceil(major / texel - 1e-9)), 1, kMaxTaps);
+  if (n == 1) return f;
+  const Eigen::Vector2d axis = svd.matrixU().col(0) * (major / texel);  // the major axis, level texels
+  f.taps.clear();
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d o = ((i + 0.5) / n - 0.5) * axis;
+    f.taps.emplace_back(static_cast<float>(o.x()), static_cast<float>(o.y()));
+  }
+  return f;
+}
+
+// `src` sampled at (mapx, mapy) + each tap, averaged (bilinear, zero outside).
+cv::Mat SampleTaps(const cv::Mat& src, const cv::Mat& mapx, const cv::Mat& mapy, const std::vector<cv::Point2f>& taps) {
+  cv::Mat out;
+  if (taps.size() == 1 && taps[0] == cv::Point2f(0, 0)) {
+    cv::remap(src, out, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    return out;
+  }
+  cv::Mat sum, one, mx, my;
+  for (const cv::Point2f& t : taps) {
+    cv::add(mapx, cv::Scalar(t.x), mx);
+    cv::add(mapy, cv::Scalar(t.y), my);
+    cv::remap(src, one, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    if (sum.empty())
+      sum = one.clone();
+    else
+      sum += one;
+  }
+  return sum / static_cast<double>(taps.size());
 }
 
 // Renders one surface into its image box: inverse mapping pixel -> ray -> plane -> texture.
 // With `alpha_only` only the coverage is computed (occluder search).
 Layer RenderLayer(const Placed& p, const CameraModel& cam, const cv::Mat& rays, const Lighting* lighting,
-                  bool alpha_only) {
+                  bool alpha_only, bool anisotropic = false) {
   Layer layer;
   const PlanarObject& obj = *p.object;
   const Eigen::Matrix3d r = p.cam_from_object.rotation_matrix();
@@ -378,7 +427,8 @@ Layer RenderLayer(const Placed& p, const CameraModel& cam, const cv::Mat& rays, 
   const cv::Rect roi = ImageBox(obj, p.cam_from_object, cam, rays);
   if (roi.empty()) return layer;
 
-  const int level = MipLevel(obj, p.cam_from_object, cam);
+  const Footprint footprint = TextureFootprint(obj, p.cam_from_object, cam, anisotropic);
+  const int level = footprint.level;
   EnsureLevel(p.prepared.get(), level);
   const double scale = 1.0 / (1 << level);
   // cam point = G (u, v, 1) for texture px (u, v): G = [r1 r2 t] A; so (u, v, 1) ~ G^-1 ray and
@@ -409,14 +459,14 @@ Layer RenderLayer(const Placed& p, const CameraModel& cam, const cv::Mat& rays, 
   }
   layer.roi = roi;
   layer.depth = depth;
-  cv::remap(p.prepared->alpha[level], layer.alpha, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+  layer.alpha = SampleTaps(p.prepared->alpha[level], mapx, mapy, footprint.taps);
   if (alpha_only) return layer;
-  cv::remap(p.prepared->color[level], layer.color, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+  layer.color = SampleTaps(p.prepared->color[level], mapx, mapy, footprint.taps);
   if (lighting == nullptr || !lighting->enabled) return layer;
 
   cv::Mat aux;
   if (!p.prepared->aux.empty())
-    cv::remap(p.prepared->aux[level], aux, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    aux = SampleTaps(p.prepared->aux[level], mapx, mapy, footprint.taps);
   const Eigen::Vector3d n_flat = -r.col(2);
   for (int y = 0; y < roi.height; ++y) {
     const auto* ray = rays.ptr<cv::Vec2f>(roi.y + y) + roi.x;
@@ -761,7 +811,7 @@ Frame RenderCamera(const Scene& scene, const std::vector<Placed>& objects, const
   std::vector<Layer> layers(all.size());
   std::vector<uint8_t> layer_labels(all.size());
   for (size_t i = 0; i < all.size(); ++i) {
-    layers[i] = RenderLayer(all[i], cam, rays, &lighting, false);
+    layers[i] = RenderLayer(all[i], cam, rays, &lighting, false, scene.conditions.anisotropic_filtering);
     layer_labels[i] = all[i].label;
   }
   Composite(layers, layer_labels, table ? 0 : -1, &accum, &frame.labels);

@@ -105,6 +105,12 @@ struct ImagingConditions {
   double motion_blur_px = 0.0;    // linear motion blur length
   double motion_blur_angle_deg = 0.0;
   int jpeg_quality = 0;  // 0 = no compression, else 1..100
+  // How a tilted surface's texture is filtered (render.cc): false, one sample from the mip level of
+  // the footprint's mean axis, which blurs a view tilted 60 deg or more along its uncompressed axis
+  // too; true, the level of the footprint's minor axis and taps along its major axis (a pixel's area
+  // integral). false is what the benchmarks and the tests were measured on; docs/bench.md gives how
+  // bench recognition and localization move with true.
+  bool anisotropic_filtering = false;
   std::vector<Occluder> occluders;
   uint64_t seed = 1;
 

@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 
@@ -175,6 +177,90 @@ TEST(Render, StereoKeyPointsTriangulateToTheTruth) {
   EXPECT_LT(
       (frame.right.truth[0].cam_from_object.translation_mm() - (rig.right_from_left * pose).translation_mm()).norm(),
       1e-9);
+}
+
+// A card of stripes across its u axis (square wave, `period` texels, 0.5 mm per texel), 600 x 200
+// texels.
+std::shared_ptr<PlanarObject> StripeCard(int period) {
+  auto obj = std::make_shared<PlanarObject>();
+  obj->name = "stripes";
+  const int w = 600, h = 200;
+  obj->width_mm = w * 0.5;
+  obj->height_mm = h * 0.5;
+  cv::Mat g(h, w, CV_8U);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) g.at<uint8_t>(y, x) = (x % period) < period / 2 ? 40 : 215;
+  cv::cvtColor(g, obj->texture_bgr, cv::COLOR_GRAY2BGR);
+  return obj;
+}
+
+// The stripes' contrast (p95 - p5) / (p95 + p5) along a row profile through `centre` (the mean of
+// 11 rows, 121 columns).
+double StripeContrast(const cv::Mat& bgr, const Eigen::Vector2d& centre) {
+  cv::Mat gray;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  std::vector<double> profile;
+  const int cx = static_cast<int>(std::lround(centre.x())), cy = static_cast<int>(std::lround(centre.y()));
+  for (int x = cx - 60; x <= cx + 60; ++x) {
+    double sum = 0;
+    for (int y = cy - 5; y <= cy + 5; ++y) sum += gray.at<uint8_t>(y, x);
+    profile.push_back(sum / 11);
+  }
+  std::sort(profile.begin(), profile.end());
+  const double lo = profile[profile.size() / 20], hi = profile[profile.size() * 19 / 20];
+  return (hi - lo) / (hi + lo);
+}
+
+// A view tilted 70 deg about the texture's u axis compresses v 2.9x and leaves u at the frontal
+// view's resolution. With anisotropic_filtering the texture is filtered along the compressed axis
+// only: stripes 6 texels apart at 1 px per texel keep their frontal contrast (measured: 100 %). The
+// default, one mip level from both axes' mean, halves the resolution along u too (measured: 29 %).
+TEST(Render, AnisotropicFilteringKeepsTheResolutionOfTheUncompressedAxis) {
+  const CameraModel cam = MonoCamera();
+  const double z = cam.camera_matrix(0, 0) * 0.5;  // 1 px per texel at the card's centre
+  auto card = StripeCard(6);
+  const Eigen::Vector2d centre = cam.Project(Eigen::Vector3d(0, 0, z));
+  auto contrast = [&](double tilt_deg, bool anisotropic) {
+    Scene scene = OneObjectScene(card, Pose(0, 0, tilt_deg, 0, 0, z));
+    scene.conditions.anisotropic_filtering = anisotropic;
+    return StripeContrast(RenderMono(scene, cam).image_bgr, centre);
+  };
+  const double c0 = contrast(0, false), c0_aniso = contrast(0, true);
+  const double c70 = contrast(70, false), c70_aniso = contrast(70, true);
+  std::printf("stripe contrast: frontal %.3f (anisotropic %.3f), tilted 70 deg %.3f, anisotropic %.3f\n", c0, c0_aniso,
+              c70, c70_aniso);
+  EXPECT_GT(c0, 0.5);
+  EXPECT_NEAR(c0_aniso, c0, 1e-9);  // a frontal view has one tap either way
+  EXPECT_GT(c70_aniso, 0.9 * c0);
+  EXPECT_LT(c70, 0.5 * c0);
+  // Nothing moves: the card's extent along the compressed axis (the centroid of its coverage down
+  // the brightest column near the centre) lies at the midpoint of its projected edges, as close as
+  // the default puts it or closer (measured: 0.62 px off, the default 1.04; the column's coverage is
+  // weighed in encoded gray levels).
+  Scene scene = OneObjectScene(card, Pose(0, 0, 70, 0, 0, z));
+  cv::Mat iso, aniso;
+  cv::cvtColor(RenderMono(scene, cam).image_bgr, iso, cv::COLOR_BGR2GRAY);
+  scene.conditions.anisotropic_filtering = true;
+  cv::cvtColor(RenderMono(scene, cam).image_bgr, aniso, cv::COLOR_BGR2GRAY);
+  const int cx = static_cast<int>(std::lround(centre.x()));
+  int column = cx;
+  for (int x = cx - 6; x <= cx + 6; ++x)
+    if (aniso.at<uint8_t>(static_cast<int>(centre.y()), x) > aniso.at<uint8_t>(static_cast<int>(centre.y()), column))
+      column = x;
+  auto centroid_row = [&](const cv::Mat& g) {
+    double sw = 0, sy = 0;
+    for (int y = 0; y < g.rows; ++y) sw += g.at<uint8_t>(y, column), sy += y * double(g.at<uint8_t>(y, column));
+    return sy / sw;
+  };
+  EXPECT_GT(aniso.at<uint8_t>(static_cast<int>(centre.y()), column), 150);
+  const double top = ProjectTexturePoint(cam, scene.objects[0].cam_from_object, *card, Eigen::Vector2d(300, -0.5)).y();
+  const double bottom =
+      ProjectTexturePoint(cam, scene.objects[0].cam_from_object, *card, Eigen::Vector2d(300, 199.5)).y();
+  std::printf("card rows %.3f .. %.3f, midpoint %.3f; coverage centroid: default %.3f, anisotropic %.3f\n", top, bottom,
+              0.5 * (top + bottom), centroid_row(iso), centroid_row(aniso));
+  const double mid = 0.5 * (top + bottom);
+  EXPECT_LT(std::abs(centroid_row(aniso) - mid), 0.75);
+  EXPECT_LE(std::abs(centroid_row(aniso) - mid), std::abs(centroid_row(iso) - mid));
 }
 
 TEST(Render, SameSeedSameBytesOtherSeedOtherBytes) {

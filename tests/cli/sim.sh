@@ -50,6 +50,17 @@ printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 400
 "$GV" sim --scene "$tmp/bad3.yaml" --out "$tmp/b" 2> "$tmp/err3"; rc=$?
 [ $rc -eq 3 ] || fail "bad level: exit $rc, want 3"
 grep -q "illumination_level" "$tmp/err3" || fail "bad level message: $(cat "$tmp/err3")"
+# anisotropic_filtering: 1 renders a tilted tool differently from the default; 2 is refused.
+for a in 0 1; do
+  printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 300]\n    euler_zyx_deg: [0, 0, 70]\nconditions:\n  anisotropic_filtering: %s\n' "$a" > "$tmp/an$a.yaml"
+  "$GV" sim --scene "$tmp/an$a.yaml" --camera "$D/cameras/mono_640x480.yaml" --out "$tmp/an$a" > /dev/null 2>&1 \
+    || fail "anisotropic_filtering $a: exit $?"
+done
+cmp -s "$tmp/an0/image.png" "$tmp/an1/image.png" && fail "anisotropic_filtering 1 rendered the same image as 0"
+printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 400]\nconditions:\n  anisotropic_filtering: 2\n' > "$tmp/bad4.yaml"
+"$GV" sim --scene "$tmp/bad4.yaml" --out "$tmp/b" 2> "$tmp/err4"; rc=$?
+[ $rc -eq 3 ] || fail "bad anisotropic_filtering: exit $rc, want 3"
+grep -q "anisotropic_filtering" "$tmp/err4" || fail "bad anisotropic_filtering message: $(cat "$tmp/err4")"
 "$GV" sim --scene "$tmp/none.yaml" --out "$tmp/b" 2> /dev/null; rc=$?
 [ $rc -eq 3 ] || fail "missing scene: exit $rc, want 3"
 "$GV" sim --out "$tmp/b" 2> /dev/null; rc=$?

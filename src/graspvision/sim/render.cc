@@ -413,7 +413,8 @@ cv::Mat SampleTaps(const cv::Mat& src, const cv::Mat& mapx, const cv::Mat& mapy,
 }
 
 // Renders one surface into its image box: inverse mapping pixel -> ray -> plane -> texture.
-// With `alpha_only` only the coverage is computed (occluder search).
+// With `alpha_only` only the coverage is computed (occluder search: always the isotropic filter, so
+// that a scene's occluders land in the same places whichever filter renders it).
 Layer RenderLayer(const Placed& p, const CameraModel& cam, const cv::Mat& rays, const Lighting* lighting,
                   bool alpha_only, bool anisotropic = false) {
   Layer layer;

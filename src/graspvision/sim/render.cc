@@ -350,7 +350,7 @@ cv::Rect ImageBox(const PlanarObject& obj, const Rigid3d& cam_from_object, const
 // texture is an ellipse, its semi-axes the texels per pixel along its two axes).
 //   - isotropic (the default, ImagingConditions::anisotropic_filtering false): one bilinear sample
 //     from the mip level of both axes' geometric mean. Under a tilt this over-blurs the uncompressed
-//     axis (from about 57 deg at 1 texel per px the level halves its resolution) and under-filters
+//     axis (from 60 deg at 1 texel per px the level halves its resolution) and under-filters
 //     the compressed one.
 //   - anisotropic: the level from the minor axis, and taps along the major axis, averaged, that
 //     cover it: a pixel's area integral along the compressed axis (as GPUs' anisotropic filtering).

@@ -759,9 +759,13 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
   const auto own_ms = [&](const StereoLocalization& l) {
     return l.time_ms - left.time_ms.total - right.time_ms.total;
   };
+  // A step that did not locate the tool: its time is kept and its reason joins the others.
+  const auto refused = [&](double step_ms, const std::string& from, const std::string& reason) {
+    spent_ms += step_ms;
+    why += "; from " + from + ": " + reason;
+  };
   // A step's result `l` (`search_ms`: the step's own search before LocateImpl, not in l.time_ms):
-  // returned when it locates the tool, with the time of the steps before; else its time is kept
-  // and its reason joins the others after `from`.
+  // returned when it locates the tool, with the time of the steps before; else refused.
   const auto take = [&](StereoLocalization l, double search_ms,
                         const std::string& from) -> std::optional<StereoLocalization> {
     if (l.found) {
@@ -769,8 +773,7 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
       l.time_ms += search_ms + spent_ms;
       return l;
     }
-    spent_ms += own_ms(l) + search_ms;
-    why += "; from " + from + ": " + l.reason;
+    refused(own_ms(l) + search_ms, from, l.reason);
     return std::nullopt;
   };
   const auto since_ms = [](std::chrono::steady_clock::time_point t0) {
@@ -790,8 +793,7 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
                         ms, from))
         return *l;
     } else {
-      spent_ms += ms;
-      why += "; from " + from + ": " + m.reason;
+      refused(ms, from, m.reason);
     }
   }
   // Then: both recognitions with a key point on its marker, their transfers refused by the
@@ -823,19 +825,17 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
     const double ms = since_ms(t0);
     const std::string from = "one marker and the matches";
     if (r.found && !(r.fit.rms_px <= options.max_rigid_rms_px)) {
-      char buf[160];
-      std::snprintf(buf, sizeof(buf), "; from %s: the pose's RMS residual %.2f px > %.2f px", from.c_str(),
-                    r.fit.rms_px, options.max_rigid_rms_px);
-      spent_ms += ms;
-      why += buf;
+      char buf[120];
+      std::snprintf(buf, sizeof(buf), "the pose's RMS residual %.2f px > %.2f px", r.fit.rms_px,
+                    options.max_rigid_rms_px);
+      refused(ms, from, buf);
     } else if (r.found) {
       if (auto l = take(LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr,
                                    false, &r),
                         ms, from))
         return *l;
     } else {
-      spent_ms += ms;
-      why += "; from " + from + ": " + r.reason;
+      refused(ms, from, r.reason);
     }
   }
   both.time_ms += spent_ms;

@@ -229,13 +229,15 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
   std::vector<Refined> refined;
   for (int k = 0; k < 2; ++k) {
     const Vec3 k_ref = PlanePoint(tool.keypoints_px[k], mm_per_px);
+    std::vector<Vec3> from_k(matches.size());  // each match's reference point less k's, mm
+    for (size_t i = 0; i < matches.size(); ++i) from_k[i] = PlanePoint(matches[i].reference_px, mm_per_px) - k_ref;
     for (const MarkerCandidate3d& cand : cands[k]) {
       const Vec3& kp = cand.point_mm;
       // Step 2: each match's points at its reference distance from K.
       std::vector<std::array<Vec3, 2>> on_sphere(matches.size());
       std::vector<int> n_on(matches.size(), 0);
       for (size_t i = 0; i < matches.size(); ++i) {
-        const double d = (PlanePoint(matches[i].reference_px, mm_per_px) - k_ref).norm();
+        const double d = from_k[i].norm();
         if (d < o.min_pair_separation_mm) continue;
         const Vec3 oc = rays[i].origin - kp;
         const double b = rays[i].direction.dot(oc), disc = b * b - (oc.squaredNorm() - d * d);
@@ -251,10 +253,10 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
       std::vector<Hyp> hyps;
       for (size_t i = 0; i < matches.size(); ++i) {
         if (n_on[i] == 0) continue;
-        const Vec3 ai = PlanePoint(matches[i].reference_px, mm_per_px) - k_ref;
+        const Vec3& ai = from_k[i];
         for (size_t j = i + 1; j < matches.size(); ++j) {
           if (n_on[j] == 0) continue;
-          const Vec3 aj = PlanePoint(matches[j].reference_px, mm_per_px) - k_ref;
+          const Vec3& aj = from_k[j];
           const double dij = (ai - aj).norm();
           if (dij < o.min_pair_separation_mm) continue;
           if (std::abs(ai.x() * aj.y() - ai.y() * aj.x()) < sin_min_angle * ai.norm() * aj.norm()) continue;

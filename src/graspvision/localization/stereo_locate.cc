@@ -661,19 +661,22 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   // (the best roll on the edges): no full pose.
   if (one_view || on_markers) return finish("");
   // One marker and the matches: the plane is the pose's (its normal, the reference's z).
+  // The full pose: X along K2'K1', Z the plane's normal made orthogonal to it, origin K2'.
+  const auto set_full_pose = [&](const Vec3& normal) {
+    Vec3 z = normal - normal.dot(d) * d;
+    if (!(z.norm() > 1e-6)) return false;
+    z.normalize();
+    Eigen::Matrix3d r;
+    r.col(0) = d;
+    r.col(2) = z;
+    r.col(1) = z.cross(d);
+    out.cam_from_tool = Rigid3d(r, out.k2_mm);
+    out.has_full_pose = true;
+    return true;
+  };
   if (on_one_marker) {
-    const Vec3 n = rigid->cam_from_reference.rotation_matrix().col(2);
-    Vec3 z = n - n.dot(d) * d;
-    if (z.norm() > 1e-6) {
-      z.normalize();
-      Eigen::Matrix3d r;
-      r.col(0) = d;
-      r.col(2) = z;
-      r.col(1) = z.cross(d);
-      out.cam_from_tool = Rigid3d(r, out.k2_mm);
-      out.has_full_pose = true;
+    if (set_full_pose(rigid->cam_from_reference.rotation_matrix().col(2)))
       out.plane_points = on_one_marker->inliers;
-    }
     return finish("");
   }
   // Tool plane from the inlier matches common to both images (same reference point).
@@ -723,18 +726,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   }
   out.plane_points = plane.count;
   out.plane_rms_mm = plane.rms_distance;
-  if (plane.valid) {
-    Vec3 z = plane.normal - plane.normal.dot(d) * d;
-    if (z.norm() > 1e-6) {
-      z.normalize();
-      Eigen::Matrix3d r;
-      r.col(0) = d;
-      r.col(2) = z;
-      r.col(1) = z.cross(d);
-      out.cam_from_tool = Rigid3d(r, out.k2_mm);
-      out.has_full_pose = true;
-    }
-  }
+  if (plane.valid) set_full_pose(plane.normal);
   return finish("");
 }
 

@@ -69,4 +69,10 @@ e=$(check "$tmp/c.json" "$tmp/s55/truth.json" 'r["found"] and r["edge_check"] an
   2> /dev/null || fail "tilt 55 --no-edge-check exit $?"
 w=$(check "$tmp/d.json" "$tmp/s55/truth.json" 'r["found"] and not r["edge_check"] and not r["edge_verified"] and r["inliers"] < 20 and err > 10') \
   || fail "tilt 55 --no-edge-check: the weak result was expected to be off"
+# That weak result's key points move by less than 15 px when one inlier is left out, so the
+# decision's leave-one-out check keeps it too; --no-leave-one-out gives the same record.
+"$GV" recognize --library "$tmp/lib" --image "$tmp/s55/image.png" --no-edge-check --no-leave-one-out --json \
+  > "$tmp/e.json" 2> /dev/null || fail "tilt 55 --no-leave-one-out exit $?"
+python3 -c 'import json,sys; a,b=(json.load(open(f))["tools"][0] for f in sys.argv[1:]); a.pop("time_ms"); b.pop("time_ms"); sys.exit(a != b)' \
+  "$tmp/d.json" "$tmp/e.json" || fail "tilt 55 --no-leave-one-out: the record differs"
 echo "tilt 55: the weak result ($w px off) replaced by the edge check ($e px)"

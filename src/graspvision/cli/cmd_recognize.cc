@@ -50,6 +50,10 @@ int RunRecognize(int argc, char** argv) {
   app.add_flag("--no-edge-check", no_edge_check,
                "asift-ransac / sift-ransac: do not set a weak result (fewer than 20 inliers) against the edge "
                "pass's own (docs/recognition.md)");
+  bool no_leave_one_out = false;
+  app.add_flag("--no-leave-one-out", no_leave_one_out,
+               "asift-ransac / sift-ransac: keep a weak result (fewer than 20 inliers) whose key points move by "
+               "more than 15 px when one inlier is left out (docs/recognition.md, decision)");
   app.add_option("--query", side, "one-sided (plain SIFT on the scene) | two-sided (ASIFT on the scene too)");
   app.add_option("--scene-tilts", scene_tilts,
                  "one-sided query: simulate scene tilts up to sqrt(2)^N (0 = plain SIFT, 5 = all 43 views)")
@@ -80,6 +84,7 @@ int RunRecognize(int argc, char** argv) {
   o.marker_pass = !no_marker_pass;
   o.edge_pass = !no_edge_pass;
   o.edge_check = !no_edge_check;
+  if (no_leave_one_out) o.decision.max_keypoint_jackknife_px = 0;
   o.ransac.threshold_px = threshold_px;
   o.ransac.iterations = iterations;
   o.ransac.seed = seed;

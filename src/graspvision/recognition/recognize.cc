@@ -93,6 +93,10 @@ void DecisionOptions::Check() const {
                min_inlier_ratio);
   GV_CHECK_ARG(max_rmse_px > 0, "decision.max_rmse_px must be > 0, got ", max_rmse_px);
   GV_CHECK_ARG(min_scale > 0 && min_scale < max_scale, "decision scale range must satisfy 0 < min_scale < max_scale");
+  GV_CHECK_ARG(jackknife_below_inliers >= 0, "decision.jackknife_below_inliers must be >= 0, got ",
+               jackknife_below_inliers);
+  GV_CHECK_ARG(max_keypoint_jackknife_px >= 0, "decision.max_keypoint_jackknife_px must be >= 0, got ",
+               max_keypoint_jackknife_px);
 }
 
 void RecognitionOptions::Check() const {
@@ -730,6 +734,8 @@ void EstimateAndDecide(const ToolEntry& tool, const SceneFeatures& scene, const 
 
   if (estimated) {
     const DecisionOptions& d = o.decision;
+    const bool jackknife = (o.method == Method::kAsiftRansac || o.method == Method::kSiftRansac) &&
+                           d.max_keypoint_jackknife_px > 0 && r.inliers < d.jackknife_below_inliers;
     if (r.inliers < d.min_inliers)
       r.reason = detail::Concat(r.inliers, " inliers < ", d.min_inliers);
     else if (r.inlier_ratio < d.min_inlier_ratio)
@@ -738,6 +744,9 @@ void EstimateAndDecide(const ToolEntry& tool, const SceneFeatures& scene, const 
       r.reason = detail::Concat("rmse ", r.rmse_px, " px >= ", d.max_rmse_px, " px");
     else if (!outline.empty())
       r.reason = outline;
+    else if (const double moved = jackknife ? KeypointJackknifePx(tool, r) : 0; moved > d.max_keypoint_jackknife_px)
+      r.reason = detail::Concat("a key point moves ", moved, " px when one of the ", r.inliers,
+                                " inliers is left out (> ", d.max_keypoint_jackknife_px, " px)");
     else
       r.found = true;
   }
@@ -1258,6 +1267,33 @@ std::vector<Match> FromMatchSet(const MatchSet& set) {
 }
 
 }  // namespace
+
+double KeypointJackknifePx(const ToolEntry& tool, const Recognition& r) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::vector<Eigen::Vector2d> ref, scene;
+  r.InlierPairs(&ref, &scene);
+  // Affine fits, whatever r's model: see DecisionOptions::max_keypoint_jackknife_px.
+  Eigen::Matrix3d all;
+  if (!geometry::FitModel2d(geometry::Model2d::kAffine, ref, scene, &all)) return kInf;
+  std::array<Eigen::Vector2d, 2> base;
+  for (int k = 0; k < 2; ++k) base[k] = geometry::Apply(all, tool.keypoints_px[k]);
+  double moved = 0;
+  for (size_t left_out = 0; left_out < ref.size(); ++left_out) {
+    std::vector<Eigen::Vector2d> a, b;
+    for (size_t i = 0; i < ref.size(); ++i)
+      if (i != left_out) {
+        a.push_back(ref[i]);
+        b.push_back(scene[i]);
+      }
+    Eigen::Matrix3d h;
+    if (!geometry::FitModel2d(geometry::Model2d::kAffine, a, b, &h)) return kInf;
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector2d p = geometry::Apply(h, tool.keypoints_px[k]);
+      moved = std::max(moved, p.allFinite() ? (p - base[k]).norm() : kInf);
+    }
+  }
+  return moved;
+}
 
 void MatchSet::Add(const Eigen::Vector2d& reference, const Eigen::Vector2d& scene, float d) {
   reference_px.push_back(reference);

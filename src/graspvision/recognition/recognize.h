@@ -84,6 +84,21 @@ struct DecisionOptions {
   double max_rmse_px = 4.0;        // paper A.4: a recognition counts when RMSE < th
   double min_scale = 0.05;         // sqrt|det| of the linear part, scene px per reference px
   double max_scale = 20.0;
+  // Leave-one-out stability (asift-ransac and sift-ransac, not in the paper): a consensus of fewer
+  // than jackknife_below_inliers inliers is fitted again without each inlier in turn; when a key
+  // point then moves by more than max_keypoint_jackknife_px, the key points rest on one match and
+  // the result is not found (the passes after it still run). The fits are affine whatever the
+  // result's model: a homography fitted again without one of 8-20 matches moves correct key
+  // points by tens of px (SimRecognition.GuidedMatchingAddsCorrectMatchesOnTheWrench: 28.4 px on
+  // a result 0.37 px from the truth). Why: a weak consensus of true matches bunched on one part of
+  // the tool, or holding one false match, passes every test above with the key points 8-100 px off.
+  // Measured on the bench's weak results (harness, docs/recognition.md): the wrong ones moved
+  // 1.4-41.7 px, the accurate ones 0.1-23.5 px. On the bench's 978 frames of the five sets by
+  // default: complex found but wrong 3 -> 2, every other frame the same; with the anisotropic
+  // texture filter, on the affine, complex and viewpoint sets, found but wrong 15 -> 12 and 2 more
+  // accurate (found by the passes after). 0 = off.
+  int jackknife_below_inliers = 20;
+  double max_keypoint_jackknife_px = 15.0;
   void Check() const;
 };
 
@@ -320,6 +335,11 @@ Recognition RecognizeWithBorrowedMatches(const ToolEntry& tool, const SceneFeatu
 // Every tool of the library against one scene (features computed once).
 std::vector<Recognition> RecognizeAll(const ToolLibrary& library, const cv::Mat& scene,
                                       const RecognitionOptions& options);
+
+// DecisionOptions::max_keypoint_jackknife_px's measure: the largest distance a key point moves
+// between the affine transform fitted to r's inliers and the one fitted without one of them (each
+// in turn); infinite when such a fit degenerates.
+double KeypointJackknifePx(const ToolEntry& tool, const Recognition& r);
 
 // JSON per tool: tool, found, reason, method, model, transform (2x3 affine or 3x3 homography,
 // reference px -> scene px), matches, inliers, inlier_ratio, second_pass, marker_pass,

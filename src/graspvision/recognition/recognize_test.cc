@@ -186,6 +186,64 @@ TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
   EXPECT_THROW(RecognizeWithBorrowedMatches(box, scene, own, borrowed, baseline), InvalidArgument);
 }
 
+// The decision's leave-one-out stability (DecisionOptions::max_keypoint_jackknife_px), on matches
+// borrowed into the scene without the box (its own candidates left out). Eleven true matches of the
+// box under a known affine transform, up to 1 px of noise each: ten bunched in an 18 x 10 px patch at
+// the box's right end and one near its left end. RANSAC keeps all eleven (RMSE < th), but without
+// the far one the key point k1, 250 px from the bunch, moves by 18 px: the key points rest on one
+// match, and the result is not found. The same noise on eleven matches spread over the box moves
+// them by less than 2 px.
+TEST(Decision, KeyPointsThatRestOnOneMatchAreNotFound) {
+  const ToolEntry& box = BoxEntry();
+  const cv::Size size = EmptyScene().size;
+  const SceneFeatures& scene = EmptyScene().scene;
+  // Only the borrowed matches: the scene's own candidates (clutter) left out.
+  Recognition own = EmptyScene().own;
+  ASSERT_FALSE(own.found);
+  own.candidates = MatchSet();
+  const Eigen::Matrix3d truth = ViewAffine(box.reference_size_px(), size, 20, 30, 1.0, 15);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> noise(-1.0, 1.0);
+  auto add = [&](MatchSet* set, const Eigen::Vector2d& ref) {
+    set->Add(ref, geometry::Apply(truth, ref) + Eigen::Vector2d(noise(rng), noise(rng)), 50.f);
+  };
+  MatchSet bunched, spread;
+  for (int i = 0; i < 10; ++i) add(&bunched, Eigen::Vector2d(275 + 6.0 * (i % 4), 165 + 5.0 * (i / 4)));
+  add(&bunched, Eigen::Vector2d(40, 40));
+  for (int i = 0; i < 11; ++i) add(&spread, Eigen::Vector2d(25 + 27.0 * i, 30 + 160.0 * ((i * 7) % 11) / 11.0));
+
+  RecognitionOptions off;
+  off.decision.max_keypoint_jackknife_px = 0;
+  const Recognition unchecked = RecognizeWithBorrowedMatches(box, scene, own, bunched, off);
+  ASSERT_TRUE(unchecked.found) << unchecked.reason;
+  EXPECT_EQ(unchecked.inliers, 11);
+  const double moved = KeypointJackknifePx(box, unchecked);
+  std::printf("bunched: a key point moves %.1f px without one of the 11 inliers\n", moved);
+  EXPECT_GT(moved, RecognitionOptions().decision.max_keypoint_jackknife_px);  // 18.0 measured
+
+  const RecognitionOptions o;
+  const Recognition checked = RecognizeWithBorrowedMatches(box, scene, own, bunched, o);
+  EXPECT_FALSE(checked.found);
+  EXPECT_NE(checked.reason.find("when one of the 11 inliers is left out"), std::string::npos) << checked.reason;
+  // At 11 inliers or fewer below the bar the check does not run.
+  RecognitionOptions strong = o;
+  strong.decision.jackknife_below_inliers = 11;
+  EXPECT_TRUE(RecognizeWithBorrowedMatches(box, scene, own, bunched, strong).found);
+
+  const Recognition even = RecognizeWithBorrowedMatches(box, scene, own, spread, o);
+  ASSERT_TRUE(even.found) << even.reason;
+  EXPECT_LT(KeypointJackknifePx(box, even), 2.0);
+  for (int k = 0; k < 2; ++k)
+    EXPECT_LT((even.keypoints_px[k] - geometry::Apply(truth, box.keypoints_px[k])).norm(), 2.0);
+
+  RecognitionOptions bad = o;
+  bad.decision.max_keypoint_jackknife_px = -1;
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+  bad = o;
+  bad.decision.jackknife_below_inliers = -1;
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+}
+
 // The perspective upgrade's re-scoring from 3 th down to th (UpgradeToHomography): exact matches
 // (0.4 px noise) at both ends of the box under a strong perspective (its image about twice as large
 // at one end as at the other), none in the middle, and 40 wrong ones. The affine consensus holds

@@ -486,13 +486,18 @@ namespace {
 
 // The wrench 640 mm away, tilted 45 deg, under level 2: the right image's recognition does not find
 // it, even with shared matches, and the left one's puts k1's marker where it is not, so markers
-// from one view refuse it; both markers are plain in both images (marker_stereo.h).
+// from one view refuse it; both markers are plain in both images (marker_stereo.h). That left
+// result is one the recognition's leave-one-out check refuses (recognize.h, DecisionOptions), after
+// which the one-view step locates the pair (asserted at the end); markers alone is tested here
+// without the check, on the recognitions the scene was chosen for.
 TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
   const auto wrench = sim::MakeEmbeddedObject("wrench");
   const recognition::ToolEntry entry = CapturedWrench(wrench);
   const auto c = testing::RenderSimCase(wrench, rig, {640, 45, 111, 69, 2, 0.0, 3});
-  LocalizationOptions o;
+  LocalizationOptions unchecked;
+  unchecked.recognition.decision.max_keypoint_jackknife_px = 0;
+  LocalizationOptions o = unchecked;
   o.markers_in_both_views = false;
   o.one_marker_with_matches = false;  // it would locate it from k2's marker and the matches
   const StereoLocalization without = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
@@ -501,8 +506,7 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   EXPECT_NE(without.reason.find("from the left image's markers: k1's marker is not where"), std::string::npos)
       << without.reason;
 
-  const StereoLocalization loc =
-      Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, LocalizationOptions());
+  const StereoLocalization loc = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, unchecked);
   ASSERT_TRUE(loc.found) << loc.reason;
   EXPECT_TRUE(loc.markers_alone);
   EXPECT_FALSE(loc.one_view.has_value());
@@ -613,6 +617,18 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   EXPECT_THROW(LocateOnMarkers(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, bad), InvalidArgument);
   EXPECT_THROW(LocateOnMarkers(entry, rig, c.frame.left.image_bgr(cv::Rect(0, 0, 400, 300)), c.frame.right.image_bgr),
                InvalidArgument);
+
+  // With the recognition's leave-one-out check (the default) the left image's wrong result is
+  // refused, the left recognition then finds the tool from its matches, and the one-view step
+  // locates the pair (measured: 0.082 mm).
+  const StereoLocalization checked = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, {});
+  ASSERT_TRUE(checked.found) << checked.reason;
+  EXPECT_TRUE(checked.one_view.has_value());
+  const double checked_mm = (checked.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  std::printf("with the leave-one-out check: %s, grasp point %.3f mm from the truth\n",
+              checked.left.anchored_on_markers ? "left anchored on its markers" : "left by its matches", checked_mm);
+  EXPECT_LT(checked_mm, 0.3);
+  EXPECT_TRUE(InScope(checked, c.k1_mm, c.k2_mm));
 }
 
 // The scene of MarkersAloneWhenNoImageFindsTheTool with the outer cap of k1's marker under a strip

@@ -225,7 +225,7 @@ TEST(Decision, KeyPointsThatRestOnOneMatchAreNotFound) {
   const Recognition checked = RecognizeWithBorrowedMatches(box, scene, own, bunched, o);
   EXPECT_FALSE(checked.found);
   EXPECT_NE(checked.reason.find("when one of the 11 inliers is left out"), std::string::npos) << checked.reason;
-  // At 11 inliers or fewer below the bar the check does not run.
+  // With the bar at 11 inliers the check does not run on this consensus of 11.
   RecognitionOptions strong = o;
   strong.decision.jackknife_below_inliers = 11;
   EXPECT_TRUE(RecognizeWithBorrowedMatches(box, scene, own, bunched, strong).found);

@@ -51,9 +51,12 @@ int RunRecognize(int argc, char** argv) {
                "asift-ransac / sift-ransac: do not set a weak result (fewer than 20 inliers) against the edge "
                "pass's own (docs/recognition.md)");
   bool no_leave_one_out = false;
+  const rec::DecisionOptions decision;
   app.add_flag("--no-leave-one-out", no_leave_one_out,
-               "asift-ransac / sift-ransac: keep a weak result (fewer than 20 inliers) whose key points move by "
-               "more than 15 px when one inlier is left out (docs/recognition.md, decision)");
+               "asift-ransac / sift-ransac: keep a weak result (fewer than " +
+                   std::to_string(decision.jackknife_below_inliers) + " inliers) whose key points move by more than " +
+                   std::to_string(static_cast<int>(decision.max_keypoint_jackknife_px)) +
+                   " px when one inlier is left out (docs/recognition.md, decision)");
   app.add_option("--query", side, "one-sided (plain SIFT on the scene) | two-sided (ASIFT on the scene too)");
   app.add_option("--scene-tilts", scene_tilts,
                  "one-sided query: simulate scene tilts up to sqrt(2)^N (0 = plain SIFT, 5 = all 43 views)")

@@ -660,7 +660,6 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
   // One image's matches and two marker centres give no plane, the markers alone only a coarse one
   // (the best roll on the edges): no full pose.
   if (one_view || on_markers) return finish("");
-  // One marker and the matches: the plane is the pose's (its normal, the reference's z).
   // The full pose: X along K2'K1', Z the plane's normal made orthogonal to it, origin K2'.
   const auto set_full_pose = [&](const Vec3& normal) {
     Vec3 z = normal - normal.dot(d) * d;
@@ -674,6 +673,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     out.has_full_pose = true;
     return true;
   };
+  // One marker and the matches: the plane is the pose's (its normal, the reference's z).
   if (on_one_marker) {
     if (set_full_pose(rigid->cam_from_reference.rotation_matrix().col(2)))
       out.plane_points = on_one_marker->inliers;

@@ -192,7 +192,7 @@ TEST(BorrowedMatches, JoinTheCandidatesAndDecideAgain) {
 // the box's right end and one near its left end. RANSAC keeps all eleven (RMSE < th), but without
 // the far one the key point k1, 250 px from the bunch, moves by 18 px: the key points rest on one
 // match, and the result is not found. The same noise on eleven matches spread over the box moves
-// them by less than 2 px.
+// them by less than 1.2 px (0.84 measured).
 TEST(Decision, KeyPointsThatRestOnOneMatchAreNotFound) {
   const ToolEntry& box = BoxEntry();
   const cv::Size size = EmptyScene().size;
@@ -232,7 +232,9 @@ TEST(Decision, KeyPointsThatRestOnOneMatchAreNotFound) {
 
   const Recognition even = RecognizeWithBorrowedMatches(box, scene, own, spread, o);
   ASSERT_TRUE(even.found) << even.reason;
-  EXPECT_LT(KeypointJackknifePx(box, even), 2.0);
+  const double even_moved = KeypointJackknifePx(box, even);
+  std::printf("spread: a key point moves %.2f px without one of the %d inliers\n", even_moved, even.inliers);
+  EXPECT_LT(even_moved, 1.2);  // measured: 0.84
   for (int k = 0; k < 2; ++k)
     EXPECT_LT((even.keypoints_px[k] - geometry::Apply(truth, box.keypoints_px[k])).norm(), 2.0);
 

@@ -3,12 +3,16 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 #include <sys/wait.h>
 
 #include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
+
+#include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
 
 namespace graspvision::experiments {
 namespace {
@@ -160,6 +164,19 @@ std::string HtmlEscape(const std::string& s) {
   return out;
 }
 
+Json RunEnvironment() {
+  std::string cpu = "unknown";
+  std::ifstream info("/proc/cpuinfo");
+  for (std::string line; std::getline(info, line);)
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      cpu = line.substr(line.find(':') + 1);
+      cpu.erase(0, cpu.find_first_not_of(" \t"));
+      break;
+    }
+  return {{"opencv", CV_VERSION}, {"cpu_dispatch", cv::getCPUFeaturesLine()}, {"cpu", cpu},
+          {"threads", cv::getNumThreads()}};
+}
+
 ReportFiles WriteReport(const Report& report, const std::string& out_dir) {
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
@@ -168,6 +185,8 @@ ReportFiles WriteReport(const Report& report, const std::string& out_dir) {
   Json doc;
   doc["title"] = report.title;
   doc["summary"] = report.summary;
+  const Json env = RunEnvironment();
+  doc["environment"] = env;
   doc["figures"] = Json::array();
   doc["tables"] = Json::array();
 
@@ -177,7 +196,11 @@ ReportFiles WriteReport(const Report& report, const std::string& out_dir) {
           "figure{margin:2em 0}figcaption{color:#555}table{border-collapse:collapse;margin:1em 0}"
           "td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}th{background:#f3f3f3}"
           "img{max-width:100%}</style></head><body>\n<h1>"
-       << HtmlEscape(report.title) << "</h1>\n<p>" << HtmlEscape(report.intro) << "</p>\n";
+       << HtmlEscape(report.title) << "</h1>\n<p>" << HtmlEscape(report.intro) << "</p>\n"
+       << "<p class=\"environment\">Run on " << HtmlEscape(env["cpu"].get<std::string>()) << ", OpenCV "
+       << HtmlEscape(env["opencv"].get<std::string>()) << " with " << env["threads"].get<int>()
+       << " threads; its CPU dispatch: " << HtmlEscape(env["cpu_dispatch"].get<std::string>())
+       << " ('*' a dispatched path, '?' one this CPU lacks). Runs compare only where this line agrees.</p>\n";
 
   for (const auto& t : report.tables) {
     CheckId(t.id);

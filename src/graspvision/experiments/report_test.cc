@@ -4,6 +4,9 @@
 
 #include <filesystem>
 
+#include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
+
 #include "graspvision/core/io.h"
 
 namespace graspvision::experiments {
@@ -39,6 +42,25 @@ TEST(Report, WritesPlotsAndSelfContainedHtml) {
   EXPECT_NE(html.find("data:image/png;base64," + Base64(png).substr(0, 64)), std::string::npos);
   EXPECT_NE(html.find("Fig &lt;1&gt;"), std::string::npos);
   EXPECT_EQ(ReadFile(dir + "/tab.csv"), "a,b\n1,2\n");
+}
+
+// The report says what its numbers depend on besides the code: OpenCV's version and the CPU
+// dispatch it took (OpenCV's own line), in report.json and on the page.
+TEST(Report, RecordsTheRunsEnvironment) {
+  const std::string dir = std::string(GV_TEST_TMP) + "/report_env";
+  std::filesystem::remove_all(dir);
+  Report r;
+  r.title = "t";
+  const ReportFiles files = WriteReport(r, dir);
+  const Json doc = Json::parse(ReadFile(files.json));
+  ASSERT_TRUE(doc.contains("environment"));
+  const Json& env = doc["environment"];
+  EXPECT_EQ(env.at("opencv").get<std::string>(), CV_VERSION);
+  EXPECT_EQ(env.at("cpu_dispatch").get<std::string>(), cv::getCPUFeaturesLine());
+  EXPECT_EQ(env.at("threads").get<int>(), cv::getNumThreads());
+  EXPECT_FALSE(env.at("cpu").get<std::string>().empty());
+  const std::string html = ReadFile(files.html);
+  EXPECT_NE(html.find("its CPU dispatch: " + HtmlEscape(cv::getCPUFeaturesLine())), std::string::npos);
 }
 
 }  // namespace

@@ -101,4 +101,8 @@ grep -q "max_length_error" "$tmp/err" || fail "bad --max-length-error message: $
   2> "$tmp/err"; rc=$?
 [ $rc -eq 2 ] || fail "bad --min-scope-confidence: exit $rc, want 2"
 grep -q "min_scope_confidence" "$tmp/err" || fail "bad --min-scope-confidence message: $(cat "$tmp/err")"
+"$GV" locate --library "$tmp/lib" --stereo "$RIG" --left "$tmp/l.png" --right "$tmp/r.png" --marker-partner-radii -1 \
+  2> "$tmp/err"; rc=$?
+[ $rc -eq 2 ] || fail "bad --marker-partner-radii: exit $rc, want 2"
+grep -q "marker_partner_radii" "$tmp/err" || fail "bad --marker-partner-radii message: $(cat "$tmp/err")"
 echo "locate CLI: ok"

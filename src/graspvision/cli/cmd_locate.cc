@@ -46,6 +46,10 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--no-marker-refinement", no_markers,
                "keep the transferred key points (the paper's) instead of measuring them on the tool's coloured "
                "markers where both images show them");
+  app.add_option("--marker-partner-radii", options.marker_partner_radii,
+                 "where a marker is measured in one image only, take the other image's from the one blob of its hue on "
+                 "its epipolar line within this many marker radii of the transfer's prediction; 0 = off")
+      ->capture_default_str();
   app.add_option("--scope-radius-mm", options.scope.radius_mm, "grasp cylinder radius, mm")->capture_default_str();
   app.add_option("--scope-height-factor", options.scope.height_factor, "grasp cylinder height / |K2K1|")
       ->capture_default_str();

@@ -194,6 +194,42 @@ std::string UntrustedAnchor(const recognition::Recognition& r, const recognition
   return "";
 }
 
+// LocalizationOptions::marker_partner_radii: key point k's marker in image `side` (0 left, 1 right)
+// from the blobs of its hue on the epipolar line of `other_px`, its marker measured in the other
+// image (undistorted, `other_bias` removed, of predicted area `other_area`), near where out's
+// transfer of `side` puts it. The other image's area and bias stand for this one's, as in
+// MarkersFromOneView: the two images see the marker from nearly one direction, and this image's
+// transfer has just missed the marker. Measured by FindMarkerNear centred on the one such blob;
+// nullopt unless exactly one blob qualifies and passes its gates.
+std::optional<Vec2> MarkerPartnerOnEpipolarLine(const recognition::ToolEntry& tool, int k, const StereoRig& rig,
+                                                int side, const Vec2& other_px, double other_area,
+                                                const Vec2& other_bias, const cv::Mat& image,
+                                                const StereoLocalization& out, const LocalizationOptions& o) {
+  const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
+  if (!marker || image.empty() || image.type() != CV_8UC3) return std::nullopt;
+  const ViewTransfer& t = side == 0 ? out.left_transfer : out.right_transfer;
+  const CameraModel& cam = side == 0 ? rig.left : rig.right;
+  const Eigen::Matrix3d f = rig.fundamental();  // x_right^T F x_left = 0
+  const Eigen::Vector3d line =
+      side == 1 ? Eigen::Vector3d(f * other_px.homogeneous()) : Eigen::Vector3d(f.transpose() * other_px.homogeneous());
+  const double reach = o.marker_partner_radii * std::sqrt(other_area / M_PI);
+  const std::vector<std::vector<recognition::MarkerBlob>> blobs =
+      recognition::FindMarkerBlobs(image, {marker->hue_deg}, o.recognition.marker_blobs);
+  int hits = 0;
+  Vec2 at = Vec2::Zero();
+  for (const recognition::MarkerBlob& blob : blobs.at(0)) {
+    const Vec2 u = cam.UndistortPixels({blob.center_px}).front() - other_bias;
+    if (std::abs(line.dot(u.homogeneous())) > o.max_epipolar_error_px * line.head<2>().norm()) continue;
+    if (!((u - t.keypoints_undistorted_px[k]).norm() <= reach)) continue;
+    ++hits;
+    at = blob.center_px;
+  }
+  if (hits != 1) return std::nullopt;
+  const std::optional<Vec2> c = FindMarkerNear(image, at, other_area, marker->hue_deg, o.markers);
+  if (!c) return std::nullopt;
+  return cam.UndistortPixels({*c}).front() - other_bias;
+}
+
 // LocalizationOptions::refine_on_markers, on out's two transfers (before the epipolar check).
 void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
                      const cv::Mat& right_image, const LocalizationOptions& o, StereoLocalization* out) {
@@ -206,21 +242,25 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
   for (int k = 0; k < 2; ++k) {
     const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
     if (!marker) continue;
-    std::array<Vec2, 2> measured;
-    bool both = true;
-    for (int side = 0; side < 2 && both; ++side) {
-      const std::optional<Vec2> c =
+    std::array<std::optional<Vec2>, 2> measured;
+    std::array<double, 2> area{};
+    std::array<Vec2, 2> bias_of{Vec2::Zero(), Vec2::Zero()};
+    for (int side = 0; side < 2; ++side)
+      measured[side] =
           MeasureMarker(tool, k, side == 0 ? out->left_transfer : out->right_transfer, side == 0 ? rig.left : rig.right,
-                        side == 0 ? left_image : right_image, o.markers, bias ? nullptr : &no_bias);
-      if (!c)
-        both = false;
-      else
-        measured[side] = *c;
+                        side == 0 ? left_image : right_image, o.markers, bias ? nullptr : &no_bias, &area[side],
+                        &bias_of[side]);
+    if (measured[0].has_value() != measured[1].has_value() && o.marker_partner_radii > 0) {
+      const int a = measured[0] ? 0 : 1, b = 1 - a;  // measured in a, not in b
+      measured[b] = MarkerPartnerOnEpipolarLine(tool, k, rig, b, *measured[a], area[a], bias_of[a],
+                                                b == 0 ? left_image : right_image, *out, o);
     }
-    if (!both || !(geometry::EpipolarDistancePx(f, measured[0], measured[1]) <= o.max_epipolar_error_px)) continue;
+    if (!measured[0] || !measured[1] ||
+        !(geometry::EpipolarDistancePx(f, *measured[0], *measured[1]) <= o.max_epipolar_error_px))
+      continue;
     for (int side = 0; side < 2; ++side) {
       ViewTransfer& t = side == 0 ? out->left_transfer : out->right_transfer;
-      t.keypoints_undistorted_px[k] = measured[side];
+      t.keypoints_undistorted_px[k] = *measured[side];
       SetMeasuredCovariance(k, o.marker_sigma_px, &t);
     }
     out->keypoints_on_markers[k] = true;
@@ -355,6 +395,8 @@ void LocalizationOptions::Check() const {
                "LocalizationOptions: marker_sigma_px must be positive, got ", marker_sigma_px);
   GV_CHECK_ARG(std::isfinite(marker_view_correlation) && marker_view_correlation >= 0 && marker_view_correlation < 1,
                "LocalizationOptions: marker_view_correlation must be in [0, 1), got ", marker_view_correlation);
+  GV_CHECK_ARG(std::isfinite(marker_partner_radii) && marker_partner_radii >= 0,
+               "LocalizationOptions: marker_partner_radii must be >= 0, got ", marker_partner_radii);
   GV_CHECK_ARG(marker_bias_min_points >= 0, "LocalizationOptions: marker_bias_min_points must be >= 0, got ",
                marker_bias_min_points);
   markers.Check();

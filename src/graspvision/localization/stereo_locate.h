@@ -139,6 +139,15 @@ struct LocalizationOptions {
   // found in both, of the predicted area, within the epipolar threshold. Needs the images
   // (Locate, or the LocateFromRecognitions overload taking them).
   bool refine_on_markers = true;
+  // Not in the paper: where refine_on_markers measures a key point's marker in one image but not
+  // in the other, the other image's marker is taken from the blobs of its hue (the recognition's
+  // marker_blobs) that lie on the measured one's epipolar line (max_epipolar_error_px) within
+  // marker_partner_radii predicted radii of where that image's transfer puts it: when exactly one
+  // does, the marker is measured there (MarkerSearchOptions' gates, centred on that blob). A
+  // transfer over a dozen matches can put a covered-free marker more than the search's
+  // max_offset_radius (half a radius) from its blob along the epipolar line, where the disparity
+  // comes from; the epipolar line fixes the rest. 0 = off.
+  double marker_partner_radii = 2.5;
   // Not in the paper: the grasp point must lie within the grasp cylinder's radius of the true axis
   // with at least this probability under its propagated covariance, else a negative result; 0 =
   // off. The test is conservative: sigma_radial_mm (the largest 1-sigma of O' across K2'K1') must

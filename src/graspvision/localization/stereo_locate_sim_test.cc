@@ -264,6 +264,87 @@ TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
   EXPECT_NE(refused.reason.find("apart"), std::string::npos) << refused.reason;
 }
 
+// The scene of WrenchWithK2Covered with both markers in view, and the right recognition's scene
+// points moved along the image's x (the epipolar direction of this rig) in proportion to their
+// distance from k1 along the tool, so that the right transfer puts k2 7 px from its marker: more than
+// the marker search's half radius, as a transfer over a dozen matches can (bench localization pair
+// 18 with the anisotropic filter: 4.7 px). The left image measures k2's marker; the right one's
+// is then taken from the one blob of its hue on that marker's epipolar line (marker_partner_radii).
+TEST(LocateRendered, MarkerPartnerOnTheEpipolarLineWhereTheTransferMissesIt) {
+  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const auto wrench = sim::MakeEmbeddedObject("wrench");
+  const recognition::ToolEntry entry = CapturedWrench(wrench);
+  const testing::SimCase c = testing::RenderSimCase(wrench, rig, {470, 25, 185, 55, 6, 0.0, 5});
+  LocalizationOptions o;
+  o.rigid_pose = false;  // the transfers' own key points, so that k2's measurement is what moves it
+  const recognition::Recognition left = recognition::Recognize(entry, c.frame.left.image_bgr, o.recognition);
+  recognition::Recognition right = recognition::Recognize(entry, c.frame.right.image_bgr, o.recognition);
+  ASSERT_TRUE(left.found && right.found) << left.reason << " / " << right.reason;
+  ASSERT_FALSE(left.anchored_on_markers || right.anchored_on_markers);
+  const std::array<Eigen::Vector2d, 2> truth_r = KeypointsInImage(c, rig, 1);
+  const Eigen::Vector2d along = truth_r[1] - truth_r[0];
+  constexpr double kShiftPx = 7.0;
+  for (Eigen::Vector2d& u : right.scene_px) u.x() += kShiftPx * (u - truth_r[0]).dot(along) / along.squaredNorm();
+
+  const auto locate = [&](const LocalizationOptions& opt, const cv::Mat& right_image) {
+    return LocateFromRecognitions(entry, rig, left, right, opt, c.frame.left.image_bgr, right_image);
+  };
+  const cv::Mat& right_image = c.frame.right.image_bgr;
+  LocalizationOptions off = o;
+  off.marker_partner_radii = 0;
+  const StereoLocalization without = locate(off, right_image);
+  ASSERT_TRUE(without.found) << without.reason;
+  EXPECT_TRUE(without.keypoints_on_markers[0]);
+  EXPECT_FALSE(without.keypoints_on_markers[1]);  // the right transfer misses k2's marker
+  const double without_k2_px = (without.right_transfer.keypoints_px[1] - truth_r[1]).norm();
+
+  const StereoLocalization with = locate(o, right_image);
+  ASSERT_TRUE(with.found) << with.reason;
+  EXPECT_TRUE(with.keypoints_on_markers[0] && with.keypoints_on_markers[1]);
+  const double with_k2_px = (with.right_transfer.keypoints_px[1] - truth_r[1]).norm();
+  const double with_mm = (with.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  const double without_mm = (without.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
+  std::printf("right k2 %.2f px from its marker's centre through the partner, %.2f px without; grasp point %.3f mm "
+              "against %.3f mm\n",
+              with_k2_px, without_k2_px, with_mm, without_mm);
+  EXPECT_GT(without_k2_px, 5.0);
+  EXPECT_LT(with_k2_px, 0.5);
+  EXPECT_LT(with_mm, 0.2);
+  EXPECT_GT(without_mm, 3 * with_mm);
+
+  // A second disc of the marker's colour on the same epipolar line, 2.2 radii from the marker, on
+  // the side where the transfer puts k2: two candidates, so none is taken.
+  const std::optional<KeypointMarker> marker = MarkerUnder(entry, 1);
+  ASSERT_TRUE(marker);
+  double area = 0;
+  Eigen::Vector2d bias;
+  PredictMarker(with.right_transfer.undistorted_from_reference, entry.keypoints_px[1], marker->radius_ref_px, &area,
+                &bias);
+  const double radius = std::sqrt(area / M_PI);
+  const Eigen::Vector3d line = rig.fundamental() * with.left_transfer.keypoints_undistorted_px[1].homogeneous();
+  Eigen::Vector2d dir(line.y(), -line.x());
+  dir = dir.normalized() * (dir.x() > 0 ? 1.0 : -1.0);  // towards +x, where the shift put k2
+  const Eigen::Vector2d twin = truth_r[1] + 2.2 * radius * dir;
+  cv::Mat doubled = right_image.clone();
+  const cv::Vec3b blue = right_image.at<cv::Vec3b>(int(std::lround(truth_r[1].y())), int(std::lround(truth_r[1].x())));
+  cv::circle(doubled, cv::Point(int(std::lround(twin.x())), int(std::lround(twin.y()))), int(std::lround(radius)),
+             cv::Scalar(blue[0], blue[1], blue[2]), cv::FILLED);
+  const auto blobs_near = [&](const cv::Mat& image) {
+    int n = 0;
+    const auto blobs = recognition::FindMarkerBlobs(image, {marker->hue_deg}, o.recognition.marker_blobs);
+    for (const recognition::MarkerBlob& b : blobs.at(0)) n += (b.center_px - truth_r[1]).norm() < 3 * radius;
+    return n;
+  };
+  ASSERT_EQ(blobs_near(right_image), 1);
+  ASSERT_EQ(blobs_near(doubled), 2);  // two separate discs
+  const StereoLocalization twins = locate(o, doubled);
+  ASSERT_TRUE(twins.found) << twins.reason;
+  EXPECT_FALSE(twins.keypoints_on_markers[1]);
+
+  o.marker_partner_radii = -1;
+  EXPECT_THROW(locate(o, right_image), InvalidArgument);
+}
+
 // The scene above, k2's marker painted over in both images, and no recognition found (their decision
 // asks for 1000 inliers, as where a cluttered view leaves RANSAC too few): the merged matches are
 // still there. Neither the one-view step (no recognition) nor the markers alone (k2's marker

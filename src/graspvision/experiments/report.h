@@ -63,9 +63,9 @@ struct ReportFiles {
 // dispatch line (cv::getCPUFeaturesLine(): the baseline, then '*' for each dispatched path and '?'
 // where this CPU lacks it), the CPU model (/proc/cpuinfo, "unknown" elsewhere), OpenCV's thread
 // count. OpenCV picks many kernels at run time from the CPU (SIFT's among them: SSE4.1, AVX2 or
-// AVX-512 in 4.6), and those kernels round differently: with OPENCV_CPU_DISABLE=AVX2 the same binary located a stereo
-// bench pair 0.444 mm from the truth instead of 0.184 mm (22 -> 16 inliers; docs/bench.md). So two
-// runs' numbers compare only when their dispatch lines agree.
+// AVX-512 in 4.6), and those kernels round differently: with OPENCV_CPU_DISABLE=AVX2 the same
+// binary puts 22 of bench localization's 100 grasp points elsewhere (docs/bench.md). So two runs'
+// numbers compare only where their dispatch lines agree.
 Json RunEnvironment();
 
 // Writes report.json, report.html, <table>.csv, <figure>.csv and <figure>.png (via gnuplot) into

@@ -250,14 +250,17 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
           MeasureMarker(tool, k, side == 0 ? out->left_transfer : out->right_transfer, side == 0 ? rig.left : rig.right,
                         side == 0 ? left_image : right_image, o.markers, bias ? nullptr : &no_bias, &area[side],
                         &bias_of[side]);
+    int partner = -1;  // the image whose marker came from its partner on the epipolar line
     if (measured[0].has_value() != measured[1].has_value() && o.marker_partner_radii > 0) {
       const int a = measured[0] ? 0 : 1, b = 1 - a;  // measured in a, not in b
       measured[b] = MarkerPartnerOnEpipolarLine(tool, k, rig, b, *measured[a], area[a], bias_of[a],
                                                 b == 0 ? left_image : right_image, *out, o);
+      partner = b;
     }
     if (!measured[0] || !measured[1] ||
         !(geometry::EpipolarDistancePx(f, *measured[0], *measured[1]) <= o.max_epipolar_error_px))
       continue;
+    out->marker_partner[k] = partner;
     for (int side = 0; side < 2; ++side) {
       ViewTransfer& t = side == 0 ? out->left_transfer : out->right_transfer;
       t.keypoints_undistorted_px[k] = *measured[side];
@@ -1015,6 +1018,8 @@ Json ToJson(const StereoLocalization& loc) {
   j["epipolar_error_px"] = transferred ? JsonNumber(loc.epipolar_error_px) : Json(nullptr);
   j["reprojection_rms_px"] = f ? JsonNumber(loc.reprojection_rms_px) : Json(nullptr);
   j["keypoints_on_markers"] = Json::array({loc.keypoints_on_markers[0], loc.keypoints_on_markers[1]});
+  const auto partner = [](int side) { return side < 0 ? Json(nullptr) : Json(side == 0 ? "left" : "right"); };
+  j["marker_partner"] = Json::array({partner(loc.marker_partner[0]), partner(loc.marker_partner[1])});
   // Kept on a length failure (found: false, reason says so), to show by how much.
   j["keypoint_distance_mm"] = JsonNumber(loc.keypoint_distance_mm);
   j["expected_keypoint_distance_mm"] = JsonNumber(loc.expected_keypoint_distance_mm);

@@ -142,11 +142,11 @@ struct LocalizationOptions {
   // Not in the paper: where refine_on_markers measures a key point's marker in one image but not
   // in the other, the other image's marker is taken from the blobs of its hue (the recognition's
   // marker_blobs) that lie on the measured one's epipolar line (max_epipolar_error_px) within
-  // marker_partner_radii predicted radii of where that image's transfer puts it: when exactly one
-  // does, the marker is measured there (MarkerSearchOptions' gates, centred on that blob). A
-  // transfer over a dozen matches can put a covered-free marker more than the search's
-  // max_offset_radius (half a radius) from its blob along the epipolar line, where the disparity
-  // comes from; the epipolar line fixes the rest. 0 = off.
+  // marker_partner_radii radii of where that image's transfer puts it: when exactly one does, it
+  // is measured there by `markers`' gates, the measured image's predicted area and bias standing
+  // for this one's. A transfer over a dozen matches can put a whole marker more than the search's
+  // max_offset_radius (half a radius) from its blob, on this rig mostly along the epipolar line,
+  // where the disparity comes from (docs/localization.md step 3). 0 = off.
   double marker_partner_radii = 2.5;
   // Not in the paper: the grasp point must lie within the grasp cylinder's radius of the true axis
   // with at least this probability under its propagated covariance, else a negative result; 0 =
@@ -287,6 +287,9 @@ struct StereoLocalization {
   double marker_edge_support = 0;         // the smaller of the two images' edge support, when markers_alone
   double marker_background_support = -1;  // the same search moved beside it (marker_stereo.h step 4); -1 none
   std::array<bool, 2> keypoints_on_markers{false, false};  // k1, k2 measured on markers (refine_on_markers)
+  // Of those, the image (0 left, 1 right) whose marker is the partner on the measured one's
+  // epipolar line (marker_partner_radii); -1 where both images measured it where their transfers put it.
+  std::array<int, 2> marker_partner{-1, -1};
   // K1', K2' from the rigid pose of both views (LocalizationOptions::rigid_pose); its RMS residual
   // and the matches' sigma it estimated.
   bool keypoints_from_rigid_pose = false;

@@ -301,6 +301,10 @@ TEST(LocateRendered, MarkerPartnerOnTheEpipolarLineWhereTheTransferMissesIt) {
   const StereoLocalization with = locate(o, right_image);
   ASSERT_TRUE(with.found) << with.reason;
   EXPECT_TRUE(with.keypoints_on_markers[0] && with.keypoints_on_markers[1]);
+  EXPECT_EQ(with.marker_partner[0], -1);
+  EXPECT_EQ(with.marker_partner[1], 1);  // the right image's k2
+  EXPECT_EQ(ToJson(with).at("marker_partner"), Json::parse(R"([null, "right"])"));
+  EXPECT_EQ(without.marker_partner[1], -1);
   const double with_k2_px = (with.right_transfer.keypoints_px[1] - truth_r[1]).norm();
   const double with_mm = (with.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
   const double without_mm = (without.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();

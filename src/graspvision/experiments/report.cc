@@ -173,7 +173,9 @@ Json RunEnvironment() {
       cpu.erase(0, cpu.find_first_not_of(" \t"));
       break;
     }
-  return {{"opencv", CV_VERSION}, {"cpu_dispatch", cv::getCPUFeaturesLine()}, {"cpu", cpu},
+  return {{"opencv", CV_VERSION},
+          {"cpu_dispatch", cv::getCPUFeaturesLine()},
+          {"cpu", cpu},
           {"threads", cv::getNumThreads()}};
 }
 

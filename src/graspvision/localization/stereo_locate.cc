@@ -246,10 +246,9 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
     std::array<double, 2> area{};
     std::array<Vec2, 2> bias_of{Vec2::Zero(), Vec2::Zero()};
     for (int side = 0; side < 2; ++side)
-      measured[side] =
-          MeasureMarker(tool, k, side == 0 ? out->left_transfer : out->right_transfer, side == 0 ? rig.left : rig.right,
-                        side == 0 ? left_image : right_image, o.markers, bias ? nullptr : &no_bias, &area[side],
-                        &bias_of[side]);
+      measured[side] = MeasureMarker(tool, k, side == 0 ? out->left_transfer : out->right_transfer,
+                                     side == 0 ? rig.left : rig.right, side == 0 ? left_image : right_image, o.markers,
+                                     bias ? nullptr : &no_bias, &area[side], &bias_of[side]);
     int partner = -1;  // the image whose marker came from its partner on the epipolar line
     if (measured[0].has_value() != measured[1].has_value() && o.marker_partner_radii > 0) {
       const int a = measured[0] ? 0 : 1, b = 1 - a;  // measured in a, not in b

@@ -308,9 +308,10 @@ TEST(LocateRendered, MarkerPartnerOnTheEpipolarLineWhereTheTransferMissesIt) {
   const double with_k2_px = (with.right_transfer.keypoints_px[1] - truth_r[1]).norm();
   const double with_mm = (with.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
   const double without_mm = (without.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm();
-  std::printf("right k2 %.2f px from its marker's centre through the partner, %.2f px without; grasp point %.3f mm "
-              "against %.3f mm\n",
-              with_k2_px, without_k2_px, with_mm, without_mm);
+  std::printf(
+      "right k2 %.2f px from its marker's centre through the partner, %.2f px without; grasp point %.3f mm "
+      "against %.3f mm\n",
+      with_k2_px, without_k2_px, with_mm, without_mm);
   EXPECT_GT(without_k2_px, 5.0);
   EXPECT_LT(with_k2_px, 0.5);
   EXPECT_LT(with_mm, 0.2);

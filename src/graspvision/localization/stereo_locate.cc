@@ -194,6 +194,24 @@ std::string UntrustedAnchor(const recognition::Recognition& r, const recognition
   return "";
 }
 
+// The epipolar line in image `side` (0 left, 1 right) of `other_px`, undistorted px of the other
+// image (homogeneous, in undistorted px of `side`).
+Eigen::Vector3d EpipolarLineIn(const StereoRig& rig, int side, const Vec2& other_px) {
+  const Eigen::Matrix3d f = rig.fundamental();  // x_right^T F x_left = 0
+  return side == 1 ? Eigen::Vector3d(f * other_px.homogeneous())
+                   : Eigen::Vector3d(f.transpose() * other_px.homogeneous());
+}
+
+// A marker blob of image `side` against the epipolar line `line` of the marker's centre measured in
+// the other image: the blob's centre, undistorted and with `bias` removed (the other image's: the
+// two images see the marker from nearly one direction), when within `max_px` of the line.
+std::optional<Vec2> BlobOnEpipolarLine(const recognition::MarkerBlob& blob, const CameraModel& cam,
+                                       const Eigen::Vector3d& line, const Vec2& bias, double max_px) {
+  const Vec2 u = cam.UndistortPixels({blob.center_px}).front() - bias;
+  if (!(std::abs(line.dot(u.homogeneous())) <= max_px * line.head<2>().norm())) return std::nullopt;
+  return u;
+}
+
 // LocalizationOptions::marker_partner_radii: key point k's marker in image `side` (0 left, 1 right)
 // from the blobs of its hue on the epipolar line of `other_px`, its marker measured in the other
 // image (undistorted, `other_bias` removed, of predicted area `other_area`), near where out's
@@ -209,18 +227,15 @@ std::optional<Vec2> MarkerPartnerOnEpipolarLine(const recognition::ToolEntry& to
   if (!marker || image.empty() || image.type() != CV_8UC3) return std::nullopt;
   const ViewTransfer& t = side == 0 ? out.left_transfer : out.right_transfer;
   const CameraModel& cam = side == 0 ? rig.left : rig.right;
-  const Eigen::Matrix3d f = rig.fundamental();  // x_right^T F x_left = 0
-  const Eigen::Vector3d line =
-      side == 1 ? Eigen::Vector3d(f * other_px.homogeneous()) : Eigen::Vector3d(f.transpose() * other_px.homogeneous());
   const double reach = o.marker_partner_radii * std::sqrt(other_area / M_PI);
   const std::vector<std::vector<recognition::MarkerBlob>> blobs =
       recognition::FindMarkerBlobs(image, {marker->hue_deg}, o.recognition.marker_blobs);
+  const Eigen::Vector3d line = EpipolarLineIn(rig, side, other_px);
   int hits = 0;
   Vec2 at = Vec2::Zero();
   for (const recognition::MarkerBlob& blob : blobs.at(0)) {
-    const Vec2 u = cam.UndistortPixels({blob.center_px}).front() - other_bias;
-    if (std::abs(line.dot(u.homogeneous())) > o.max_epipolar_error_px * line.head<2>().norm()) continue;
-    if (!((u - t.keypoints_undistorted_px[k]).norm() <= reach)) continue;
+    const std::optional<Vec2> u = BlobOnEpipolarLine(blob, cam, line, other_bias, o.max_epipolar_error_px);
+    if (!u || !((*u - t.keypoints_undistorted_px[k]).norm() <= reach)) continue;
     ++hits;
     at = blob.center_px;
   }
@@ -283,7 +298,6 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
   ViewTransfer& tb = a_left ? out->right_transfer : out->left_transfer;
   const CameraModel& cam_a = a_left ? rig.left : rig.right;
   const CameraModel& cam_b = a_left ? rig.right : rig.left;
-  const Eigen::Matrix3d f = rig.fundamental();  // x_right^T F x_left = 0
   const geometry::Matrix34d pl = rig.left_projection(), pr = rig.right_projection();
   // Both markers measured in A first: B's blob search (both hues in one pass) only when they are.
   std::array<KeypointMarker, 2> markers;
@@ -309,15 +323,15 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
     const Vec2& ua = ua_of[k];
     const Vec2& bias = bias_of[k];
     const double area = area_of[k];
-    const Eigen::Vector3d line =
-        a_left ? Eigen::Vector3d(f * ua.homogeneous()) : Eigen::Vector3d(f.transpose() * ua.homogeneous());
+    const Eigen::Vector3d line = EpipolarLineIn(rig, a_left ? 1 : 0, ua);
     int hits = 0;
     Vec2 ub = Vec2::Zero();
     const recognition::MarkerBlob* hit = nullptr;
     for (const recognition::MarkerBlob& blob : blobs_of.at(k)) {
-      // The two images see the marker from nearly one direction: A's centroid bias stands for B's.
-      const Vec2 u = cam_b.UndistortPixels({blob.center_px}).front() - bias;
-      if (std::abs(line.dot(u.homogeneous())) > o.max_epipolar_error_px * line.head<2>().norm()) continue;
+      // A's centroid bias stands for B's (BlobOnEpipolarLine).
+      const std::optional<Vec2> on_line = BlobOnEpipolarLine(blob, cam_b, line, bias, o.max_epipolar_error_px);
+      if (!on_line) continue;
+      const Vec2& u = *on_line;
       if (!(blob.area_px <= o.one_view_max_area_ratio * area && blob.area_px * o.one_view_max_area_ratio >= area))
         continue;
       const geometry::TriangulatedPoint p = a_left ? geometry::Triangulate(pl, pr, ua, u, o.triangulation)

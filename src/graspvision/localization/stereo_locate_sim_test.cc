@@ -313,7 +313,7 @@ TEST(LocateRendered, MarkerPartnerOnTheEpipolarLineWhereTheTransferMissesIt) {
       "against %.3f mm\n",
       with_k2_px, without_k2_px, with_mm, without_mm);
   EXPECT_GT(without_k2_px, 5.0);
-  EXPECT_LT(with_k2_px, 0.5);
+  EXPECT_LT(with_k2_px, 0.3);  // measured 0.08; the bench's marker centres: p90 0.21 px
   EXPECT_LT(with_mm, 0.2);
   EXPECT_GT(without_mm, 3 * with_mm);
 

@@ -1211,10 +1211,8 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
     Recognition e = blank;
     double kept_support = 0;
     EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &e, &r->scene_from_reference, &kept_support);
-    double moved = 0;
-    for (int k = 0; k < 2; ++k) moved = std::max(moved, (e.keypoints_px[k] - r->keypoints_px[k]).norm());
     r->edge_check = true;
-    if (e.found && moved > 2 * o.ransac.threshold_px && e.edge_support > kept_support + o.edge_check_margin) {
+    if (e.found && e.edge_support > kept_support + o.edge_check_margin) {
       e.second_pass = r->second_pass;
       e.time_ms = r->time_ms;
       e.anchored_on_markers = true;

@@ -228,12 +228,16 @@ struct RecognitionOptions {
   double edge_pass_max_tilt_deg = 75;
   // The edge check (with the edge pass, not in the paper): a result of the passes before the marker
   // pass with fewer than second_pass_below_inliers inliers is set against the edge pass's own result
-  // on the same scene. When that one is found, puts a key point more than 2 th away, and its edge
-  // support exceeds the support of the kept transform (same edge points) by more than
-  // edge_check_margin, it replaces the kept one. Why: a consensus of 8-20 matches can sit on one
-  // part of the tool or on clutter, with the key points 28-40 px off (bench frames: one affine, one
-  // viewpoint frame), where both markers are in plain view. Measured on the bench's 978 frames: those
-  // two put right, none of the others changed (docs/recognition.md step 8).
+  // on the same scene. When that one is found and its edge support exceeds the support of the kept
+  // transform (same edge points) by more than edge_check_margin, it replaces the kept one. Why: a
+  // consensus of 8-20 matches can sit on one part of the tool or on clutter, with the key points
+  // 28-40 px off (bench frames: one affine, one viewpoint frame), where both markers are in plain
+  // view; and a consensus along the tool's axis leaves the transform across it to one or two
+  // matches, with the key points 3-6 px off or the tool's far side 17-19 px off. Until 2026-12-18
+  // the check also asked that a key point move by more than 2 th, which left those. Measured on the
+  // bench's 978 frames without that rule (docs/recognition.md step 8): 10 results replaced, one of
+  // them found-but-wrong made accurate, the key points of 6 accurate ones 3.2-6.4 -> 0.2-0.5 px off,
+  // the other 3 within 0.5 px of where they were.
   bool edge_check = true;
   double edge_check_margin = 0.1;
   EdgeSupportOptions edges;

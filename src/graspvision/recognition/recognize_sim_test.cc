@@ -446,6 +446,44 @@ TEST(SimRecognition, EdgePassFindsTheWrenchFromItsMarkersAlone) {
   EXPECT_THROW(o.Check(), InvalidArgument);
 }
 
+// The edge check where the weak result's key points lie within 2 th of the truth: the wrench tilted
+// 50 deg at 0.8x, lamp level 1. The matches' consensus (17 inliers) puts the key points about 5 px
+// off; the edge pass, from both markers, fits the tool's edges better by more than the margin and
+// replaces it. Until 2026-12-18 the check also asked for a key point to move by more than 2 th
+// (8 px) and kept the 5 px result.
+TEST(SimRecognition, EdgeCheckReplacesAWeakResultThatItsKeyPointsMissBySeveralPixels) {
+  const WrenchFixture& w = Wrench();
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d rot =
+      (Eigen::AngleAxisd(50 * d, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(30 * d, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  const WrenchView v = RenderWrench(rot, 0, 0, 1 / 0.8, 1, 4);
+  RecognitionOptions o;
+  o.edge_check = false;
+  const Recognition weak = Recognize(w.entry, v.frame.image_bgr, o);
+  ASSERT_TRUE(weak.found) << weak.reason;
+  EXPECT_FALSE(weak.anchored_on_markers);
+  EXPECT_LT(weak.inliers, o.second_pass_below_inliers);
+  EXPECT_GT(v.KeypointErrorPx(weak), 3.0);
+  EXPECT_LT(v.KeypointErrorPx(weak), 2 * o.ransac.threshold_px);
+  o.edge_check = true;
+  const Recognition r = Recognize(w.entry, v.frame.image_bgr, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_TRUE(r.edge_check);
+  EXPECT_TRUE(r.edge_verified);
+  EXPECT_TRUE(r.anchored_on_markers);
+  EXPECT_LT(v.KeypointErrorPx(r), 0.5);
+  std::printf("edge check: %d inliers, key points %.2f px -> %.2f px from the truth, support %.2f\n", weak.inliers,
+              v.KeypointErrorPx(weak), v.KeypointErrorPx(r), r.edge_support);
+  // A margin no support gain reaches: the weak result stays, checked.
+  o.edge_check_margin = 0.99;
+  const Recognition kept = Recognize(w.entry, v.frame.image_bgr, o);
+  ASSERT_TRUE(kept.found);
+  EXPECT_TRUE(kept.edge_check);
+  EXPECT_FALSE(kept.edge_verified);
+  EXPECT_NEAR(v.KeypointErrorPx(kept), v.KeypointErrorPx(weak), 1e-9);
+}
+
 // The wrench at 0.3x and 0.25x of its reference's resolution, lamp level 3: its markers are 2-3 px
 // across. FindMarkerBlobs keeps the largest blobs of each hue first; with 8 kept (the old default),
 // larger red speckles of the table pushed the red marker out and nothing found the tool (as on the

@@ -25,47 +25,77 @@ MarkerResult FindMarkerKeypoints(const cv::Mat& image_bgr, const MarkerOptions& 
   cv::Mat hsv;
   cv::cvtColor(image_bgr, hsv, cv::COLOR_BGR2HSV_FULL);  // H in 0..255 over 360 deg
   // Colour segmentation: markers are saturated and not dark; metal, paint-free tool bodies and
-  // grey backgrounds have low saturation.
-  cv::Mat mask;
-  cv::inRange(hsv, cv::Scalar(0, options.min_saturation, options.min_value), cv::Scalar(255, 255, 255), mask);
-  cv::morphologyEx(mask, mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  // grey backgrounds have low saturation. The saturated pixels are split by hue into windows 40 deg
+  // wide, one every 30 deg (a disc of one colour lies whole in at least one): a marker stuck on a
+  // painted part of another colour (the pliers' blue marker on their yellow grip) touches it, and
+  // one saturated blob of both is no circle. A circle found in two overlapping windows is kept once.
+  cv::Mat saturated;
+  cv::inRange(hsv, cv::Scalar(0, options.min_saturation, options.min_value), cv::Scalar(255, 255, 255), saturated);
+  std::vector<cv::Mat> planes;
+  cv::split(hsv, planes);
+  const cv::Mat& hue_plane = planes[0];  // 0..255 over 360 deg
   const double max_r = options.max_radius_fraction * std::min(image_bgr.cols, image_bgr.rows);
-  for (const auto& c : contours) {
-    if (c.size() < 5) continue;
-    cv::Point2f centre;
-    float radius;
-    cv::minEnclosingCircle(c, centre, radius);
-    if (radius < options.min_radius_px || radius > max_r) continue;
-    const double area = cv::contourArea(c);
-    const double circularity = area / (CV_PI * radius * radius);
-    if (circularity < options.min_circularity) continue;
-    // Sub-pixel centre: the blob's centroid (image moments of the filled contour).
-    const cv::Moments m = cv::moments(c);
-    if (m.m00 <= 0) continue;
-    cv::Mat blob = cv::Mat::zeros(image_bgr.size(), CV_8U);
-    cv::drawContours(blob, std::vector<std::vector<cv::Point>>{c}, 0, cv::Scalar(255), cv::FILLED);
-    // Circular mean of the hue over the blob.
-    double sx = 0, sy = 0;
-    for (int y = 0; y < blob.rows; ++y) {
-      const uchar* b = blob.ptr<uchar>(y);
-      const cv::Vec3b* h = hsv.ptr<cv::Vec3b>(y);
-      for (int x = 0; x < blob.cols; ++x)
-        if (b[x]) {
-          const double a = h[x][0] * 2 * CV_PI / 256.0;
-          sx += std::cos(a);
-          sy += std::sin(a);
-        }
+  constexpr int kWindows = 12;
+  constexpr double kHalfWidthDeg = 20;
+  for (int w = 0; w < kWindows; ++w) {
+    const double centre_deg = 360.0 * w / kWindows;
+    cv::Mat in_window(hue_plane.size(), CV_8U);
+    for (int y = 0; y < hue_plane.rows; ++y) {
+      const uchar* h = hue_plane.ptr<uchar>(y);
+      uchar* o = in_window.ptr<uchar>(y);
+      for (int x = 0; x < hue_plane.cols; ++x) {
+        const double d = std::abs(h[x] * 360.0 / 256.0 - centre_deg);
+        o[x] = std::min(d, 360 - d) <= kHalfWidthDeg ? 255 : 0;
+      }
     }
-    double hue = std::atan2(sy, sx) * 180 / CV_PI;
-    if (hue < 0) hue += 360;
-    Marker mk;
-    mk.center_px = Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00);
-    mk.radius_px = radius;
-    mk.circularity = circularity;
-    mk.hue_deg = hue;
-    result.candidates.push_back(mk);
+    cv::Mat mask;
+    cv::bitwise_and(saturated, in_window, mask);
+    cv::morphologyEx(mask, mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    for (const auto& c : contours) {
+      if (c.size() < 5) continue;
+      cv::Point2f centre;
+      float radius;
+      cv::minEnclosingCircle(c, centre, radius);
+      if (radius < options.min_radius_px || radius > max_r) continue;
+      const double area = cv::contourArea(c);
+      const double circularity = area / (CV_PI * radius * radius);
+      if (circularity < options.min_circularity) continue;
+      // Sub-pixel centre: the blob's centroid (image moments of the filled contour).
+      const cv::Moments m = cv::moments(c);
+      if (m.m00 <= 0) continue;
+      cv::Mat blob = cv::Mat::zeros(image_bgr.size(), CV_8U);
+      cv::drawContours(blob, std::vector<std::vector<cv::Point>>{c}, 0, cv::Scalar(255), cv::FILLED);
+      // Circular mean of the hue over the blob.
+      double sx = 0, sy = 0;
+      for (int y = 0; y < blob.rows; ++y) {
+        const uchar* b = blob.ptr<uchar>(y);
+        const uchar* h = hue_plane.ptr<uchar>(y);
+        for (int x = 0; x < blob.cols; ++x)
+          if (b[x]) {
+            const double a = h[x] * 2 * CV_PI / 256.0;
+            sx += std::cos(a);
+            sy += std::sin(a);
+          }
+      }
+      double hue = std::atan2(sy, sx) * 180 / CV_PI;
+      if (hue < 0) hue += 360;
+      Marker mk;
+      mk.center_px = Eigen::Vector2d(m.m10 / m.m00, m.m01 / m.m00);
+      mk.radius_px = radius;
+      mk.circularity = circularity;
+      mk.hue_deg = hue;
+      // The same disc from the neighbouring window: the one with the larger circle score stays.
+      bool merged = false;
+      for (Marker& other : result.candidates)
+        if ((other.center_px - mk.center_px).norm() < 0.5 * std::min(other.radius_px, mk.radius_px)) {
+          if (mk.circularity * mk.radius_px > other.circularity * other.radius_px) other = mk;
+          merged = true;
+          break;
+        }
+      if (!merged) result.candidates.push_back(mk);
+    }
   }
   std::sort(result.candidates.begin(), result.candidates.end(),
             [](const Marker& a, const Marker& b) { return a.circularity * a.radius_px > b.circularity * b.radius_px; });

@@ -112,6 +112,25 @@ TEST(Markers, FindsTwoColouredCirclesInHueOrder) {
   EXPECT_FALSE(FindMarkerKeypoints(one).found);
 }
 
+// A marker stuck across a painted part of another colour (as the pliers' blue marker on their
+// yellow grip): the saturated pixels of both touch, and only the split by hue leaves the disc a
+// circle of its own.
+TEST(Markers, AMarkerOnAPaintedPartOfAnotherColourIsStillACircle) {
+  const cv::Mat box = LoadImage(std::string(GV_OPENCV_SAMPLES) + "/box.png", ImageMode::kColor);
+  cv::Mat img = box.clone();
+  cv::rectangle(img, cv::Rect(180, 52, 140, 16), cv::Scalar(40, 190, 230), cv::FILLED);       // yellow grip
+  cv::circle(img, cv::Point(250, 60), 12, cv::Scalar(205, 95, 25), cv::FILLED, cv::LINE_AA);  // blue: k2
+  cv::circle(img, cv::Point(70, 150), 12, cv::Scalar(40, 35, 215), cv::FILLED, cv::LINE_AA);  // red: k1
+  const MarkerResult m = FindMarkerKeypoints(img);
+  ASSERT_TRUE(m.found) << m.reason;
+  EXPECT_LT((m.keypoints_px[0] - Eigen::Vector2d(70, 150)).norm(), 0.3);
+  EXPECT_LT((m.keypoints_px[1] - Eigen::Vector2d(250, 60)).norm(), 0.3);
+  EXPECT_EQ(m.candidates.size(), 2u);
+  // A yellow disc on the yellow grip is part of one yellow blob, no circle.
+  cv::circle(img, cv::Point(250, 60), 12, cv::Scalar(40, 190, 230), cv::FILLED);
+  EXPECT_FALSE(FindMarkerKeypoints(img).found);
+}
+
 // Marker blobs in a scene: ellipses of one hue, with sub-pixel centres and semi-axes; other hues,
 // rings' holes and thin streaks are told apart.
 TEST(MarkerBlobs, EllipsesOfTheMarkersHueWithTheirCentresAndAxes) {

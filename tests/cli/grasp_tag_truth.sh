@@ -3,10 +3,11 @@
 # (data/scenes/mono_tag.yaml, a 25 mm tag36h11 at 300 mm) and the demo eye-to-hand calibration.
 # Truth: the tag's cam_from_object from truth.json composed with base_from_cam read from the
 # hand-eye file here (not from graspvision's output). Checked: the tag in base and the gripper
-# position FK(joints) within 0.5 mm of it (measured 0.045 mm; issue 7 asks for 2 mm), also with an
+# position FK(joints) within 0.5 mm of it (measured 0.026 mm; issue 7 asks for 2 mm), also with an
 # approach offset (then the gripper must stop that far before the true tag, along its true
-# normal); --response linear brings back the gamma bias (measured 5.53 mm; the camera file says
-# gamma 2.2, as the simulator encodes). Needs python3 and jq.
+# normal); --response linear brings back the gamma bias (measured 1.97 mm with the simulator's area
+# texture filter, 5.53 mm with the blurrier mip filter before 2026-12-18: the bias grows with the
+# edges' blur; the camera file says gamma 2.2, as the simulator encodes). Needs python3 and jq.
 set -u
 GV="$1"
 D="${GRASPVISION_DATA:?}"
@@ -70,8 +71,8 @@ PY
 check "$tmp/g.json" 0 0.5 0 || fail "grasp tag vs truth: $(cat "$tmp/g.json")"
 check "$tmp/g_approach.json" 30 0.5 0 || fail "grasp tag --approach-mm 30 vs truth"
 check "$tmp/g_gamma.json" 0 0.5 0 || fail "grasp tag --gamma 2.2 vs truth"
-# Read as linear, the encoded edges shrink the tag (~5.5 mm too far before the camera had a response).
-check "$tmp/g_linear.json" 0 100 3 || fail "grasp tag --response linear: the gamma bias is gone?"
+# Read as linear, the encoded edges shrink the tag (1.97 mm too far, measured).
+check "$tmp/g_linear.json" 0 100 1 || fail "grasp tag --response linear: the gamma bias is gone?"
 jq -e '.tag.response == "gamma 2.2"' "$tmp/g.json" > /dev/null || fail "response not reported"
 jq -e '.tag.response == "linear"' "$tmp/g_linear.json" > /dev/null || fail "--response linear not reported"
 

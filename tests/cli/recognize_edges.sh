@@ -7,12 +7,30 @@
 #   - tilted 55 deg: the passes before report the wrench with its key points ~27 px off (a weak
 #     consensus under strong perspective); the edge check replaces that result. --no-edge-check
 #     keeps the wrong one.
+# The scenes were chosen on the mip texture filter (the simulator's default until 2026-12-18); on
+# the sharper area filter the passes before do better on them, and the steps tested have no work.
 set -u
 GV="$1"
 D="$GRASPVISION_DATA"
 fail() { echo "FAIL: $*" >&2; exit 1; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-"$GV" sim --scene "$D/scenes/reference_wrench.yaml" --camera "$D/cameras/reference_600x160.yaml" --out "$tmp/ref" \
+# The demo's reference scene (data/scenes/reference_wrench.yaml), on the mip filter.
+cat > "$tmp/reference.yaml" <<YAML
+%YAML:1.0
+---
+camera: "$D/cameras/reference_600x160.yaml"
+background: "$D/backdrops/plain_grey.png"
+objects:
+  - name: "wrench"
+    position_mm: [0.0, 0.0, 500.0]
+    euler_zyx_deg: [0.0, 0.0, 0.0]
+conditions:
+  illumination_level: 3
+  noise_sigma: 0.0
+  seed: 7
+  texture_filter: mip
+YAML
+"$GV" sim --scene "$tmp/reference.yaml" --camera "$D/cameras/reference_600x160.yaml" --out "$tmp/ref" \
   > /dev/null 2>&1 || fail "sim reference exit $?"
 "$GV" library add --library "$tmp/lib" --name wrench --image "$tmp/ref/image.png" --size-mm 300,80 > /dev/null 2>&1 \
   || fail "library add exit $?"
@@ -29,6 +47,7 @@ conditions:
   illumination_level: 1
   noise_sigma: 2.0
   seed: 5
+  texture_filter: mip
 YAML
   "$GV" sim --scene "$tmp/s$1.yaml" --camera "$D/cameras/mono_640x480.yaml" --out "$tmp/s$1" > /dev/null 2>&1 \
     || fail "sim tilt $1 exit $?"

@@ -50,17 +50,27 @@ printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 400
 "$GV" sim --scene "$tmp/bad3.yaml" --out "$tmp/b" 2> "$tmp/err3"; rc=$?
 [ $rc -eq 3 ] || fail "bad level: exit $rc, want 3"
 grep -q "illumination_level" "$tmp/err3" || fail "bad level message: $(cat "$tmp/err3")"
-# anisotropic_filtering: 1 renders a tilted tool differently from the default; 2 is refused.
-for a in 0 1; do
-  printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 300]\n    euler_zyx_deg: [0, 0, 70]\nconditions:\n  anisotropic_filtering: %s\n' "$a" > "$tmp/an$a.yaml"
-  "$GV" sim --scene "$tmp/an$a.yaml" --camera "$D/cameras/mono_640x480.yaml" --out "$tmp/an$a" > /dev/null 2>&1 \
-    || fail "anisotropic_filtering $a: exit $?"
+# texture_filter: each filter renders a tilted tool differently; a bad name and the replaced key
+# anisotropic_filtering are refused, naming the field.
+for a in area mip anisotropic; do
+  printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 300]\n    euler_zyx_deg: [0, 0, 70]\nconditions:\n  texture_filter: %s\n' "$a" > "$tmp/tf_$a.yaml"
+  "$GV" sim --scene "$tmp/tf_$a.yaml" --camera "$D/cameras/mono_640x480.yaml" --out "$tmp/tf_$a" > /dev/null 2>&1 \
+    || fail "texture_filter $a: exit $?"
 done
-cmp -s "$tmp/an0/image.png" "$tmp/an1/image.png" && fail "anisotropic_filtering 1 rendered the same image as 0"
-printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 400]\nconditions:\n  anisotropic_filtering: 2\n' > "$tmp/bad4.yaml"
+cmp -s "$tmp/tf_area/image.png" "$tmp/tf_mip/image.png" && fail "texture_filter area rendered the same image as mip"
+cmp -s "$tmp/tf_anisotropic/image.png" "$tmp/tf_mip/image.png" && fail "texture_filter anisotropic rendered the same image as mip"
+printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 300]\n    euler_zyx_deg: [0, 0, 70]\n' > "$tmp/tf_default.yaml"
+"$GV" sim --scene "$tmp/tf_default.yaml" --camera "$D/cameras/mono_640x480.yaml" --out "$tmp/tf_default" > /dev/null 2>&1 \
+  || fail "texture_filter default: exit $?"
+cmp -s "$tmp/tf_area/image.png" "$tmp/tf_default/image.png" || fail "the default texture filter is not area"
+printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 400]\nconditions:\n  texture_filter: box\n' > "$tmp/bad4.yaml"
 "$GV" sim --scene "$tmp/bad4.yaml" --out "$tmp/b" 2> "$tmp/err4"; rc=$?
-[ $rc -eq 3 ] || fail "bad anisotropic_filtering: exit $rc, want 3"
-grep -q "anisotropic_filtering" "$tmp/err4" || fail "bad anisotropic_filtering message: $(cat "$tmp/err4")"
+[ $rc -eq 3 ] || fail "bad texture_filter: exit $rc, want 3"
+grep -q "texture_filter" "$tmp/err4" || fail "bad texture_filter message: $(cat "$tmp/err4")"
+printf '%%YAML:1.0\n---\nobjects:\n  - name: wrench\n    position_mm: [0, 0, 400]\nconditions:\n  anisotropic_filtering: 1\n' > "$tmp/bad5.yaml"
+"$GV" sim --scene "$tmp/bad5.yaml" --out "$tmp/b" 2> "$tmp/err5"; rc=$?
+[ $rc -eq 3 ] || fail "replaced anisotropic_filtering: exit $rc, want 3"
+grep -q "texture_filter" "$tmp/err5" || fail "replaced anisotropic_filtering message: $(cat "$tmp/err5")"
 "$GV" sim --scene "$tmp/none.yaml" --out "$tmp/b" 2> /dev/null; rc=$?
 [ $rc -eq 3 ] || fail "missing scene: exit $rc, want 3"
 "$GV" sim --out "$tmp/b" 2> /dev/null; rc=$?

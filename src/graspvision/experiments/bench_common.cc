@@ -50,13 +50,13 @@ std::shared_ptr<sim::PlanarObject> ObjectFromImage(const std::string& spec) {
 
 }  // namespace
 
-Subject MakeSubject(const std::string& spec) {
+Subject MakeSubject(const std::string& spec, sim::TextureFilter filter) {
   Subject s;
   std::shared_ptr<sim::PlanarObject> obj =
       (spec == "wrench" || spec == "pliers") ? sim::MakeEmbeddedObject(spec) : ObjectFromImage(spec);
   s.name = obj->name.empty() ? spec : obj->name;
   s.object = obj;
-  const sim::ReferenceCapture capture = sim::CaptureReference(obj, ReferencePxPerMm(*obj));
+  const sim::ReferenceCapture capture = sim::CaptureReference(obj, ReferencePxPerMm(*obj), 12.0, filter);
   s.reference_from_texture = capture.reference_from_texture;
   // size_mm is the reference image's (the tool and its margins), as `library add --size-mm` reads it.
   s.entry = recognition::MakeToolEntry(s.name, capture.image_bgr, {capture.keypoints_px.at(0), capture.keypoints_px.at(1)},
@@ -134,9 +134,9 @@ double NominalDistanceMm(const Subject& subject) {
 
 sim::Scene ToolScene(const Subject& subject, const Rigid3d& cam_from_object, int illumination_level, uint64_t seed,
                      const std::optional<sim::OccluderKind>& occluder, double occluded_fraction,
-                     bool anisotropic_filtering) {
+                     sim::TextureFilter texture_filter) {
   sim::Scene scene;
-  scene.conditions.anisotropic_filtering = anisotropic_filtering;
+  scene.conditions.texture_filter = texture_filter;
   scene.objects.push_back({subject.object, cam_from_object});
   scene.conditions.illumination_level = illumination_level;
   scene.conditions.noise_sigma = 2.0;

@@ -28,9 +28,9 @@ struct BenchOptions {
   // Tools: embedded names ("wrench", "pliers") or user images "PATH:W_MM:H_MM" (two coloured
   // markers on the tool give its key points, as `library add`).
   std::vector<std::string> tools = {"wrench", "pliers"};
-  // The frames' texture filter (sim::ImagingConditions::anisotropic_filtering). Off: what every
-  // recorded run was measured on; docs/bench.md gives how the numbers move with it.
-  bool anisotropic_filtering = false;
+  // The frames' texture filter (sim::TextureFilter): area, a pixel's area integral, since
+  // 2026-12-18; the runs recorded before were measured on mip (docs/bench.md).
+  sim::TextureFilter texture_filter = sim::TextureFilter::kArea;
   ProgressFn progress;  // may be empty
   void Check() const;
 };
@@ -54,7 +54,8 @@ struct Subject {
 constexpr double kReferenceLongestPx = 560.0;
 double ReferencePxPerMm(const sim::PlanarObject& object);
 
-Subject MakeSubject(const std::string& spec);
+// The embedded tools' reference captured with `filter` (the bench's frames' own).
+Subject MakeSubject(const std::string& spec, sim::TextureFilter filter = sim::TextureFilter::kArea);
 
 // Paper A.6's grasp-scope test for a mono frame, where nothing is triangulated: the estimated key
 // points (scene px) are taken back onto the tool's plane through the exact
@@ -97,7 +98,7 @@ double NominalDistanceMm(const Subject& subject);
 // one occluder covering `occluded_fraction` of the tool; the texture filter as BenchOptions'.
 sim::Scene ToolScene(const Subject& subject, const Rigid3d& cam_from_object, int illumination_level, uint64_t seed,
                      const std::optional<sim::OccluderKind>& occluder = std::nullopt, double occluded_fraction = 0.25,
-                     bool anisotropic_filtering = false);
+                     sim::TextureFilter texture_filter = sim::TextureFilter::kArea);
 
 struct Stats {
   double mean = 0, median = 0, max = 0, p90 = 0;

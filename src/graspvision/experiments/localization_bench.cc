@@ -68,7 +68,7 @@ std::vector<StereoSpec> Plan(const BenchOptions& o, int n_subjects) {
 Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to_scene) {
   options.Check();
   std::vector<Subject> subjects;
-  for (const auto& t : options.tools) subjects.push_back(MakeSubject(t));
+  for (const auto& t : options.tools) subjects.push_back(MakeSubject(t, options.texture_filter));
   const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
   const std::vector<StereoSpec> plan = Plan(options, static_cast<int>(subjects.size()));
   const std::vector<Method> methods = {Method::kAsiftRansac, Method::kAsift, Method::kSiftRansac,
@@ -82,7 +82,7 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
   for (const auto& f : plan) {
     const Subject& subj = subjects[f.subject];
     const sim::Scene scene = ToolScene(subj, f.cam_from_object, f.illumination, f.seed, f.occluder, f.occluded_fraction,
-                                       options.anisotropic_filtering);
+                                       options.texture_filter);
     const sim::StereoFrame frame = sim::RenderStereo(scene, rig);
     const auto truth_k = KeypointsInCam(subj, f.cam_from_object);
     const Eigen::Vector3d truth_grasp = 0.5 * (truth_k[0] + truth_k[1]);
@@ -158,7 +158,7 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
   report.intro = "Rendered stereo pairs (800x600, the default rig, baseline " + Fixed(rig.baseline_mm(), 1) +
                  " mm), tool at 400-700 mm, viewpoint up to 60 deg, noise sigma 2, seed " +
                  std::to_string(options.seed) + (options.quick ? ", --quick subset" : ", full run") +
-                 (options.anisotropic_filtering ? ", anisotropic texture filtering" : "") +
+                 ", texture filter " + sim::TextureFilterName(options.texture_filter) +
                  (retry_reference_to_scene ? ", --retry (second matching pass of a missed view)" : "") +
                  ". Accurate = grasp point and both key points inside the paper's grasp-scope cylinder around the "
                  "true key points, and the left transfer's RMSE < 4 px against the ground truth. All four methods "

@@ -56,11 +56,11 @@ struct Outcome {
 };
 
 Rendered Render(const FrameSpec& f, const std::vector<Subject>& subjects, const CameraModel& camera,
-                bool anisotropic_filtering) {
+                sim::TextureFilter texture_filter) {
   const Subject& s = subjects.at(f.subject);
   const Rigid3d cam_from_object = ToolPose(NominalDistanceMm(s) / f.scale, f.roll_deg, f.view_deg, f.axis, f.offset_mm);
   const sim::Scene scene =
-      ToolScene(s, cam_from_object, f.illumination, f.seed, f.occluder, f.occluded_fraction, anisotropic_filtering);
+      ToolScene(s, cam_from_object, f.illumination, f.seed, f.occluder, f.occluded_fraction, texture_filter);
   const sim::Frame frame = sim::RenderMono(scene, camera);
   Rendered r;
   r.image = frame.image_bgr;
@@ -250,7 +250,7 @@ double Mean(const std::vector<double>& v) { return Summarize(v).mean; }
 Report RunRecognitionBench(const BenchOptions& options) {
   options.Check();
   std::vector<Subject> subjects;
-  for (const auto& t : options.tools) subjects.push_back(MakeSubject(t));
+  for (const auto& t : options.tools) subjects.push_back(MakeSubject(t, options.texture_filter));
   const CameraModel camera = RecognitionCamera();
   Planner plan(options, static_cast<int>(subjects.size()));
   const std::vector<FrameSpec> thr = plan.Threshold(), illum = plan.Illumination(), aff = plan.Affine(),
@@ -276,8 +276,8 @@ Report RunRecognitionBench(const BenchOptions& options) {
   Report report;
   report.title = "graspvision bench recognition";
   report.intro = "Paper A's recognition experiments on rendered 800x600 frames (seed " + std::to_string(options.seed) +
-                 (options.quick ? ", --quick subset" : ", full run") +
-                 (options.anisotropic_filtering ? ", anisotropic texture filtering" : "") + "). Tools: ";
+                 (options.quick ? ", --quick subset" : ", full run") + ", texture filter " +
+                 sim::TextureFilterName(options.texture_filter) + "). Tools: ";
   for (size_t i = 0; i < subjects.size(); ++i) report.intro += (i ? ", " : "") + subjects[i].name;
   report.intro +=
       ". RMSE is measured against the exact ground-truth homography over the retained matches. A frame is "
@@ -291,7 +291,7 @@ Report RunRecognitionBench(const BenchOptions& options) {
     std::map<int, std::vector<double>> before, after_by;  // key: level * 100 + th index
     std::map<int, std::vector<bool>> acc;
     for (const auto& f : thr) {
-      const Rendered img = Render(f, subjects, camera, options.anisotropic_filtering);
+      const Rendered img = Render(f, subjects, camera, options.texture_filter);
       const auto opts = OptionsFor(Method::kAsiftRansac, f.seed);
       const recognition::SceneFeatures sf = recognition::ComputeSceneFeatures(img.image, opts);
       for (size_t t = 0; t < thresholds.size(); ++t) {
@@ -358,7 +358,7 @@ Report RunRecognitionBench(const BenchOptions& options) {
   auto run_set = [&](const std::vector<FrameSpec>& set, const std::string& label) {
     std::vector<Outcome> out;
     for (const auto& f : set) {
-      const Rendered img = Render(f, subjects, camera, options.anisotropic_filtering);
+      const Rendered img = Render(f, subjects, camera, options.texture_filter);
       const auto r =
           recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(Method::kAsiftRansac, f.seed));
       out.push_back(Evaluate(r, img.truth_from_reference, 4.0, subjects[f.subject].entry.keypoints_px,
@@ -569,7 +569,7 @@ Report RunRecognitionBench(const BenchOptions& options) {
             ""};
     std::map<Method, std::vector<Outcome>> by_method;
     for (const auto& f : compare) {
-      const Rendered img = Render(f, subjects, camera, options.anisotropic_filtering);
+      const Rendered img = Render(f, subjects, camera, options.texture_filter);
       for (Method m : methods) {
         const auto r = recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(m, f.seed));
         by_method[m].push_back(Evaluate(r, img.truth_from_reference, 4.0, subjects[f.subject].entry.keypoints_px,
@@ -623,7 +623,7 @@ Report RunRecognitionBench(const BenchOptions& options) {
     for (const auto* set : {&illum, &cplx}) {
       if (set->empty()) continue;
       const FrameSpec& f = (*set)[set->size() / 2];
-      const Rendered img = Render(f, subjects, camera, options.anisotropic_filtering);
+      const Rendered img = Render(f, subjects, camera, options.texture_filter);
       const auto r =
           recognition::Recognize(subjects[f.subject].entry, img.image, OptionsFor(Method::kAsiftRansac, f.seed));
       const std::string path = options.out_dir + "/sample_" + f.set + ".jpg";

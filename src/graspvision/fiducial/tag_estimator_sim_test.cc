@@ -80,10 +80,11 @@ TwoWays EstimateBothWays(TagEstimator& estimator, const CameraModel& camera, con
 }
 
 // 25 mm tag36h11 at 300 mm, blur 0.7 px, noise 2 grey levels, tilts 0-60 deg, fixed seeds.
-// Levels 1-4 (16 frames; the demo scene is level 2). Measured (Release):
-// linearised median 0.149 mm / max 0.369 mm; the encoded image read as linear: median 8.54 mm,
-// every frame >= 8.06 mm (2.7 %) too far: the tag looks ~0.5 px smaller per side. Bounds: the
-// linearised ones ~1.5x the measured; the encoded bias must stay above 1.5 % of the range.
+// Levels 1-4 (16 frames; the demo scene is level 2). Measured (Release, the area texture filter):
+// linearised median 0.109 mm / max 0.509 mm; the encoded image read as linear: median 6.26 mm,
+// every frame >= 5.87 mm (2.0 %) too far: the tag looks smaller per side. (With the mip filter,
+// before 2026-12-18: 0.149 / 0.369 mm, encoded 8.54 mm, >= 8.06 mm.) Bounds: the linearised ones
+// ~1.5x the measured; the encoded bias must stay above 1.5 % of the range.
 TEST(TagEstimatorOnSim, LinearisedCornersRemoveTheGammaBiasAt300mm) {
   const CameraModel camera = LoadCameraModel(DataDir() + "/cameras/mono_640x480.yaml");
   ASSERT_EQ(camera.response.ToString(), "gamma 2.2");  // what sim/render.cc encodes with
@@ -105,8 +106,8 @@ TEST(TagEstimatorOnSim, LinearisedCornersRemoveTheGammaBiasAt300mm) {
   const double min_bias_enc = *std::min_element(bias_enc.begin(), bias_enc.end());
   std::printf("levels 1-4: median %.3f mm (max %.3f) linearised, median %.3f mm encoded (range bias >= %+.3f mm)\n",
               Median(err_lin), max_lin, Median(err_enc), min_bias_enc);
-  EXPECT_LT(Median(err_lin), 0.25);
-  EXPECT_LT(max_lin, 0.5);
+  EXPECT_LT(Median(err_lin), 0.17);
+  EXPECT_LT(max_lin, 0.75);
   EXPECT_GT(min_bias_enc, 0.015 * 300);
   EXPECT_GT(Median(err_enc), 10 * Median(err_lin));
 }

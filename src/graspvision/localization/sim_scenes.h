@@ -25,6 +25,10 @@ struct SimCaseSpec {
   int illumination_level = 0;  // 0 neutral, 1..6 the paper's levels
   double occlusion = 0;        // fraction of the tool covered (0 = none)
   uint64_t seed = 1;
+  // The tests' scenes were chosen on the mip texture filter (the simulator's default until
+  // 2026-12-18): several test one step of the stereo pipeline where the steps before it fail, and
+  // the area filter (sharper, a pixel's area integral) lets the recognitions succeed on some.
+  sim::TextureFilter texture_filter = sim::TextureFilter::kMip;
 };
 
 struct SimCase {
@@ -51,6 +55,7 @@ inline SimCase RenderSimCase(const std::shared_ptr<const sim::PlanarObject>& too
   scene.conditions.illumination_level = spec.illumination_level;
   scene.conditions.noise_sigma = 1.0;
   scene.conditions.seed = spec.seed;
+  scene.conditions.texture_filter = spec.texture_filter;
   if (spec.occlusion > 0) {
     sim::Occluder occ;
     occ.kind = spec.seed % 2 ? sim::OccluderKind::kBar : sim::OccluderKind::kDisk;

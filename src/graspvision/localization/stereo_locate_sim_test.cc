@@ -85,8 +85,8 @@ TEST(LocateRendered, GraspPointAndOrientationOnAHandfulOfScenes) {
 TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
   const auto wrench = sim::MakeEmbeddedObject("wrench");
-  const sim::ReferenceCapture capture =
-      sim::CaptureReference(wrench, 560.0 / std::max(wrench->width_mm, wrench->height_mm));
+  const sim::ReferenceCapture capture = sim::CaptureReference(
+      wrench, 560.0 / std::max(wrench->width_mm, wrench->height_mm), 12.0, sim::TextureFilter::kMip);
   const recognition::ToolEntry entry = recognition::MakeToolEntry(
       "wrench", capture.image_bgr, {capture.keypoints_px.at(0), capture.keypoints_px.at(1)}, capture.size_mm);
 
@@ -173,8 +173,8 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
 }
 
 recognition::ToolEntry CapturedWrench(const std::shared_ptr<const sim::PlanarObject>& wrench) {
-  const sim::ReferenceCapture capture =
-      sim::CaptureReference(wrench, 560.0 / std::max(wrench->width_mm, wrench->height_mm));
+  const sim::ReferenceCapture capture = sim::CaptureReference(
+      wrench, 560.0 / std::max(wrench->width_mm, wrench->height_mm), 12.0, sim::TextureFilter::kMip);
   return recognition::MakeToolEntry("wrench", capture.image_bgr,
                                     {capture.keypoints_px.at(0), capture.keypoints_px.at(1)}, capture.size_mm);
 }
@@ -444,7 +444,8 @@ TEST(LocateOnOneMarker, PoseThroughTheVisibleMarkerAndRefusals) {
   // The pliers' entry: its markers' hues are the wrench's, its matches on this scene are wrong.
   const auto pliers_object = sim::MakeEmbeddedObject("pliers");
   const sim::ReferenceCapture pc =
-      sim::CaptureReference(pliers_object, 560.0 / std::max(pliers_object->width_mm, pliers_object->height_mm));
+      sim::CaptureReference(pliers_object, 560.0 / std::max(pliers_object->width_mm, pliers_object->height_mm), 12.0,
+                            sim::TextureFilter::kMip);
   const recognition::ToolEntry pliers =
       recognition::MakeToolEntry("pliers", pc.image_bgr, {pc.keypoints_px.at(0), pc.keypoints_px.at(1)}, pc.size_mm);
   const OneMarkerResult other = LocateOnOneMarker(pliers, rig, images[0], images[1], matches_of(pliers));
@@ -632,7 +633,8 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
 
   // The pliers carry the same two marker colours, 102 mm apart against the wrench's 118: no pair.
   const auto pliers = sim::MakeEmbeddedObject("pliers");
-  const sim::ReferenceCapture pc = sim::CaptureReference(pliers, 560.0 / std::max(pliers->width_mm, pliers->height_mm));
+  const sim::ReferenceCapture pc = sim::CaptureReference(pliers, 560.0 / std::max(pliers->width_mm, pliers->height_mm),
+                                                         12.0, sim::TextureFilter::kMip);
   const recognition::ToolEntry pliers_entry =
       recognition::MakeToolEntry("pliers", pc.image_bgr, {pc.keypoints_px.at(0), pc.keypoints_px.at(1)}, pc.size_mm);
   const MarkerStereoResult other = LocateOnMarkers(pliers_entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr);

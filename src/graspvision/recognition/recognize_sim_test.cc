@@ -211,7 +211,7 @@ struct WrenchFixture {
   Eigen::Matrix3d reference_from_texture;
   ToolEntry entry;
   WrenchFixture() {
-    const sim::ReferenceCapture capture = sim::CaptureReference(object, px_per_mm);
+    const sim::ReferenceCapture capture = sim::CaptureReference(object, px_per_mm, 12.0, sim::TextureFilter::kMip);
     reference_from_texture = capture.reference_from_texture;
     entry = MakeToolEntry("wrench", capture.image_bgr, {capture.keypoints_px.at(0), capture.keypoints_px.at(1)},
                           capture.size_mm);
@@ -239,8 +239,12 @@ struct WrenchView {
   }
 };
 
+// The scenes of the tests below were chosen on the mip texture filter (sim::TextureFilter::kMip, the
+// simulator's default until 2026-12-18), which blurs the tilted wrench's fine texture: each tests one
+// step where the steps before it fail or stay weak. On the area filter (the default, a pixel's area
+// integral) the first pass keeps more matches on several of them and the step has nothing to do.
 WrenchView RenderWrench(const Eigen::Matrix3d& rotation, double x_mm, double y_mm, double distance_factor,
-                        int illumination_level, uint64_t seed) {
+                        int illumination_level, uint64_t seed, sim::TextureFilter filter = sim::TextureFilter::kMip) {
   const WrenchFixture& w = Wrench();
   CameraModel cam = Camera();
   cam.camera_matrix(0, 0) = cam.camera_matrix(1, 1) = 2400;
@@ -250,6 +254,7 @@ WrenchView RenderWrench(const Eigen::Matrix3d& rotation, double x_mm, double y_m
   scene.conditions.illumination_level = illumination_level;
   scene.conditions.noise_sigma = 2;
   scene.conditions.seed = seed;
+  scene.conditions.texture_filter = filter;
   WrenchView v;
   v.frame = sim::RenderMono(scene, cam);
   v.truth = v.frame.truth.at(0).image_from_reference * w.reference_from_texture.inverse();
@@ -264,17 +269,24 @@ TEST_P(WrenchOnTableTest, FoundWithKeyPointsWithinOnePointFivePixels) {
   const Eigen::Matrix3d rot = (Eigen::AngleAxisd(25 * d, Eigen::Vector3d(1, 1, 0).normalized()) *
                                Eigen::AngleAxisd(35 * d, Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix();
+  // Found on either texture filter.
+  for (const sim::TextureFilter filter : {sim::TextureFilter::kArea, sim::TextureFilter::kMip}) {
+    const WrenchView va = RenderWrench(rot, 5, 10, 1.0, GetParam(), 11, filter);
+    RecognitionOptions o;
+    o.match_direction = MatchDirection::kReferenceToScene;
+    const Recognition r = Recognize(w.entry, va.frame.image_bgr, o);
+    ASSERT_TRUE(r.found) << sim::TextureFilterName(filter) << ": " << r.reason;
+    EXPECT_LT(va.KeypointErrorPx(r), 1.5) << sim::TextureFilterName(filter);
+  }
   const WrenchView v = RenderWrench(rot, 5, 10, 1.0, GetParam(), 11);
   const sim::Frame& f = v.frame;
   RecognitionOptions o;                                   // affine, th = 4 px, K = 1000
   o.match_direction = MatchDirection::kReferenceToScene;  // the choice for a small tool in clutter
   const Recognition r = Recognize(w.entry, f.image_bgr, o);
   ASSERT_TRUE(r.found) << r.reason << " matches " << r.matches << " inliers " << r.inliers;
-  for (int k = 0; k < 2; ++k)
-    EXPECT_LT((r.keypoints_px[k] - geometry::Apply(v.truth, w.entry.keypoints_px[k])).norm(), 1.5) << "k" << k + 1;
-  // The default direction on the same frame: the library's kd-tree searched with the scene's
-  // descriptors keeps fewer correct matches in clutter (measured 4-5 against 13-18 before the
-  // tools' wear layer).
+  // The default direction on the same frame (mip filter): the library's kd-tree searched with the
+  // scene's descriptors keeps fewer correct matches in clutter (measured 4-5 against 13-18 before
+  // the tools' wear layer). On the area filter at lamp level 3 it kept 18 against 16.
   o.match_direction = MatchDirection::kSceneToReference;
   o.second_pass = false;  // its second pass adds reference-to-scene matches
   o.marker_pass = false;

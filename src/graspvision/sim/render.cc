@@ -76,8 +76,29 @@ OccluderKind OccluderKindFromName(const std::string& name) {
   throw InvalidArgument("occluder kind must be bar, disk, polygon, coil or object, got '" + name + "'");
 }
 
+const char* TextureFilterName(TextureFilter f) {
+  switch (f) {
+    case TextureFilter::kArea:
+      return "area";
+    case TextureFilter::kMip:
+      return "mip";
+    case TextureFilter::kAnisotropic:
+      return "anisotropic";
+  }
+  return "?";
+}
+
+TextureFilter ParseTextureFilter(const std::string& name) {
+  for (const TextureFilter f : {TextureFilter::kArea, TextureFilter::kMip, TextureFilter::kAnisotropic})
+    if (name == TextureFilterName(f)) return f;
+  throw InvalidArgument(detail::Concat("texture filter must be area, mip or anisotropic, got '", name, "'"));
+}
+
 void ImagingConditions::Check() const {
   GetIlluminationLevel(illumination_level);
+  GV_CHECK_ARG(texture_filter == TextureFilter::kArea || texture_filter == TextureFilter::kMip ||
+                   texture_filter == TextureFilter::kAnisotropic,
+               "texture_filter must be area, mip or anisotropic");
   GV_CHECK_ARG(std::isfinite(noise_sigma) && noise_sigma >= 0, "noise_sigma must be >= 0, got ", noise_sigma);
   GV_CHECK_ARG(std::isfinite(defocus_sigma_px) && defocus_sigma_px >= 0, "defocus_sigma_px must be >= 0, got ",
                defocus_sigma_px);
@@ -347,20 +368,24 @@ cv::Rect ImageBox(const PlanarObject& obj, const Rigid3d& cam_from_object, const
 }
 
 // How the texture is sampled for the object's footprint at its centre (one pixel's footprint on the
-// texture is an ellipse, its semi-axes the texels per pixel along its two axes).
-//   - isotropic (the default, ImagingConditions::anisotropic_filtering false): one bilinear sample
-//     from the mip level of both axes' geometric mean. Under a tilt this over-blurs the uncompressed
-//     axis (from 60 deg at 1 texel per px the level halves its resolution) and under-filters
-//     the compressed one.
-//   - anisotropic: the level from the minor axis, and taps along the major axis, averaged, that
-//     cover it: a pixel's area integral along the compressed axis (as GPUs' anisotropic filtering).
-// Taps: offsets in level-`level` texels.
+// texture is a parallelogram, the image of the pixel's square; its ellipse's semi-axes are the
+// texels per pixel along its two axes). The filters: TextureFilter (scene.h).
+//   - kMip: one bilinear sample from the mip level of both axes' geometric mean. Under a tilt this
+//     over-blurs the uncompressed axis (from 60 deg at 1 texel per px the level halves its
+//     resolution) and under-filters the compressed one.
+//   - kAnisotropic: the level from the minor axis, and taps along the major axis, averaged.
+//   - kArea: taps on an nx x ny grid over the pixel's square, mapped onto the texture, at the finest
+//     level where they lie at most one texel apart within a budget of 64: the mean over the
+//     footprint, a pixel's area integral (bilinear between texels). Written here because OpenCV's
+//     remap filters one point per pixel, and cv::warpPerspective with INTER_AREA does not exist.
+// The footprint is the one at the object's centre, used for all its pixels. Taps: offsets in
+// level-`level` texels.
 struct Footprint {
   int level = 0;
   std::vector<cv::Point2f> taps{cv::Point2f(0, 0)};
 };
 Footprint TextureFootprint(const PlanarObject& obj, const Rigid3d& cam_from_object, const CameraModel& cam,
-                           bool anisotropic) {
+                           TextureFilter filter) {
   Footprint f;
   const Eigen::Matrix3d hm = PlaneInducedHomography(cam.camera_matrix, cam_from_object, obj.object_from_texture());
   const Eigen::Vector2d c(0.5 * (obj.texture_bgr.cols - 1), 0.5 * (obj.texture_bgr.rows - 1));
@@ -371,13 +396,34 @@ Footprint TextureFootprint(const PlanarObject& obj, const Rigid3d& cam_from_obje
   px_per_texel.col(0) = ApplyHomography(hm, c + Eigen::Vector2d(1, 0)) - p0;
   px_per_texel.col(1) = ApplyHomography(hm, c + Eigen::Vector2d(0, 1)) - p0;
   if (!(std::abs(px_per_texel.determinant()) > 0) || !px_per_texel.allFinite()) return f;
+  const int max_level =
+      std::max(0, static_cast<int>(std::floor(std::log2(std::min(obj.texture_bgr.cols, obj.texture_bgr.rows)))) - 2);
+  if (filter == TextureFilter::kArea) {
+    constexpr int kMaxTaps = 64;
+    const Eigen::Matrix2d texels_per_px = px_per_texel.inverse();  // columns: along image x and y
+    int nx = 1, ny = 1;
+    for (f.level = 0; f.level <= max_level; ++f.level) {
+      const double texel = std::ldexp(1.0, f.level);
+      nx = std::max(1, static_cast<int>(std::ceil(texels_per_px.col(0).norm() / texel - 1e-9)));
+      ny = std::max(1, static_cast<int>(std::ceil(texels_per_px.col(1).norm() / texel - 1e-9)));
+      if (nx * ny <= kMaxTaps) break;
+    }
+    f.level = std::min(f.level, max_level);
+    if (nx * ny == 1) return f;
+    const double texel = std::ldexp(1.0, f.level);
+    f.taps.clear();
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const Eigen::Vector2d o = texels_per_px * Eigen::Vector2d((i + 0.5) / nx - 0.5, (j + 0.5) / ny - 0.5) / texel;
+        f.taps.emplace_back(static_cast<float>(o.x()), static_cast<float>(o.y()));
+      }
+    return f;
+  }
+  const bool anisotropic = filter == TextureFilter::kAnisotropic;
   const Eigen::JacobiSVD<Eigen::Matrix2d> svd(px_per_texel.inverse(), Eigen::ComputeFullU);
   const double major = svd.singularValues()(0), minor = svd.singularValues()(1);  // texels per px
-  const int max_level =
-      static_cast<int>(std::floor(std::log2(std::min(obj.texture_bgr.cols, obj.texture_bgr.rows)))) - 2;
   const double level_texels = anisotropic ? minor : 1.0 / std::sqrt(std::abs(px_per_texel.determinant()));
-  f.level =
-      std::clamp(static_cast<int>(std::lround(std::log2(std::max(1.0, level_texels)))), 0, std::max(0, max_level));
+  f.level = std::clamp(static_cast<int>(std::lround(std::log2(std::max(1.0, level_texels)))), 0, max_level);
   if (!anisotropic) return f;
   const double texel = std::ldexp(1.0, f.level);  // level-0 texels per level texel
   constexpr int kMaxTaps = 16;
@@ -416,7 +462,7 @@ cv::Mat SampleTaps(const cv::Mat& src, const cv::Mat& mapx, const cv::Mat& mapy,
 // With `alpha_only` only the coverage is computed (occluder search: always the isotropic filter, so
 // that a scene's occluders land in the same places whichever filter renders it).
 Layer RenderLayer(const Placed& p, const CameraModel& cam, const cv::Mat& rays, const Lighting* lighting,
-                  bool alpha_only, bool anisotropic = false) {
+                  bool alpha_only, TextureFilter filter = TextureFilter::kMip) {
   Layer layer;
   const PlanarObject& obj = *p.object;
   const Eigen::Matrix3d r = p.cam_from_object.rotation_matrix();
@@ -428,7 +474,7 @@ Layer RenderLayer(const Placed& p, const CameraModel& cam, const cv::Mat& rays, 
   const cv::Rect roi = ImageBox(obj, p.cam_from_object, cam, rays);
   if (roi.empty()) return layer;
 
-  const Footprint footprint = TextureFootprint(obj, p.cam_from_object, cam, anisotropic);
+  const Footprint footprint = TextureFootprint(obj, p.cam_from_object, cam, filter);
   const int level = footprint.level;
   EnsureLevel(p.prepared.get(), level);
   const double scale = 1.0 / (1 << level);
@@ -812,7 +858,7 @@ Frame RenderCamera(const Scene& scene, const std::vector<Placed>& objects, const
   std::vector<Layer> layers(all.size());
   std::vector<uint8_t> layer_labels(all.size());
   for (size_t i = 0; i < all.size(); ++i) {
-    layers[i] = RenderLayer(all[i], cam, rays, &lighting, false, scene.conditions.anisotropic_filtering);
+    layers[i] = RenderLayer(all[i], cam, rays, &lighting, false, scene.conditions.texture_filter);
     layer_labels[i] = all[i].label;
   }
   Composite(layers, layer_labels, table ? 0 : -1, &accum, &frame.labels);
@@ -910,8 +956,8 @@ StereoFrame RenderStereo(const Scene& scene, const StereoRig& rig) {
   return out;
 }
 
-ReferenceCapture CaptureReference(const std::shared_ptr<const PlanarObject>& object, double px_per_mm,
-                                  double margin_mm) {
+ReferenceCapture CaptureReference(const std::shared_ptr<const PlanarObject>& object, double px_per_mm, double margin_mm,
+                                  TextureFilter filter) {
   GV_CHECK_ARG(object != nullptr, "CaptureReference: no object");
   GV_CHECK_ARG(std::isfinite(px_per_mm) && px_per_mm > 0, "CaptureReference: px_per_mm must be positive, got ",
                px_per_mm);
@@ -927,6 +973,7 @@ ReferenceCapture CaptureReference(const std::shared_ptr<const PlanarObject>& obj
   scene.background_bgr = cv::Mat(cam.image_height, cam.image_width, CV_8UC3, cv::Scalar(205, 205, 205));
   scene.conditions.illumination_level = 3;
   scene.conditions.seed = 7;
+  scene.conditions.texture_filter = filter;
   const Frame frame = RenderMono(scene, cam);
   ReferenceCapture out;
   out.image_bgr = frame.image_bgr;

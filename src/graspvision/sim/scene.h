@@ -96,6 +96,23 @@ struct Occluder {
   double lift_mm = 15.0;  // distance in front of the target's plane
 };
 
+// How a surface's texture becomes a pixel's value.
+//   - kArea (the default): the mean of the texture over the pixel's footprint, sampled on a grid of
+//     taps at most one texel apart (the finest mip level that keeps them within 64): a pixel's area
+//     integral, as a camera's sensor takes it. Against a render at 8 x 8 the resolution averaged back
+//     down (the exact area integral), 8 bench frames at 31-59 deg of tilt and 0.6-1.3x: 0.6-5.9 grey
+//     levels RMS over the tool, against 1.5-18.6 for kMip and 0.9-12.8 for kAnisotropic.
+//   - kMip: one bilinear sample from the mip level of the footprint's mean axis (what the
+//     benchmarks and tests were measured on until 2026-12-18): from 45 deg of tilt it blurs the
+//     texture's fine detail (a wrench's engraving) that the camera still resolves, and under-filters
+//     the compressed axis.
+//   - kAnisotropic: the level of the footprint's minor axis (rounded, so up to 1.41x coarser) and
+//     taps along its major axis.
+enum class TextureFilter { kArea, kMip, kAnisotropic };
+const char* TextureFilterName(TextureFilter f);  // "area", "mip", "anisotropic"
+// InvalidArgument naming the accepted names.
+TextureFilter ParseTextureFilter(const std::string& name);
+
 // Imaging conditions. illumination_level 0 is neutral; 1..6 stand for the paper's six levels
 // (58.98 ... 410.87 lux: lamp weak/medium/strong x sunlight off/on), see illumination.h.
 struct ImagingConditions {
@@ -105,12 +122,8 @@ struct ImagingConditions {
   double motion_blur_px = 0.0;    // linear motion blur length
   double motion_blur_angle_deg = 0.0;
   int jpeg_quality = 0;  // 0 = no compression, else 1..100
-  // How a tilted surface's texture is filtered (render.cc): false, one sample from the mip level of
-  // the footprint's mean axis, which blurs a view tilted 60 deg or more along its uncompressed axis
-  // too; true, the level of the footprint's minor axis and taps along its major axis (a pixel's area
-  // integral). false is what the benchmarks and the tests were measured on; docs/bench.md gives how
-  // bench recognition and localization move with true.
-  bool anisotropic_filtering = false;
+  // How a surface's texture is filtered into a pixel (render.cc, TextureFootprint; docs/scene-format.md).
+  TextureFilter texture_filter = TextureFilter::kArea;
   std::vector<Occluder> occluders;
   uint64_t seed = 1;
 
@@ -177,8 +190,9 @@ struct ReferenceCapture {
   Eigen::Vector2d size_mm = Eigen::Vector2d::Zero();  // of the whole capture, margins included
 };
 // Throws InvalidArgument for a non-positive px_per_mm or a negative margin.
+// `filter`: the capture's texture filter (the tests made on the mip filter capture on it too).
 ReferenceCapture CaptureReference(const std::shared_ptr<const PlanarObject>& object, double px_per_mm,
-                                  double margin_mm = 12.0);
+                                  double margin_mm = 12.0, TextureFilter filter = TextureFilter::kArea);
 
 // Exact image of a texture point: distorted pixel in `camera` (throws InvalidArgument when the
 // point is behind the camera).

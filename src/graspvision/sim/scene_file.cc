@@ -144,9 +144,16 @@ SceneFile LoadSceneFile(const std::string& path) {
     c.motion_blur_px = rd.Number(cn, "motion_blur_px", f, 0);
     c.motion_blur_angle_deg = rd.Number(cn, "motion_blur_angle_deg", f, 0);
     c.jpeg_quality = rd.Integer(cn, "jpeg_quality", f, 0);
-    const int aniso = rd.Integer(cn, "anisotropic_filtering", f, 0);
-    if (aniso != 0 && aniso != 1) rd.Fail("conditions.anisotropic_filtering", "must be 0 or 1");
-    c.anisotropic_filtering = aniso == 1;
+    if (!cn["anisotropic_filtering"].empty())
+      rd.Fail("conditions.anisotropic_filtering", "was replaced by texture_filter: anisotropic (or area, mip)");
+    if (!cn["texture_filter"].empty()) {
+      const std::string name = rd.String(cn["texture_filter"], "conditions.texture_filter");
+      try {
+        c.texture_filter = ParseTextureFilter(name);
+      } catch (const InvalidArgument&) {
+        rd.Fail("conditions.texture_filter", "must be area, mip or anisotropic, got '" + name + "'");
+      }
+    }
     const double seed = rd.Number(cn, "seed", f, 1);
     if (seed < 0 || seed != std::floor(seed) || seed > 9e15)
       rd.Fail("conditions.seed", "must be a non-negative integer");

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -212,36 +213,44 @@ double StripeContrast(const cv::Mat& bgr, const Eigen::Vector2d& centre) {
 }
 
 // A view tilted 70 deg about the texture's u axis compresses v 2.9x and leaves u at the frontal
-// view's resolution. With anisotropic_filtering the texture is filtered along the compressed axis
-// only: stripes 6 texels apart at 1 px per texel keep their frontal contrast (measured: 100 %). The
-// default, one mip level from both axes' mean, halves the resolution along u too (measured: 29 %).
-TEST(Render, AnisotropicFilteringKeepsTheResolutionOfTheUncompressedAxis) {
+// view's resolution. The area filter (the default) and the anisotropic one keep stripes 6 texels
+// apart at 1 px per texel at their frontal contrast (measured: 100 %); the mip filter, one level from
+// both axes' mean, halves the resolution along u too (measured: 29 %).
+TEST(Render, AreaAndAnisotropicFilteringKeepTheResolutionOfTheUncompressedAxis) {
   const CameraModel cam = MonoCamera();
   const double z = cam.camera_matrix(0, 0) * 0.5;  // 1 px per texel at the card's centre
   auto card = StripeCard(6);
   const Eigen::Vector2d centre = cam.Project(Eigen::Vector3d(0, 0, z));
-  auto contrast = [&](double tilt_deg, bool anisotropic) {
+  auto contrast = [&](double tilt_deg, TextureFilter filter) {
     Scene scene = OneObjectScene(card, Pose(0, 0, tilt_deg, 0, 0, z));
-    scene.conditions.anisotropic_filtering = anisotropic;
+    scene.conditions.texture_filter = filter;
     return StripeContrast(RenderMono(scene, cam).image_bgr, centre);
   };
-  const double c0 = contrast(0, false), c0_aniso = contrast(0, true);
-  const double c70 = contrast(70, false), c70_aniso = contrast(70, true);
-  std::printf("stripe contrast: frontal %.3f (anisotropic %.3f), tilted 70 deg %.3f, anisotropic %.3f\n", c0, c0_aniso,
-              c70, c70_aniso);
+  EXPECT_EQ(Scene().conditions.texture_filter, TextureFilter::kArea);
+  const double c0 = contrast(0, TextureFilter::kMip);
+  const double c70 = contrast(70, TextureFilter::kMip);
+  const double c70_aniso = contrast(70, TextureFilter::kAnisotropic), c70_area = contrast(70, TextureFilter::kArea);
+  std::printf("stripe contrast: frontal %.3f, tilted 70 deg: mip %.3f, anisotropic %.3f, area %.3f\n", c0, c70,
+              c70_aniso, c70_area);
   EXPECT_GT(c0, 0.5);
-  EXPECT_NEAR(c0_aniso, c0, 1e-9);  // a frontal view has one tap either way
+  // A frontal view at 1 px per texel has one tap whatever the filter.
+  EXPECT_NEAR(contrast(0, TextureFilter::kAnisotropic), c0, 1e-9);
+  EXPECT_NEAR(contrast(0, TextureFilter::kArea), c0, 1e-9);
   EXPECT_GT(c70_aniso, 0.9 * c0);
+  EXPECT_GT(c70_area, 0.9 * c0);
   EXPECT_LT(c70, 0.5 * c0);
   // Nothing moves: the card's extent along the compressed axis (the centroid of its coverage down
   // the brightest column near the centre) lies at the midpoint of its projected edges, as close as
-  // the default puts it or closer (measured: 0.62 px off, the default 1.04; the column's coverage is
-  // weighed in encoded gray levels).
+  // the mip filter puts it or closer (measured: anisotropic 0.62 px off, mip 1.04; the column's
+  // coverage is weighed in encoded gray levels).
   Scene scene = OneObjectScene(card, Pose(0, 0, 70, 0, 0, z));
-  cv::Mat iso, aniso;
+  cv::Mat iso, aniso, area;
+  scene.conditions.texture_filter = TextureFilter::kMip;
   cv::cvtColor(RenderMono(scene, cam).image_bgr, iso, cv::COLOR_BGR2GRAY);
-  scene.conditions.anisotropic_filtering = true;
+  scene.conditions.texture_filter = TextureFilter::kAnisotropic;
   cv::cvtColor(RenderMono(scene, cam).image_bgr, aniso, cv::COLOR_BGR2GRAY);
+  scene.conditions.texture_filter = TextureFilter::kArea;
+  cv::cvtColor(RenderMono(scene, cam).image_bgr, area, cv::COLOR_BGR2GRAY);
   const int cx = static_cast<int>(std::lround(centre.x()));
   int column = cx;
   for (int x = cx - 6; x <= cx + 6; ++x)
@@ -256,11 +265,74 @@ TEST(Render, AnisotropicFilteringKeepsTheResolutionOfTheUncompressedAxis) {
   const double top = ProjectTexturePoint(cam, scene.objects[0].cam_from_object, *card, Eigen::Vector2d(300, -0.5)).y();
   const double bottom =
       ProjectTexturePoint(cam, scene.objects[0].cam_from_object, *card, Eigen::Vector2d(300, 199.5)).y();
-  std::printf("card rows %.3f .. %.3f, midpoint %.3f; coverage centroid: default %.3f, anisotropic %.3f\n", top, bottom,
-              0.5 * (top + bottom), centroid_row(iso), centroid_row(aniso));
+  std::printf("card rows %.3f .. %.3f, midpoint %.3f; coverage centroid: mip %.3f, anisotropic %.3f, area %.3f\n", top,
+              bottom, 0.5 * (top + bottom), centroid_row(iso), centroid_row(aniso), centroid_row(area));
   const double mid = 0.5 * (top + bottom);
   EXPECT_LT(std::abs(centroid_row(aniso) - mid), 0.75);
   EXPECT_LE(std::abs(centroid_row(aniso) - mid), std::abs(centroid_row(iso) - mid));
+  EXPECT_LT(std::abs(centroid_row(area) - mid), 0.75);
+  EXPECT_LE(std::abs(centroid_row(area) - mid), std::abs(centroid_row(iso) - mid));
+}
+
+// The area filter is a pixel's area integral: the embedded wrench tilted 50 deg at 1.3 px per
+// reference px (its engraving strokes 1-2 texels wide, 1.7-2.6 texels per px) rendered by each
+// filter, against the same scene rendered at 6 x 6 the resolution and averaged back down
+// (cv::INTER_AREA: each pixel the mean of 36 samples, the integral up to the texture's own
+// bilinear interpolation). Over the tool's 12034 pixels, measured: area 1.91, mip 7.91, anisotropic
+// 8.42 grey levels RMS.
+TEST(Render, AreaFilterIsClosestToTheSupersampledImage) {
+  CameraModel cam;
+  cam.image_width = 400;
+  cam.image_height = 300;
+  cam.camera_matrix << 2400, 0, 199.5, 0, 2400, 149.5, 0, 0, 1;
+  constexpr int kS = 6;
+  CameraModel big = cam;
+  big.image_width *= kS;
+  big.image_height *= kS;
+  big.camera_matrix(0, 0) *= kS;
+  big.camera_matrix(1, 1) *= kS;
+  big.camera_matrix(0, 2) = kS * (cam.camera_matrix(0, 2) + 0.5) - 0.5;
+  big.camera_matrix(1, 2) = kS * (cam.camera_matrix(1, 2) + 0.5) - 0.5;
+  auto wrench = MakeEmbeddedObject("wrench");
+  const double d = M_PI / 180;
+  const Eigen::Matrix3d rot =
+      (Eigen::AngleAxisd(50 * d, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(20 * d, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  Scene scene;
+  scene.objects.push_back({wrench, Rigid3d(rot, Eigen::Vector3d(0, 0, 2400 / 1.8 / 1.3))});
+  scene.conditions.illumination_level = 3;
+  const Frame reference = [&] {
+    scene.conditions.texture_filter = TextureFilter::kMip;
+    return RenderMono(scene, big);
+  }();
+  cv::Mat truth;
+  cv::resize(reference.image_bgr, truth, cv::Size(cam.image_width, cam.image_height), 0, 0, cv::INTER_AREA);
+  cv::cvtColor(truth, truth, cv::COLOR_BGR2GRAY);
+  truth.convertTo(truth, CV_32F);
+  double rms[3] = {0, 0, 0};
+  cv::Mat mask;
+  const TextureFilter filters[3] = {TextureFilter::kArea, TextureFilter::kMip, TextureFilter::kAnisotropic};
+  for (int i = 0; i < 3; ++i) {
+    scene.conditions.texture_filter = filters[i];
+    const Frame f = RenderMono(scene, cam);
+    if (mask.empty()) {
+      mask = f.labels == 1;
+      cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 3);
+    }
+    cv::Mat g;
+    cv::cvtColor(f.image_bgr, g, cv::COLOR_BGR2GRAY);
+    g.convertTo(g, CV_32F);
+    cv::Mat diff = g - truth;
+    rms[i] = std::sqrt(cv::mean(diff.mul(diff), mask)[0]);
+  }
+  std::printf(
+      "grey levels RMS from the %dx%d supersampled image over %d tool px: area %.2f, mip %.2f, "
+      "anisotropic %.2f\n",
+      kS, kS, cv::countNonZero(mask), rms[0], rms[1], rms[2]);
+  ASSERT_GT(cv::countNonZero(mask), 2000);
+  EXPECT_LT(rms[0], 5.0);
+  EXPECT_LT(rms[0], 0.5 * rms[1]);
+  EXPECT_LT(rms[0], 0.5 * rms[2]);
 }
 
 TEST(Render, SameSeedSameBytesOtherSeedOtherBytes) {

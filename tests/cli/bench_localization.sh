@@ -42,4 +42,17 @@ if grep -q "Grasp-point error over the located frames" "$TMP/loc/report.html"; t
 else
   echo "FAIL report.html lacks the grasp-error table"; fail=1
 fi
+# The report names its texture filter; an unknown filter is a usage error (exit 2).
+if grep -q "texture filter area" "$TMP/loc/report.html"; then
+  echo "ok   report.html names the texture filter"
+else
+  echo "FAIL report.html does not name the texture filter (area)"; fail=1
+fi
+"$GV" bench localization --quick --texture-filter box --out "$TMP/bad" > /dev/null 2> "$TMP/bad.err"
+rc=$?
+if [ "$rc" = 2 ] && grep -q "texture-filter" "$TMP/bad.err"; then
+  echo "ok   --texture-filter box refused (exit 2)"
+else
+  echo "FAIL --texture-filter box: exit $rc, $(cat "$TMP/bad.err")"; fail=1
+fi
 exit $fail

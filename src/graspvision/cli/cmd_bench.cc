@@ -20,15 +20,12 @@ bool ParseBench(CLI::App& app, int argc, char** argv, BenchOptions* options, boo
   app.add_option("--tool", options->tools,
                  "tools: wrench, pliers, or a user image PATH:W_MM:H_MM with two coloured markers (repeatable)")
       ->capture_default_str();
-  app.add_option("--texture-filter", options->texture_filter,
-                 "how the frames' textures are filtered: area (a pixel's area integral), mip (the runs recorded "
-                 "before 2026-12-18) or anisotropic (sim scene key texture_filter; docs/bench.md)")
-      ->transform(CLI::CheckedTransformer(
-          std::map<std::string, sim::TextureFilter>{{"area", sim::TextureFilter::kArea},
-                                                    {"mip", sim::TextureFilter::kMip},
-                                                    {"anisotropic", sim::TextureFilter::kAnisotropic}},
-          CLI::ignore_case))
-      ->capture_default_str();
+  app.add_option_function<std::string>(
+         "--texture-filter",
+         [options](const std::string& name) { options->texture_filter = sim::ParseTextureFilter(name); },
+         "how the frames' textures are filtered: area (a pixel's area integral; default), mip (the runs recorded "
+         "before 2026-12-18) or anisotropic (sim scene key texture_filter; docs/bench.md)")
+      ->check(CLI::IsMember({"area", "mip", "anisotropic"}));
   return Parse(app, argc, argv);
 }
 

@@ -39,15 +39,13 @@ MarkerResult FindMarkerKeypoints(const cv::Mat& image_bgr, const MarkerOptions& 
   constexpr double kHalfWidthDeg = 20;
   for (int w = 0; w < kWindows; ++w) {
     const double centre_deg = 360.0 * w / kWindows;
-    cv::Mat in_window(hue_plane.size(), CV_8U);
-    for (int y = 0; y < hue_plane.rows; ++y) {
-      const uchar* h = hue_plane.ptr<uchar>(y);
-      uchar* o = in_window.ptr<uchar>(y);
-      for (int x = 0; x < hue_plane.cols; ++x) {
-        const double d = std::abs(h[x] * 360.0 / 256.0 - centre_deg);
-        o[x] = std::min(d, 360 - d) <= kHalfWidthDeg ? 255 : 0;
-      }
+    cv::Mat lut(1, 256, CV_8U);
+    for (int h = 0; h < 256; ++h) {
+      const double d = std::abs(h * 360.0 / 256.0 - centre_deg);
+      lut.at<uchar>(h) = std::min(d, 360 - d) <= kHalfWidthDeg ? 255 : 0;
     }
+    cv::Mat in_window;
+    cv::LUT(hue_plane, lut, in_window);
     cv::Mat mask;
     cv::bitwise_and(saturated, in_window, mask);
     cv::morphologyEx(mask, mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));

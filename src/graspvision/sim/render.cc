@@ -375,7 +375,8 @@ cv::Rect ImageBox(const PlanarObject& obj, const Rigid3d& cam_from_object, const
 //     resolution) and under-filters the compressed one.
 //   - kAnisotropic: the level from the minor axis, and taps along the major axis, averaged.
 //   - kArea: taps on an nx x ny grid over the pixel's square, mapped onto the texture, at the finest
-//     level where they lie at most one texel apart within a budget of 64: the mean over the
+//     level where they lie at most one texel apart within a budget of 64 (more only at the coarsest
+//     level, for an object a few pixels across): the mean over the
 //     footprint, a pixel's area integral (bilinear between texels). Written here because OpenCV's
 //     remap filters one point per pixel, and cv::warpPerspective with INTER_AREA does not exist.
 // The footprint is the one at the object's centre, used for all its pixels. Taps: offsets in

@@ -102,10 +102,11 @@ struct Occluder {
 //     integral, as a camera's sensor takes it. Against a render at 8 x 8 the resolution averaged back
 //     down (the exact area integral), 8 bench frames at 31-59 deg of tilt and 0.6-1.3x: 0.6-5.9 grey
 //     levels RMS over the tool, against 1.5-18.6 for kMip and 0.9-12.8 for kAnisotropic.
-//   - kMip: one bilinear sample from the mip level of the footprint's mean axis (what the
-//     benchmarks and tests were measured on until 2026-12-18): from 45 deg of tilt it blurs the
-//     texture's fine detail (a wrench's engraving) that the camera still resolves, and under-filters
-//     the compressed axis.
+//   - kMip: one bilinear sample from the mip level nearest the footprint's mean axis (what the
+//     benchmarks and tests were measured on until 2026-12-18): the pyramid's blur and the bilinear
+//     tap at a level up to 1.41x coarser than the footprint lose fine detail that the camera still
+//     resolves (a wrench's engraving; 4.83 against area's 1.09 grey levels RMS on a 32 deg frame),
+//     most on tilted views, whose uncompressed axis it blurs too; it under-filters the compressed one.
 //   - kAnisotropic: the level of the footprint's minor axis (rounded, so up to 1.41x coarser) and
 //     taps along its major axis.
 enum class TextureFilter { kArea, kMip, kAnisotropic };

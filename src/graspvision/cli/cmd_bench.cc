@@ -5,6 +5,7 @@
 #include "graspvision/cli/bench_report.h"
 #include "graspvision/cli/command.h"
 #include "graspvision/cli/progress.h"
+#include "graspvision/core/error.h"
 #include "graspvision/experiments/localization_bench.h"
 #include "graspvision/experiments/recognition_bench.h"
 
@@ -25,7 +26,16 @@ bool ParseBench(CLI::App& app, int argc, char** argv, BenchOptions* options, boo
          [options](const std::string& name) { options->texture_filter = sim::ParseTextureFilter(name); },
          "how the frames' textures are filtered: area (a pixel's area integral; default), mip (the runs recorded "
          "before 2026-12-18) or anisotropic (sim scene key texture_filter; docs/bench.md)")
-      ->check(CLI::IsMember({"area", "mip", "anisotropic"}));
+      ->check(CLI::Validator(
+          [](std::string& name) {
+            try {
+              sim::ParseTextureFilter(name);
+              return std::string();
+            } catch (const InvalidArgument& e) {
+              return std::string(e.what());
+            }
+          },
+          "area|mip|anisotropic"));
   return Parse(app, argc, argv);
 }
 

@@ -150,8 +150,8 @@ SceneFile LoadSceneFile(const std::string& path) {
       const std::string name = rd.String(cn["texture_filter"], "conditions.texture_filter");
       try {
         c.texture_filter = ParseTextureFilter(name);
-      } catch (const InvalidArgument&) {
-        rd.Fail("conditions.texture_filter", "must be area, mip or anisotropic, got '" + name + "'");
+      } catch (const InvalidArgument& e) {
+        rd.Fail("conditions.texture_filter", e.what());
       }
     }
     const double seed = rd.Number(cn, "seed", f, 1);

@@ -6,7 +6,9 @@
 #include <map>
 #include <optional>
 #include <random>
+#include <string>
 
+#include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
 #include "graspvision/geometry/affine.h"
 #include "graspvision/localization/stereo_locate.h"
@@ -64,6 +66,31 @@ std::vector<StereoSpec> Plan(const BenchOptions& o, int n_subjects) {
 }
 
 }  // namespace
+
+int LocalizationBenchPairs(const BenchOptions& options) {
+  options.Check();
+  return static_cast<int>(Plan(options, static_cast<int>(options.tools.size())).size());
+}
+
+LocalizationBenchPair RenderLocalizationBenchPair(const BenchOptions& options, int index) {
+  options.Check();
+  const std::vector<StereoSpec> plan = Plan(options, static_cast<int>(options.tools.size()));
+  GV_CHECK_ARG(index >= 0 && index < static_cast<int>(plan.size()), "RenderLocalizationBenchPair: index " +
+                                                                        std::to_string(index) + " outside the plan's " +
+                                                                        std::to_string(plan.size()) + " pairs");
+  const StereoSpec& f = plan[index];
+  LocalizationBenchPair out;
+  out.condition = f.condition;
+  out.subject = MakeSubject(options.tools.at(f.subject), options.texture_filter);
+  out.rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  out.frame = sim::RenderStereo(ToolScene(out.subject, f.cam_from_object, f.illumination, f.seed, f.occluder,
+                                          f.occluded_fraction, options.texture_filter),
+                                out.rig);
+  out.cam_from_object = f.cam_from_object;
+  out.keypoints_mm = KeypointsInCam(out.subject, f.cam_from_object);
+  out.seed = f.seed;
+  return out;
+}
 
 Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to_scene) {
   options.Check();

@@ -251,7 +251,12 @@ MarkerStereoResult LocateOnMarkers(const recognition::ToolEntry& tool, const Ste
                           recognition::MakeEdgeTemplate(tool, recognition::EdgeBucketScale(bucket), o.edges, radius))
                  .first;
       MarkerStereoHypothesis h;
-      const double cos_tilt_seen = 0.25 * (c1.axis_ratio_l + c1.axis_ratio_r + c2.axis_ratio_l + c2.axis_ratio_r);
+      // An occluder takes part of a disc away, which mostly narrows its blob: the tilt from the
+      // roundest of the four blobs. Their mean let a few covered blobs set it: on pair 46 of bench
+      // localization (0.88, 0.61, 0.50, 0.62 against the truth's 0.94-0.99) it admitted only planes
+      // tilted 37-60 deg against the truth's 8-20, and both markers measured on the best of them put
+      // the grasp point 5.6 mm off.
+      const double cos_tilt_seen = std::max({c1.axis_ratio_l, c1.axis_ratio_r, c2.axis_ratio_l, c2.axis_ratio_r});
       if (!BestRoll(tool, rig, it->second, *grad_l, *grad_r, mm_per_px, c1.point_mm, c2.point_mm, o, cos_tilt_seen,
                     best_support, &h))
         continue;

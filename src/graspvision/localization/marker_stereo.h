@@ -14,7 +14,8 @@
 //      key-point distance |K2K1| (from the entry's size_mm) within max_length_error.
 //   3. The two points fix the tool's axis, not its roll about it. For each roll (roll_step_deg, the
 //      plane's normal within max_tilt_deg of the line of sight, its tilt's cosine within
-//      max_tilt_cos_error of the four marker ellipses' mean axis ratio) the tool plane's pose maps the
+//      max_tilt_cos_error of the axis ratio of the roundest of the four marker ellipses: an occluder
+//      covering part of a marker mostly narrows its blob) the tool plane's pose maps the
 //      reference into both images (a homography each), and the reference's edges must be edges of
 //      both images there: the *edge support* of an image is the fraction of the reference's edge
 //      points (recognition/edge_support.h: strong gradients, at most edges.max_edge_points spread
@@ -63,8 +64,9 @@ struct MarkerStereoOptions {
   double max_length_error = 0.02;
   double roll_step_deg = 3.0;
   double max_tilt_deg = 75.0;
-  // Step 3 tries only rolls whose plane tilt's cosine is within this of the markers' mean axis
-  // ratio (minor / major semi-axis of the four blobs: a disc's ellipse is cos(tilt) as wide as long).
+  // Step 3 tries only rolls whose plane tilt's cosine is within this of the markers' axis ratio
+  // (minor / major semi-axis: a disc's ellipse is cos(tilt) as wide as long), the roundest of the
+  // four blobs'.
   double max_tilt_cos_error = 0.15;
   recognition::EdgeSupportOptions edges;  // step 3's edge points and their test
   double min_edge_support = 0.35;

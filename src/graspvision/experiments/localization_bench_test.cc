@@ -1,0 +1,89 @@
+// Pairs of bench localization's own plan, rendered as the run renders them: the pairs a past run
+// got wrong stay pinned here.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "graspvision/core/error.h"
+#include "graspvision/experiments/localization_bench.h"
+#include "graspvision/localization/marker_keypoints.h"
+#include "graspvision/localization/marker_stereo.h"
+#include "graspvision/localization/stereo_locate.h"
+#include "graspvision/recognition/markers.h"
+
+namespace graspvision::experiments {
+namespace {
+
+TEST(LocalizationBenchPair, ThePlanHasItsHundredPairsAndRefusesAnIndexOutsideIt) {
+  const BenchOptions o;
+  EXPECT_EQ(LocalizationBenchPairs(o), 100);  // 2 tools x (12 illumination + 8 affine + 30 complex)
+  BenchOptions quick;
+  quick.quick = true;
+  EXPECT_EQ(LocalizationBenchPairs(quick), 15);
+  EXPECT_THROW(RenderLocalizationBenchPair(o, 100), InvalidArgument);
+  EXPECT_THROW(RenderLocalizationBenchPair(o, -1), InvalidArgument);
+}
+
+// Pair 46 (the wrench, complex: awls over it): no recognition finds the tool, and both its markers
+// are partly covered: k1's by an awl's handle lying 15 mm above the tool (more of it in the right
+// image), k2's by an awl's shaft. Three of the four blobs come out much narrower than the nearly
+// frontal tool's discs. The markers-alone step took the plane's tilt from the four blobs' mean axis
+// ratio, searched only planes tilted 37-60 deg, and measured both markers' centres on the best of
+// them: the grasp point was 5.571 mm off (bench localization of 2026-12-18, area filter). With the
+// tilt from the roundest blob it refuses the pair (k2's marker is not the disc its plane predicts).
+TEST(LocalizationBenchPair, Pair46WithBothMarkersCutIsNotLocatedWrong) {
+  const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 46);
+  ASSERT_EQ(p.subject.name, "wrench");
+  ASSERT_EQ(p.condition, "complex");
+  // The four blobs' axis ratios against the tool's tilt (its plane's normal against the line of
+  // sight to the key points' midpoint, left camera).
+  std::vector<double> hues;
+  for (int k = 0; k < 2; ++k) {
+    const auto m = localization::MarkerUnder(p.subject.entry, k);
+    ASSERT_TRUE(m.has_value());
+    hues.push_back(m->hue_deg);
+  }
+  const Eigen::Vector3d mid = 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]);
+  const double truth_cos = std::abs(p.cam_from_object.rotation_matrix().col(2).dot(mid.normalized()));
+  std::vector<double> ratios;
+  for (int side = 0; side < 2; ++side) {
+    const CameraModel& cam = side == 0 ? p.rig.left : p.rig.right;
+    const Rigid3d cam_from_left = side == 0 ? Rigid3d() : p.rig.right_from_left;
+    const auto blobs = recognition::FindMarkerBlobs(side == 0 ? p.frame.left.image_bgr : p.frame.right.image_bgr, hues);
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector2d at = cam.Project(cam_from_left * p.keypoints_mm[k]);
+      const recognition::MarkerBlob* nearest = nullptr;
+      for (const auto& b : blobs[k])
+        if (!nearest || (b.center_px - at).norm() < (nearest->center_px - at).norm()) nearest = &b;
+      ASSERT_NE(nearest, nullptr);
+      ASSERT_LT((nearest->center_px - at).norm(), 5.0);
+      ratios.push_back(nearest->semi_minor_px / nearest->semi_major_px);
+    }
+  }
+  const double mean = 0.25 * (ratios[0] + ratios[1] + ratios[2] + ratios[3]);
+  const double roundest = *std::max_element(ratios.begin(), ratios.end());
+  std::printf("pair 46: marker blobs' axis ratios %.2f %.2f %.2f %.2f (mean %.2f), the tool's tilt cosine %.2f\n",
+              ratios[0], ratios[1], ratios[2], ratios[3], mean, truth_cos);
+  const localization::MarkerStereoOptions ms;
+  EXPECT_GT(truth_cos - mean, ms.max_tilt_cos_error);                // the mean's planes miss the tool's
+  EXPECT_LT(std::abs(truth_cos - roundest), ms.max_tilt_cos_error);  // the roundest blob's do not
+
+  localization::LocalizationOptions lo;
+  lo.recognition.method = recognition::Method::kAsiftRansac;
+  lo.recognition.ransac.seed = p.seed;
+  const localization::StereoLocalization loc =
+      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  const double error_mm = loc.found ? (loc.grasp_point_mm - 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1])).norm() : 0.0;
+  std::printf("pair 46: %s, %s\n", loc.found ? "located" : "not located",
+              loc.found ? std::to_string(error_mm).c_str() : loc.reason.c_str());
+  EXPECT_FALSE(loc.left.found);
+  EXPECT_FALSE(loc.right.found);
+  EXPECT_TRUE(!loc.found || error_mm < 1.5) << error_mm;
+}
+
+}  // namespace
+}  // namespace graspvision::experiments

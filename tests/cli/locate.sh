@@ -26,7 +26,8 @@ PY
   --draw "$tmp/draw.png" > "$tmp/out.json" 2> /dev/null; rc=$?
 [ $rc -eq 1 ] || fail "tool absent: exit $rc, want 1"
 jq -e '.found == false and .grasp_point_mm == null and .k1_mm == null and (.reason | length) > 0
-       and .keypoints_on_markers == [false, false] and .keypoint_distance_mm == null' "$tmp/out.json" \
+       and .keypoints_on_markers == [false, false] and .transfer_refit_on_markers == [false, false]
+       and .keypoint_distance_mm == null' "$tmp/out.json" \
   > /dev/null || fail "tool absent JSON: $(head -c 400 "$tmp/out.json")"
 [ -s "$tmp/draw.png" ] || fail "--draw wrote nothing"
 # No retry by default; --retry matches both missed views a second time, reference-to-scene, and

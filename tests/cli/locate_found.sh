@@ -50,6 +50,7 @@ assert loc["found"] and err < 1.5, err
 assert math.dist(k1, loc["k1_mm"]) < 2.0 and math.dist(k2, loc["k2_mm"]) < 2.0
 # box.png has no coloured markers: the key points stay transferred; |K2'K1'| = 170 texels.
 assert loc["keypoints_on_markers"] == [False, False], loc["keypoints_on_markers"]
+assert loc["transfer_refit_on_markers"] == [False, False], loc["transfer_refit_on_markers"]
 assert abs(loc["expected_keypoint_distance_mm"] - 170 * s) < 1e-6, loc["expected_keypoint_distance_mm"]
 assert abs(loc["keypoint_distance_mm"] / loc["expected_keypoint_distance_mm"] - 1) < 0.05
 # No key point on a marker: K1', K2' from the rigid pose of both views (docs/localization.md step 5).

@@ -10,6 +10,7 @@
 
 #include "graspvision/core/error.h"
 #include "graspvision/experiments/localization_bench.h"
+#include "graspvision/geometry/affine.h"
 #include "graspvision/localization/marker_keypoints.h"
 #include "graspvision/localization/marker_stereo.h"
 #include "graspvision/localization/stereo_locate.h"
@@ -83,6 +84,65 @@ TEST(LocalizationBenchPair, Pair46WithBothMarkersCutIsNotLocatedWrong) {
   EXPECT_FALSE(loc.left.found);
   EXPECT_FALSE(loc.right.found);
   EXPECT_TRUE(!loc.found || error_mm < 1.5) << error_mm;
+}
+
+// Pair 75 (the pliers, complex): both recognitions find the tool and both key points are measured
+// on their markers (grasp point 0.145 mm off), but 10 of the left image's 11 inliers lie within
+// 75 px of k2 and the eleventh, a wrong match near k1, bent the left transfer 17 px off k1's
+// marker. The bench measures the transfer over the inliers against the truth (RMSE < th): 6.26
+// px, so it counted the pair located but wrong. Fitted again on its inliers and the two measured
+// key points (LocalizationOptions::refit_transfers_on_markers) it is 1.22 px.
+TEST(LocalizationBenchPair, Pair75TransferFittedAgainOnItsMarkers) {
+  const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 75);
+  ASSERT_EQ(p.subject.name, "pliers");
+  const Eigen::Matrix3d truth = p.frame.left.truth.at(0).image_from_reference * TextureFromReference(p.subject);
+  // The left transfer's RMSE over the left inliers against the truth, and its miss at k1.
+  const auto measure = [&](const localization::StereoLocalization& loc, double* k1_miss_px) {
+    double sum = 0;
+    int n = 0;
+    for (size_t i = 0; i < loc.left.reference_px.size(); ++i) {
+      if (!loc.left.inlier_mask[i]) continue;
+      const Eigen::Vector2d& x = loc.left.reference_px[i];
+      sum +=
+          (geometry::Apply(loc.left_transfer.undistorted_from_reference, x) - geometry::Apply(truth, x)).squaredNorm();
+      ++n;
+    }
+    const Eigen::Vector2d& k1 = p.subject.entry.keypoints_px[0];
+    *k1_miss_px =
+        (geometry::Apply(loc.left_transfer.undistorted_from_reference, k1) - geometry::Apply(truth, k1)).norm();
+    return std::sqrt(sum / n);
+  };
+  localization::LocalizationOptions lo;
+  lo.recognition.method = recognition::Method::kAsiftRansac;
+  lo.recognition.ransac.seed = p.seed;
+  const Eigen::Vector3d grasp = 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]);
+  const localization::StereoLocalization loc =
+      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  ASSERT_TRUE(loc.left.found && loc.right.found);
+  ASSERT_TRUE(loc.keypoints_on_markers[0] && loc.keypoints_on_markers[1]);
+  double k1_miss = 0;
+  const double rmse = measure(loc, &k1_miss);
+  lo.refit_transfers_on_markers = false;
+  const localization::StereoLocalization raw =
+      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  ASSERT_TRUE(raw.found) << raw.reason;
+  double raw_k1_miss = 0;
+  const double raw_rmse = measure(raw, &raw_k1_miss);
+  std::printf(
+      "pair 75: left transfer RMSE over %d inliers %.2f px (k1 %.2f px off), not fitted again %.2f px (k1 "
+      "%.2f px off); grasp point %.3f mm off\n",
+      loc.left.inliers, rmse, k1_miss, raw_rmse, raw_k1_miss, (loc.grasp_point_mm - grasp).norm());
+  EXPECT_TRUE(loc.transfer_refit_on_markers[0]);
+  EXPECT_FALSE(raw.transfer_refit_on_markers[0]);
+  EXPECT_GT(raw_rmse, lo.recognition.ransac.threshold_px);                      // measured: 6.26
+  EXPECT_GT(raw_k1_miss, 10.0);                                                 // measured: 17.2
+  EXPECT_LT(rmse, 2.0);                                                         // measured: 1.22
+  EXPECT_LT(k1_miss, 0.5);                                                      // measured: 0.11
+  EXPECT_LT(loc.left_transfer.fitted_points, raw.left_transfer.fitted_points);  // the wrong match left out
+  // The key points, and so the grasp point, are the markers' either way.
+  EXPECT_LT((loc.grasp_point_mm - raw.grasp_point_mm).norm(), 1e-9);
+  EXPECT_LT((loc.grasp_point_mm - grasp).norm(), 0.3);  // measured: 0.145
 }
 
 }  // namespace

@@ -284,6 +284,44 @@ void RefineOnMarkers(const recognition::ToolEntry& tool, const StereoRig& rig, c
   }
 }
 
+// LocalizationOptions::refit_transfers_on_markers, on one image's transfer `t` whose key points
+// are both marker centres: fitted again to the inliers (ref, und) and the two key points, each
+// inlier off the fit by more than threshold_px left out until none is. The key points and their
+// covariance stay as measured. Returns whether it was fitted again.
+bool RefitTransferOnMarkers(geometry::Model2d model, const std::vector<Vec2>& ref, const std::vector<Vec2>& und,
+                            const std::array<Vec2, 2>& keypoints_ref, double threshold_px, ViewTransfer* t) {
+  double gap = 0;
+  for (int k = 0; k < 2; ++k)
+    gap = std::max(
+        gap,
+        (geometry::Apply(t->undistorted_from_reference, keypoints_ref[k]) - t->keypoints_undistorted_px[k]).norm());
+  if (!(gap > threshold_px)) return false;
+  std::vector<char> keep(ref.size(), 1);
+  ViewTransfer fit = *t;
+  for (size_t round = 0; round <= ref.size(); ++round) {
+    std::vector<Vec2> r(keypoints_ref.begin(), keypoints_ref.end());
+    std::vector<Vec2> s(t->keypoints_undistorted_px.begin(), t->keypoints_undistorted_px.end());
+    for (size_t i = 0; i < ref.size(); ++i)
+      if (keep[i]) r.push_back(ref[i]), s.push_back(und[i]);
+    if (!FitTransfer(model, r, s, keypoints_ref, &fit)) return false;
+    // The worst inlier off the fit goes first: one wrong match bends the fit towards it, and the
+    // right ones near it come out off as well.
+    int worst = -1;
+    double worst_px = threshold_px;
+    for (size_t i = 0; i < ref.size(); ++i) {
+      if (!keep[i]) continue;
+      const double e = (geometry::Apply(fit.undistorted_from_reference, ref[i]) - und[i]).norm();
+      if (e > worst_px) worst_px = e, worst = static_cast<int>(i);
+    }
+    if (worst < 0) break;
+    keep[worst] = 0;
+  }
+  t->undistorted_from_reference = fit.undistorted_from_reference;
+  t->residual_sigma_px = fit.residual_sigma_px;
+  t->fitted_points = fit.fitted_points - 2;  // the matches, not the two key points
+  return true;
+}
+
 // LocalizationOptions::markers_from_one_view: the tool found in image A only (`a_side`, its
 // transfer in out), both key points measured on their markers there, and each marker's partner in
 // image B taken from B's blobs of the marker's hue on A's epipolar line. Fills B's key points
@@ -573,6 +611,14 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     }
     if (options.refine_on_markers && !left_image.empty() && !right_image.empty())
       RefineOnMarkers(tool, rig, left_image, right_image, options, &out);
+    if (options.refit_transfers_on_markers && out.keypoints_on_markers[0] && out.keypoints_on_markers[1]) {
+      out.transfer_refit_on_markers[0] =
+          RefitTransferOnMarkers(options.transfer_model, ref_l, und_l, tool.keypoints_px,
+                                 options.recognition.ransac.threshold_px, &out.left_transfer);
+      out.transfer_refit_on_markers[1] =
+          RefitTransferOnMarkers(options.transfer_model, ref_r, und_r, tool.keypoints_px,
+                                 options.recognition.ransac.threshold_px, &out.right_transfer);
+    }
     if (options.rigid_pose && tool.size_mm.x() > 0 && !(out.keypoints_on_markers[0] && out.keypoints_on_markers[1]))
       rigid = RigidFromBothViews(tool, rig, ref_l, und_l, ref_r, und_r, out, options);
   }
@@ -1031,6 +1077,7 @@ Json ToJson(const StereoLocalization& loc) {
   j["epipolar_error_px"] = transferred ? JsonNumber(loc.epipolar_error_px) : Json(nullptr);
   j["reprojection_rms_px"] = f ? JsonNumber(loc.reprojection_rms_px) : Json(nullptr);
   j["keypoints_on_markers"] = Json::array({loc.keypoints_on_markers[0], loc.keypoints_on_markers[1]});
+  j["transfer_refit_on_markers"] = Json::array({loc.transfer_refit_on_markers[0], loc.transfer_refit_on_markers[1]});
   const auto partner = [](int side) { return side < 0 ? Json(nullptr) : Json(side == 0 ? "left" : "right"); };
   j["marker_partner"] = Json::array({partner(loc.marker_partner[0]), partner(loc.marker_partner[1])});
   // Kept on a length failure (found: false, reason says so), to show by how much.

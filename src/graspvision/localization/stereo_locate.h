@@ -148,6 +148,17 @@ struct LocalizationOptions {
   // max_offset_radius (half a radius) from its blob, on this rig mostly along the epipolar line,
   // where the disparity comes from (docs/localization.md step 3). 0 = off.
   double marker_partner_radii = 2.5;
+  // Not in the paper: where refine_on_markers measures both key points in both images, an image's
+  // transfer that misses either of them by more than the recognition's RANSAC threshold is fitted
+  // again to its inliers and the two measured key points, each inlier off the new fit by more than
+  // that threshold left out, until none is. The key points stay the marker centres; the transfer
+  // is what --draw's outline, the plane of a pair with few common matches and the report's RMSE
+  // stand on. A consensus of a dozen matches on one part of the tool can carry one wrong match at
+  // the other end: bench localization's pair 75 (pliers, complex, 2026-12-18) had 10 left inliers
+  // within 75 px of k2 and one wrong one near k1, which bent the transfer 17 px off k1's marker
+  // while both key points sat on their markers (grasp point 0.145 mm off, the transfer's RMSE over
+  // the inliers against the truth 6.3 px).
+  bool refit_transfers_on_markers = true;
   // Not in the paper: the grasp point must lie within the grasp cylinder's radius of the true axis
   // with at least this probability under its propagated covariance, else a negative result; 0 =
   // off. The test is conservative: sigma_radial_mm (the largest 1-sigma of O' across K2'K1') must
@@ -290,6 +301,9 @@ struct StereoLocalization {
   // Of those, the image (0 left, 1 right) whose marker is the partner on the measured one's
   // epipolar line (marker_partner_radii); -1 where both images measured it where their transfers put it.
   std::array<int, 2> marker_partner{-1, -1};
+  // The left / right transfer fitted again on its inliers and the measured key points
+  // (refit_transfers_on_markers).
+  std::array<bool, 2> transfer_refit_on_markers{false, false};
   // K1', K2' from the rigid pose of both views (LocalizationOptions::rigid_pose); its RMS residual
   // and the matches' sigma it estimated.
   bool keypoints_from_rigid_pose = false;

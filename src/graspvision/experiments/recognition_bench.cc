@@ -245,7 +245,52 @@ class Planner {
 
 double Mean(const std::vector<double>& v) { return Summarize(v).mean; }
 
+// The plan's frames of `set`, the sets drawn in the run's order (they share one random stream).
+std::vector<FrameSpec> PlanOf(const BenchOptions& options, const std::string& set) {
+  Planner plan(options, static_cast<int>(options.tools.size()));
+  std::vector<FrameSpec> sets[6];
+  sets[0] = plan.Threshold();
+  sets[1] = plan.Illumination();
+  sets[2] = plan.Affine();
+  sets[3] = plan.Scale();
+  sets[4] = plan.Viewpoint();
+  sets[5] = plan.Complex();
+  const char* names[6] = {"threshold", "illumination", "affine", "scale", "viewpoint", "complex"};
+  for (int k = 0; k < 6; ++k)
+    if (set == names[k]) return sets[k];
+  GV_CHECK_ARG(false, "recognition bench: no set '", set,
+               "' (threshold, illumination, affine, scale, viewpoint, complex)");
+  return {};
+}
 }  // namespace
+
+int RecognitionBenchFrames(const BenchOptions& options, const std::string& set) {
+  options.Check();
+  return static_cast<int>(PlanOf(options, set).size());
+}
+
+RecognitionBenchFrame RenderRecognitionBenchFrame(const BenchOptions& options, const std::string& set, int index) {
+  options.Check();
+  const std::vector<FrameSpec> plan = PlanOf(options, set);
+  GV_CHECK_ARG(index >= 0 && index < static_cast<int>(plan.size()), "RenderRecognitionBenchFrame: index ", index,
+               " outside the ", set, " set's ", plan.size(), " frames");
+  const FrameSpec& f = plan[index];
+  RecognitionBenchFrame out;
+  out.set = f.set;
+  out.group = f.group;
+  const std::vector<Subject> subjects = {MakeSubject(options.tools.at(f.subject), options.texture_filter)};
+  FrameSpec g = f;
+  g.subject = 0;
+  const Rendered r = Render(g, subjects, RecognitionCamera(), options.texture_filter);
+  out.subject = subjects[0];
+  out.image_bgr = r.image;
+  out.truth_from_reference = r.truth_from_reference;
+  out.illumination = f.illumination;
+  out.view_deg = f.view_deg;
+  out.scale = f.scale;
+  out.seed = f.seed;
+  return out;
+}
 
 Report RunRecognitionBench(const BenchOptions& options) {
   options.Check();

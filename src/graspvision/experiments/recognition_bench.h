@@ -14,10 +14,31 @@
 // counts as recognized when the tool is found and RMSE < th (4 px).
 #pragma once
 
+#include <string>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
 #include "graspvision/experiments/bench_common.h"
 
 namespace graspvision::experiments {
 
 Report RunRecognitionBench(const BenchOptions& options);
+
+// One frame of the bench's plan as the run renders it: to look at, or to test on, a frame the
+// report counts. `set` is one of "threshold", "illumination", "affine", "scale", "viewpoint",
+// "complex"; `index` runs over that set's frames in the run's order. InvalidArgument for another
+// set or an index outside [0, RecognitionBenchFrames(options, set)).
+struct RecognitionBenchFrame {
+  std::string set, group;  // group: the plot group within the set (transform, axis, occluder...)
+  Subject subject;         // the tool and its library entry
+  cv::Mat image_bgr;
+  Eigen::Matrix3d truth_from_reference;  // exact homography, reference px -> image px
+  int illumination = 3;
+  double view_deg = 0, scale = 1;
+  uint64_t seed = 0;  // the frame's RANSAC seed in the run
+};
+int RecognitionBenchFrames(const BenchOptions& options, const std::string& set);
+RecognitionBenchFrame RenderRecognitionBenchFrame(const BenchOptions& options, const std::string& set, int index);
 
 }  // namespace graspvision::experiments

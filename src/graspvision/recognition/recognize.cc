@@ -123,6 +123,7 @@ void RecognitionOptions::Check() const {
                    edge_pass_min_support_small <= 1,
                "edge_pass_min_support_small must be in (0, 1], got ", edge_pass_min_support_small);
   GV_CHECK_ARG(edge_pass_min_points >= 0, "edge_pass_min_points must be >= 0, got ", edge_pass_min_points);
+  GV_CHECK_ARG(edge_pass_refined >= 1, "edge_pass_refined must be >= 1, got ", edge_pass_refined);
   GV_CHECK_ARG(std::isfinite(edge_check_margin) && edge_check_margin >= 0 && edge_check_margin < 1,
                "edge_check_margin must be in [0, 1), got ", edge_check_margin);
   GV_CHECK_ARG(std::isfinite(edge_pass_max_tilt_deg) && edge_pass_max_tilt_deg > 0 && edge_pass_max_tilt_deg < 90,
@@ -1094,8 +1095,8 @@ Eigen::Matrix3d LocalAffine(const Eigen::Matrix3d& h, const Eigen::Vector2d& x) 
 // The edge pass: every blob pair that the marker pass would pair (sizes that agree with each other
 // and with their distance) gives the transform of AcrossAxisFromEllipses; around it, v is searched
 // over scale x {0.8 ... 1.25} and turn {-12 ... 12 deg} (the ellipses of discs a few px across are
-// coarse), and the transform whose edge support is largest wins, when the markers still fit their
-// ellipses. The winner is refined into a homography on the scene's edges (RefineOnEdges). Found with
+// coarse), and the transforms of most edge support, where the markers still fit their ellipses, are
+// refined into homographies on the scene's edges (RefineOnEdges; edge_pass_refined of them). Found with
 // support >= edge_pass_min_support and the outline and scale checks. With `rival` (the edge check),
 // a found result also gives that transform's support on the same edge points.
 void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const std::array<ReferenceMarker, 2>& markers,
@@ -1117,6 +1118,14 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   const MarkerBlob* best1 = nullptr;
   const MarkerBlob* best2 = nullptr;
   const EdgeTemplate* best_t = nullptr;
+  struct Coarse {
+    double support;
+    Eigen::Matrix3d a;
+    const MarkerBlob* b1;
+    const MarkerBlob* b2;
+    const EdgeTemplate* t;
+  };
+  std::vector<Coarse> coarse;
   for (const MarkerBlob& b1 : blobs.at(0))
     for (const MarkerBlob& b2 : blobs.at(1)) {
       const std::optional<double> pair_scale = BlobPairScale(markers, b1, b2, length);
@@ -1137,6 +1146,7 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
           const Eigen::Matrix3d a = AffineOnAxis(k1, k2, b1.center_px, b2.center_px, v);
           if (!ShapeAgrees(a, markers[0], b1, kShapeTol) || !ShapeAgrees(a, markers[1], b2, kShapeTol)) continue;
           const double support = EdgeSupport(it->second, *grad, a, o.edges);
+          coarse.push_back({support, a, &b1, &b2, &it->second});
           if (support > best_support) {
             best_support = support;
             best_a = a;
@@ -1151,15 +1161,31 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
                               blobs.at(1).size(), " marker-coloured blobs");
     return;
   }
-  {
-    // Refined on the scene's edges; kept when the markers still fit and the support stays (within 0.02).
-    const Eigen::Matrix3d h = RefineOnEdges(*best_t, *grad, {k1, k2}, {best1->center_px, best2->center_px}, best_a,
-                                            o.edges);
-    const double support = h.allFinite() ? EdgeSupport(*best_t, *grad, h, o.edges) : 0.0;
-    if (support >= best_support - 0.02 && ShapeAgrees(LocalAffine(h, k1), markers[0], *best1, kShapeTol) &&
-        ShapeAgrees(LocalAffine(h, k2), markers[1], *best2, kShapeTol)) {
+  // The coarse grid's best few, each refined on the scene's edges; the refined one of most support
+  // is kept when the markers still fit and its support is within 0.02 of the grid's best (else the
+  // grid's best stays). Why more than the best: at 65-75 deg the grid's steps across the tool's
+  // axis are coarser than the refinement's 4 px reach, and the best grid point is not always the one
+  // that refines onto the tool (docs/recognition.md step 8).
+  std::stable_sort(coarse.begin(), coarse.end(),
+                   [](const Coarse& x, const Coarse& y) { return x.support > y.support; });
+  const double grid_best = best_support;
+  double refined_best = -1;
+  for (int i = 0; i < std::min<int>(o.edge_pass_refined, static_cast<int>(coarse.size())); ++i) {
+    const Coarse& c = coarse[i];
+    // A small image of the tool (edge_pass_small_scale) only from the grid's best: its template is
+    // the outline alone, and each refinement more is a chance for another tool's outline.
+    if (i > 0 && std::sqrt(std::abs(c.a.topLeftCorner<2, 2>().determinant())) < o.edge_pass_small_scale) continue;
+    const Eigen::Matrix3d h = RefineOnEdges(*c.t, *grad, {k1, k2}, {c.b1->center_px, c.b2->center_px}, c.a, o.edges);
+    const double support = h.allFinite() ? EdgeSupport(*c.t, *grad, h, o.edges) : 0.0;
+    if (support >= grid_best - 0.02 && support > refined_best &&
+        ShapeAgrees(LocalAffine(h, k1), markers[0], *c.b1, kShapeTol) &&
+        ShapeAgrees(LocalAffine(h, k2), markers[1], *c.b2, kShapeTol)) {
+      refined_best = support;
       best_a = h;
       best_support = support;
+      best1 = c.b1;
+      best2 = c.b2;
+      best_t = c.t;
       r.model = geometry::Model2d::kHomography;
     }
   }

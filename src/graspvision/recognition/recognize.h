@@ -226,6 +226,21 @@ struct RecognitionOptions {
   // are not used: at 80 deg the tool's image is a sixth as wide as long and the transform across it
   // is guessed (bench viewpoint frames at 80 deg: key points within 0.9 px, but 4.6-8.6 px RMSE).
   double edge_pass_max_tilt_deg = 75;
+  // The edge pass refines this many of its grid's transforms of most support, not only the best,
+  // and keeps the refined one of most support (1: the grid's best alone, as before 2026-12-18).
+  // At 65-75 deg the grid's steps across the tool's axis are coarser than the refinement's reach:
+  // on the bench's viewpoint frames of the wrench the grid's best refined to 0.58-0.59 support
+  // (under the 0.6 bar) or to 4.9-5.0 px RMSE against the truth on four frames at 65-75 deg, its
+  // sixth best to 0.6 and up and 1.5-3.2 px. Harness, the bench's 978 frames, 1 -> 6: accurate
+  // viewpoint 181 -> 185 (found but wrong 4 -> 2), illumination 238 -> 239, complex 251 -> 252
+  // (found but wrong 2 -> 3: a frame whose weak kept result, key points 3.7 px off, the edge check
+  // now replaces with one 4.3 px off from a partly covered marker), affine and scale the same.
+  // A small image of the tool (edge_pass_small_scale) gets the grid's best alone: there the
+  // template is the outline alone, and six refinements let the wrench's entry reach 0.71 support on
+  // two small pliers (SimRecognition.WrenchIsNotFoundOnSmallPliers). At larger scales, the other
+  // tool's entry on the bench's frames that do not hold it: best support 0.54 (affine), 0.49
+  // (viewpoint), found on none, as with 1.
+  int edge_pass_refined = 6;
   // The edge check (with the edge pass, not in the paper): a result of the passes before the marker
   // pass with fewer than second_pass_below_inliers inliers is set against the edge pass's own result
   // on the same scene. When that one is found and its edge support exceeds the support of the kept

@@ -1,0 +1,86 @@
+// Frames of bench recognition's own plan, rendered as the run renders them: frames a past run got
+// wrong stay pinned here.
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "graspvision/core/error.h"
+#include "graspvision/experiments/recognition_bench.h"
+#include "graspvision/geometry/affine.h"
+#include "graspvision/recognition/recognize.h"
+
+namespace graspvision::experiments {
+namespace {
+
+TEST(RecognitionBenchFrame, TheSetsHaveTheirFramesAndABadSetOrIndexIsRefused) {
+  const BenchOptions o;
+  EXPECT_EQ(RecognitionBenchFrames(o, "viewpoint"), 198);  // 2 tools x 3 axes x 11 angles x 3
+  EXPECT_EQ(RecognitionBenchFrames(o, "complex"), 300);
+  EXPECT_EQ(RecognitionBenchFrames(o, "affine"), 160);
+  EXPECT_THROW(RecognitionBenchFrames(o, "sunlight"), InvalidArgument);
+  EXPECT_THROW(RenderRecognitionBenchFrame(o, "viewpoint", 198), InvalidArgument);
+  EXPECT_THROW(RenderRecognitionBenchFrame(o, "viewpoint", -1), InvalidArgument);
+}
+
+// The wrench seen 65 and 70 deg off its normal (tilted about the diagonal, viewpoint frames 87 and
+// 91): no match survives (4 and 3 inliers), and the edge pass (recognize.h) decides from the two
+// markers and the tool's edges. Refining only the best transform of its grid, the result's support
+// stayed under the 0.6 bar (frame 87) or the transform was 5.0 px off the truth in RMS (frame 91,
+// the bench's criterion: < 4 px) with both key points within 0.1 px. Refining its best six
+// (edge_pass_refined), both frames are found within 3 px RMS.
+TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
+  for (const int index : {87, 91}) {
+    const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "viewpoint", index);
+    ASSERT_EQ(f.subject.name, "wrench");
+    recognition::RecognitionOptions o;
+    o.method = recognition::Method::kAsiftRansac;
+    o.ransac.seed = f.seed;
+    // RMSE against the truth over the result's evidence (inliers and supported edge points), as
+    // the bench's; and the key points' largest error.
+    const auto measure = [&](const recognition::Recognition& r, double* kp_px) {
+      double sum = 0;
+      int n = 0;
+      for (size_t i = 0; i < r.reference_px.size(); ++i) {
+        if (!r.inlier_mask.empty() && !r.inlier_mask[i]) continue;
+        sum += (geometry::Apply(r.scene_from_reference, r.reference_px[i]) -
+                geometry::Apply(f.truth_from_reference, r.reference_px[i]))
+                   .squaredNorm();
+        ++n;
+      }
+      for (const Eigen::Vector2d& p : r.edge_reference_px) {
+        sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(f.truth_from_reference, p)).squaredNorm();
+        ++n;
+      }
+      *kp_px = 0;
+      for (int k = 0; k < 2; ++k)
+        *kp_px = std::max(
+            *kp_px,
+            (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k])).norm());
+      return n ? std::sqrt(sum / n) : std::nan("");
+    };
+    const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    o.edge_pass_refined = 1;
+    const recognition::Recognition one = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    double kp = 0, kp_one = 0;
+    const double rmse = r.found ? measure(r, &kp) : std::nan("");
+    const double rmse_one = one.found ? measure(one, &kp_one) : std::nan("");
+    std::printf(
+        "viewpoint frame %d (%.0f deg): best six refined: found %d, support %.3f, RMSE %.2f px, key points "
+        "%.2f px; the best alone: found %d, support %.3f, RMSE %.2f px\n",
+        index, f.view_deg, r.found, r.edge_support, rmse, kp, one.found, one.edge_support, rmse_one);
+    ASSERT_TRUE(r.found) << r.reason;
+    EXPECT_TRUE(r.edge_verified);
+    EXPECT_LT(rmse, 3.0);  // measured: 2.62 (87), 2.00 (91)
+    EXPECT_LT(kp, 0.5);
+    // The best alone: not found, or found beyond the bench's 4 px.
+    EXPECT_TRUE(!one.found || rmse_one > 4.0) << rmse_one;
+  }
+  recognition::RecognitionOptions bad;
+  bad.edge_pass_refined = 0;
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace graspvision::experiments

@@ -151,13 +151,13 @@ struct LocalizationOptions {
   // Not in the paper: where refine_on_markers measures both key points in both images, an image's
   // transfer that misses either of them by more than the recognition's RANSAC threshold is fitted
   // again to its inliers and the two measured key points, the inlier farthest off the new fit left
-  // out and the fit repeated while any is off by more than that threshold. The key points stay the marker centres; the transfer
-  // is what the plane of a pair with few common matches and bench localization's RMSE stand on.
-  // A consensus of a dozen matches on one part of the tool can carry one wrong match at the other
-  // end: bench localization's pair 75 (pliers, complex, 2026-12-18) had 10 left inliers
-  // within 75 px of k2 and one wrong one near k1, which bent the transfer 17 px off k1's marker
-  // while both key points sat on their markers (grasp point 0.145 mm off, the transfer's RMSE over
-  // the inliers against the truth 6.3 px).
+  // out and the fit repeated while any is off by more than that threshold. The key points stay the
+  // marker centres; the transfer is what the plane of a pair with few common matches and bench
+  // localization's RMSE stand on. A consensus of a dozen matches on one part of the tool can carry
+  // one wrong match at the other end: bench localization's pair 75 (pliers, complex, 2026-12-18)
+  // had 10 left inliers within 75 px of k2 and one wrong one near k1, which bent the transfer 17 px
+  // off k1's marker while both key points sat on their markers (grasp point 0.145 mm off, the
+  // transfer's RMSE over the inliers against the truth 6.3 px).
   bool refit_transfers_on_markers = true;
   // Not in the paper: the grasp point must lie within the grasp cylinder's radius of the true axis
   // with at least this probability under its propagated covariance, else a negative result; 0 =

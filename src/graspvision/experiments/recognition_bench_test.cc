@@ -1,5 +1,6 @@
 // Frames of bench recognition's own plan, rendered as the run renders them: frames a past run got
 // wrong stay pinned here.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -80,6 +81,32 @@ TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
   recognition::RecognitionOptions bad;
   bad.edge_pass_refined = 0;
   EXPECT_THROW(bad.Check(), InvalidArgument);
+}
+
+// The wrench 75 deg off its normal (viewpoint frame 27, tilted about the vertical): no match
+// survives, and one marker's blob reads flatter than cos 75 deg. With the edge pass's gate at 75
+// deg the blobs are not used and nothing is found; at 77 (edge_pass_max_tilt_deg) the edge pass
+// finds it with the key points on the markers.
+TEST(RecognitionBenchFrame, At75DegTheMarkersPassTheEdgePassGate) {
+  const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "viewpoint", 27);
+  ASSERT_EQ(f.subject.name, "wrench");
+  ASSERT_EQ(f.view_deg, 75);
+  recognition::RecognitionOptions o;
+  o.method = recognition::Method::kAsiftRansac;
+  o.ransac.seed = f.seed;
+  const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_TRUE(r.edge_verified);
+  double kp = 0;
+  for (int k = 0; k < 2; ++k)
+    kp = std::max(kp, (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k]))
+                          .norm());
+  std::printf("viewpoint frame 27 (75 deg): found, support %.3f, key points %.2f px\n", r.edge_support, kp);
+  EXPECT_LT(kp, 1.0);  // measured: 0.2 (harness)
+  o.edge_pass_max_tilt_deg = 75;
+  const recognition::Recognition gated = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+  EXPECT_FALSE(gated.found);
+  EXPECT_NE(gated.reason.find("no marker pair whose ellipses fit"), std::string::npos) << gated.reason;
 }
 
 }  // namespace

@@ -99,10 +99,10 @@ TEST(RecognitionBenchFrame, At75DegTheMarkersPassTheEdgePassGate) {
   EXPECT_TRUE(r.edge_verified);
   double kp = 0;
   for (int k = 0; k < 2; ++k)
-    kp = std::max(kp, (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k]))
-                          .norm());
+    kp = std::max(
+        kp, (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k])).norm());
   std::printf("viewpoint frame 27 (75 deg): found, support %.3f, key points %.2f px\n", r.edge_support, kp);
-  EXPECT_LT(kp, 1.0);  // measured: 0.2 (harness)
+  EXPECT_LT(kp, 1.0);  // measured: 0.25
   o.edge_pass_max_tilt_deg = 75;
   const recognition::Recognition gated = recognition::Recognize(f.subject.entry, f.image_bgr, o);
   EXPECT_FALSE(gated.found);

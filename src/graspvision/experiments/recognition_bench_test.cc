@@ -84,8 +84,7 @@ TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
 }
 
 // The wrench 75 deg off its normal (viewpoint frame 27, tilted about the vertical): no match
-// survives, and one marker's blob reads flatter than cos 75 deg. With the edge pass's gate at 75
-// deg the blobs are not used and nothing is found; at 77 (edge_pass_max_tilt_deg) the edge pass
+// survives, and its marker blobs do not pass an edge-pass gate at 75 deg: nothing is found there; at 77 (edge_pass_max_tilt_deg) the edge pass
 // finds it with the key points on the markers.
 TEST(RecognitionBenchFrame, At75DegTheMarkersPassTheEdgePassGate) {
   const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "viewpoint", 27);

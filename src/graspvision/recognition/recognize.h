@@ -225,8 +225,8 @@ struct RecognitionOptions {
   // Marker blobs flatter than a disc seen this far off-axis (minor / major semi-axis < its cosine)
   // are not used: at 80 deg the tool's image is a sixth as wide as long and the transform across it
   // is guessed (bench viewpoint frames at 80 deg: key points within 0.9 px, but 4.6-8.6 px RMSE).
-  // 77, not 75 (2026-12-18): a disc seen at 75 deg reads flatter than cos 75 deg about as often as
-  // not, and at 75 the wrench's markers were left out on 4 of its 9 bench frames at 75 deg
+  // 77, not 75 (2026-12-18): a small disc seen at 75 deg reads a little flatter or rounder than
+  // cos 75 deg, and a gate at 75 left out the wrench's markers on 4 of its 9 bench frames at 75 deg
   // (harness: 75 -> 77, those 4 found accurate; every other frame of the bench's 978 the same).
   double edge_pass_max_tilt_deg = 77;
   // The edge pass refines this many of its grid's transforms of most support, not only the best,

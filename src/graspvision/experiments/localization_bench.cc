@@ -65,6 +65,15 @@ std::vector<StereoSpec> Plan(const BenchOptions& o, int n_subjects) {
   return out;
 }
 
+// The bench's rig, and pair `f` of the plan rendered through it, as the run and
+// RenderLocalizationBenchPair both render it.
+StereoRig BenchRig() { return LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml"); }
+sim::StereoFrame RenderPair(const StereoSpec& f, const Subject& subject, const StereoRig& rig,
+                            sim::TextureFilter filter) {
+  return sim::RenderStereo(
+      ToolScene(subject, f.cam_from_object, f.illumination, f.seed, f.occluder, f.occluded_fraction, filter), rig);
+}
+
 }  // namespace
 
 int LocalizationBenchPairs(const BenchOptions& options) {
@@ -82,10 +91,8 @@ LocalizationBenchPair RenderLocalizationBenchPair(const BenchOptions& options, i
   LocalizationBenchPair out;
   out.condition = f.condition;
   out.subject = MakeSubject(options.tools.at(f.subject), options.texture_filter);
-  out.rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
-  out.frame = sim::RenderStereo(ToolScene(out.subject, f.cam_from_object, f.illumination, f.seed, f.occluder,
-                                          f.occluded_fraction, options.texture_filter),
-                                out.rig);
+  out.rig = BenchRig();
+  out.frame = RenderPair(f, out.subject, out.rig, options.texture_filter);
   out.cam_from_object = f.cam_from_object;
   out.keypoints_mm = KeypointsInCam(out.subject, f.cam_from_object);
   out.seed = f.seed;
@@ -96,7 +103,7 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
   options.Check();
   std::vector<Subject> subjects;
   for (const auto& t : options.tools) subjects.push_back(MakeSubject(t, options.texture_filter));
-  const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
+  const StereoRig rig = BenchRig();
   const std::vector<StereoSpec> plan = Plan(options, static_cast<int>(subjects.size()));
   const std::vector<Method> methods = {Method::kAsiftRansac, Method::kAsift, Method::kSiftRansac,
                                        Method::kOpenCvAffineFeature};
@@ -108,9 +115,7 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
   int done = 0;
   for (const auto& f : plan) {
     const Subject& subj = subjects[f.subject];
-    const sim::Scene scene = ToolScene(subj, f.cam_from_object, f.illumination, f.seed, f.occluder, f.occluded_fraction,
-                                       options.texture_filter);
-    const sim::StereoFrame frame = sim::RenderStereo(scene, rig);
+    const sim::StereoFrame frame = RenderPair(f, subj, rig, options.texture_filter);
     const auto truth_k = KeypointsInCam(subj, f.cam_from_object);
     const Eigen::Vector3d truth_grasp = 0.5 * (truth_k[0] + truth_k[1]);
     const Eigen::Vector3d truth_dir = (truth_k[0] - truth_k[1]).normalized();

@@ -1,5 +1,7 @@
 #include "graspvision/experiments/recognition_bench.h"
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -245,22 +247,25 @@ class Planner {
 
 double Mean(const std::vector<double>& v) { return Summarize(v).mean; }
 
-// The plan's frames of `set`, the sets drawn in the run's order (they share one random stream).
-std::vector<FrameSpec> PlanOf(const BenchOptions& options, const std::string& set) {
+// The plan's six sets, drawn in the run's order (they share one random stream): threshold,
+// illumination, affine, scale, viewpoint, complex.
+constexpr std::array<const char*, 6> kSetNames = {"threshold", "illumination", "affine", "scale", "viewpoint", "complex"};
+std::array<std::vector<FrameSpec>, 6> PlanSets(const BenchOptions& options) {
   Planner plan(options, static_cast<int>(options.tools.size()));
-  std::vector<FrameSpec> sets[6];
+  std::array<std::vector<FrameSpec>, 6> sets;
   sets[0] = plan.Threshold();
   sets[1] = plan.Illumination();
   sets[2] = plan.Affine();
   sets[3] = plan.Scale();
   sets[4] = plan.Viewpoint();
   sets[5] = plan.Complex();
-  const char* names[6] = {"threshold", "illumination", "affine", "scale", "viewpoint", "complex"};
-  for (int k = 0; k < 6; ++k)
-    if (set == names[k]) return sets[k];
-  GV_CHECK_ARG(false, "recognition bench: no set '", set,
+  return sets;
+}
+std::vector<FrameSpec> PlanOf(const BenchOptions& options, const std::string& set) {
+  const auto it = std::find(kSetNames.begin(), kSetNames.end(), set);
+  GV_CHECK_ARG(it != kSetNames.end(), "recognition bench: no set '", set,
                "' (threshold, illumination, affine, scale, viewpoint, complex)");
-  return {};
+  return PlanSets(options)[it - kSetNames.begin()];
 }
 }  // namespace
 
@@ -297,9 +302,7 @@ Report RunRecognitionBench(const BenchOptions& options) {
   std::vector<Subject> subjects;
   for (const auto& t : options.tools) subjects.push_back(MakeSubject(t, options.texture_filter));
   const CameraModel camera = RecognitionCamera();
-  Planner plan(options, static_cast<int>(subjects.size()));
-  const std::vector<FrameSpec> thr = plan.Threshold(), illum = plan.Illumination(), aff = plan.Affine(),
-                               scale = plan.Scale(), view = plan.Viewpoint(), cplx = plan.Complex();
+  const auto [thr, illum, aff, scale, view, cplx] = PlanSets(options);
   // The method comparison: every 4th frame of the illumination, affine and complex sets (every
   // 2nd in --quick): the same frames for all four methods.
   std::vector<FrameSpec> compare;

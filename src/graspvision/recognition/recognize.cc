@@ -1113,11 +1113,6 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   const std::array<double, 2> radius{markers[0].radius_px, markers[1].radius_px};
   std::optional<Gradient> grad;  // computed once a pair qualifies
   std::map<int, EdgeTemplate> templates;
-  double best_support = -1;
-  Eigen::Matrix3d best_a = Eigen::Matrix3d::Identity();
-  const MarkerBlob* best1 = nullptr;
-  const MarkerBlob* best2 = nullptr;
-  const EdgeTemplate* best_t = nullptr;
   struct Coarse {
     double support;
     Eigen::Matrix3d a;
@@ -1147,16 +1142,9 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
           if (!ShapeAgrees(a, markers[0], b1, kShapeTol) || !ShapeAgrees(a, markers[1], b2, kShapeTol)) continue;
           const double support = EdgeSupport(it->second, *grad, a, o.edges);
           coarse.push_back({support, a, &b1, &b2, &it->second});
-          if (support > best_support) {
-            best_support = support;
-            best_a = a;
-            best1 = &b1;
-            best2 = &b2;
-            best_t = &it->second;
-          }
         }
     }
-  if (!best1) {
+  if (coarse.empty()) {
     r.reason = detail::Concat("edge pass: no marker pair whose ellipses fit, from ", blobs.at(0).size(), " + ",
                               blobs.at(1).size(), " marker-coloured blobs");
     return;
@@ -1168,7 +1156,12 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   // that refines onto the tool (docs/recognition.md step 8).
   std::stable_sort(coarse.begin(), coarse.end(),
                    [](const Coarse& x, const Coarse& y) { return x.support > y.support; });
-  const double grid_best = best_support;
+  const double grid_best = coarse[0].support;
+  double best_support = grid_best;
+  Eigen::Matrix3d best_a = coarse[0].a;
+  const MarkerBlob* best1 = coarse[0].b1;
+  const MarkerBlob* best2 = coarse[0].b2;
+  const EdgeTemplate* best_t = coarse[0].t;
   double refined_best = -1;
   for (int i = 0; i < std::min<int>(o.edge_pass_refined, static_cast<int>(coarse.size())); ++i) {
     const Coarse& c = coarse[i];

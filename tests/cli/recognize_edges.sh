@@ -69,7 +69,7 @@ scene 62
 "$GV" recognize --library "$tmp/lib" --image "$tmp/s62/image.png" --json > "$tmp/a.json" 2> /dev/null; rc=$?
 [ $rc -eq 0 ] || fail "tilt 62: exit $rc, want 0"
 e=$(check "$tmp/a.json" "$tmp/s62/truth.json" \
-  'r["found"] and r["edge_pass"] and r["edge_verified"] and r["anchored_on_markers"] and r["edge_support"] >= 0.6 and r["model"] == "homography" and err < 1.0') \
+  'r["found"] and r["edge_pass"] and r["edge_verified"] and r["anchored_on_markers"] and r["one_marker"] is None and r["edge_support"] >= 0.6 and r["model"] == "homography" and err < 1.0') \
   || fail "tilt 62 edge pass"
 "$GV" recognize --library "$tmp/lib" --image "$tmp/s62/image.png" | grep -q "from the markers and edges" \
   || fail "tilt 62: the summary does not say how it was found"

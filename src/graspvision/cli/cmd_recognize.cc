@@ -150,8 +150,12 @@ int RunRecognize(int argc, char** argv) {
                   << std::setprecision(2) << r.rmse_px << " px, k1 (" << std::setprecision(1) << r.keypoints_px[0].x()
                   << ", " << r.keypoints_px[0].y() << "), k2 (" << r.keypoints_px[1].x() << ", "
                   << r.keypoints_px[1].y() << "), " << std::setprecision(0) << r.time_ms.total << " ms"
-                  << (r.edge_verified ? ", from the markers and edges (edge support " +
-                                            std::to_string(static_cast<int>(std::lround(100 * r.edge_support))) + " %)"
+                  << (r.edge_verified
+                          ? std::string(r.one_marker < 0    ? ", from the markers"
+                                        : r.one_marker == 0 ? ", from k1's marker (k2 hidden or not whole)"
+                                                            : ", from k2's marker (k1 hidden or not whole)") +
+                                " and edges (edge support " +
+                                std::to_string(static_cast<int>(std::lround(100 * r.edge_support))) + " %)"
                       : r.anchored_on_markers ? ", anchored on the markers"
                                               : "")
                   << "\n";

@@ -1,9 +1,12 @@
 // Frames of bench recognition's own plan, rendered as the run renders them: frames a past run got
 // wrong stay pinned here.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -106,6 +109,62 @@ TEST(RecognitionBenchFrame, At75DegTheMarkersPassTheEdgePassGate) {
   const recognition::Recognition gated = recognition::Recognize(f.subject.entry, f.image_bgr, o);
   EXPECT_FALSE(gated.found);
   EXPECT_NE(gated.reason.find("no marker pair whose ellipses fit"), std::string::npos) << gated.reason;
+}
+
+// The wrench 60 deg off its normal at 0.6x with an object lying over its k1 end (complex frame 28,
+// the H4 transform): 5 inliers, k1's marker hidden, so neither the marker pass nor the edge pass has
+// a pair. The one-marker edge pass (recognize.h) turns the tool about k2's marker on the scene's
+// edges and finds it; without it nothing is found.
+TEST(RecognitionBenchFrame, OneMarkerEdgePassFindsTheWrenchWithItsK1MarkerCovered) {
+  const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "complex", 28);
+  ASSERT_EQ(f.subject.name, "wrench");
+  recognition::RecognitionOptions o;
+  o.method = recognition::Method::kAsiftRansac;
+  o.ransac.seed = f.seed;
+  const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_TRUE(r.edge_verified);
+  EXPECT_EQ(r.one_marker, 1);
+  std::array<double, 2> kp{};
+  for (int k = 0; k < 2; ++k)
+    kp[k] = (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k])).norm();
+  // RMSE against the truth over the supported edge points (the result's evidence; the bench's
+  // criterion is < 4 px).
+  double sum = 0;
+  for (const Eigen::Vector2d& p : r.edge_reference_px)
+    sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(f.truth_from_reference, p)).squaredNorm();
+  ASSERT_FALSE(r.edge_reference_px.empty());
+  const double rmse = std::sqrt(sum / r.edge_reference_px.size());
+  std::printf("complex frame 28: support %.3f, k1 (hidden) %.2f px, k2 (its marker) %.2f px, edge RMSE %.2f px\n",
+              r.edge_support, kp[0], kp[1], rmse);
+  EXPECT_LT(kp[1], 1.0);  // measured: 0.24
+  EXPECT_LT(kp[0], 3.0);  // measured: 1.57
+  EXPECT_LT(rmse, 3.0);   // measured: 2.07
+  o.edge_pass_one_marker = false;
+  const recognition::Recognition off = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+  EXPECT_FALSE(off.found);
+  EXPECT_EQ(off.one_marker, -1);
+}
+
+// The pliers' entry on wrench frames, each where one of the one-marker edge pass's gates was needed
+// (harness, 2026-12-18): affine frames 63 and 77 (the wrench at 60 deg; the pliers turned about one
+// of the wrench's own markers, its other marker a whole partner), scale frames 1 and 2 (the wrench at
+// 0.2x in clutter: the pliers on a red speckle at 0.20-0.27 px per px) and viewpoint frame 30 (the
+// wrench at 80 deg: the pliers as a sliver on the table's stripes, axis ratio 0.2). Without the
+// gates the pliers were found there with 0.61-0.77 support.
+TEST(RecognitionBenchFrame, OneMarkerEdgePassDoesNotFindTheOtherTool) {
+  const Subject pliers = MakeSubject("pliers");
+  for (const auto& [set, index] : std::vector<std::pair<std::string, int>>{
+           {"affine", 63}, {"affine", 77}, {"scale", 1}, {"scale", 2}, {"viewpoint", 30}}) {
+    const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), set, index);
+    ASSERT_EQ(f.subject.name, "wrench");
+    recognition::RecognitionOptions o;
+    o.method = recognition::Method::kAsiftRansac;
+    o.ransac.seed = f.seed;
+    const recognition::Recognition r = recognition::Recognize(pliers.entry, f.image_bgr, o);
+    EXPECT_FALSE(r.found) << set << " " << index << ": support " << r.edge_support << ", one marker " << r.one_marker;
+    EXPECT_NE(r.reason.find("one-marker edge pass"), std::string::npos) << r.reason;
+  }
 }
 
 }  // namespace

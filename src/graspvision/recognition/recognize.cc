@@ -124,6 +124,12 @@ void RecognitionOptions::Check() const {
                "edge_pass_min_support_small must be in (0, 1], got ", edge_pass_min_support_small);
   GV_CHECK_ARG(edge_pass_min_points >= 0, "edge_pass_min_points must be >= 0, got ", edge_pass_min_points);
   GV_CHECK_ARG(edge_pass_refined >= 1, "edge_pass_refined must be >= 1, got ", edge_pass_refined);
+  GV_CHECK_ARG(std::isfinite(edge_pass_one_marker_max_tilt_deg) && edge_pass_one_marker_max_tilt_deg > 0 &&
+                   edge_pass_one_marker_max_tilt_deg < 90,
+               "edge_pass_one_marker_max_tilt_deg must be in (0, 90), got ", edge_pass_one_marker_max_tilt_deg);
+  GV_CHECK_ARG(std::isfinite(edge_pass_one_marker_min_support) && edge_pass_one_marker_min_support > 0 &&
+                   edge_pass_one_marker_min_support <= 1,
+               "edge_pass_one_marker_min_support must be in (0, 1], got ", edge_pass_one_marker_min_support);
   GV_CHECK_ARG(std::isfinite(edge_check_margin) && edge_check_margin >= 0 && edge_check_margin < 1,
                "edge_check_margin must be in [0, 1), got ", edge_check_margin);
   GV_CHECK_ARG(std::isfinite(edge_pass_max_tilt_deg) && edge_pass_max_tilt_deg > 0 && edge_pass_max_tilt_deg < 90,
@@ -1009,12 +1015,12 @@ Eigen::Matrix3d AffineOnAxis(const Eigen::Vector2d& k1, const Eigen::Vector2d& k
 // at most): each reference edge point looks along its mapped normal (up to kReach px each way) for
 // the strongest scene gradient turned like it (EdgeSupportOptions' gates), and its residual is its
 // offset along that normal, Huber-weighted at 1 px; the two key points are held on the marker
-// centres with weight kMarkerWeight each (against hundreds of edge points of weight <= 1). Why a
-// homography: an affine transform through both markers misses the tool's rim by 2-4 px on the 0.6x,
-// 60 deg bench frames (the tool's depth changes by 12 % along it), and its grid in v is coarser than
-// the scene's edges.
-Eigen::Matrix3d RefineOnEdges(const EdgeTemplate& t, const Gradient& g, const std::array<Eigen::Vector2d, 2>& k,
-                              const std::array<Eigen::Vector2d, 2>& c, Eigen::Matrix3d h, const EdgeSupportOptions& o) {
+// centres with weight kMarkerWeight each (against hundreds of edge points of weight <= 1; the one-marker
+// edge pass holds only the marker in view). Why a homography: an affine transform through both markers misses the
+// tool's rim by 2-4 px on the 0.6x, 60 deg bench frames (the tool's depth changes by 12 % along it), and its grid in v
+// is coarser than the scene's edges.
+Eigen::Matrix3d RefineOnEdges(const EdgeTemplate& t, const Gradient& g, const std::vector<Eigen::Vector2d>& k,
+                              const std::vector<Eigen::Vector2d>& c, Eigen::Matrix3d h, const EdgeSupportOptions& o) {
   constexpr int kReach = 4;
   constexpr double kMarkerWeight = 50;
   const double cos_max = std::cos(DegToRad(o.edge_angle_deg));
@@ -1065,7 +1071,7 @@ Eigen::Matrix3d RefineOnEdges(const EdgeTemplate& t, const Gradient& g, const st
       ++used;
     }
     if (used < 20) break;
-    for (int j = 0; j < 2; ++j) {
+    for (size_t j = 0; j < k.size(); ++j) {
       const Eigen::Vector2d p = project(h, k[j], &jac);
       ata += kMarkerWeight * jac.transpose() * jac;
       atb -= kMarkerWeight * jac.transpose() * (p - c[j]);
@@ -1212,6 +1218,190 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   }
 }
 
+// The one-marker edge pass (RecognitionOptions::edge_pass_one_marker): where the edge pass has no
+// marker pair it finds the tool on (an occluder covers one marker, or part of it), one whole marker
+// and the tool's edges. A blob of marker k's hue, of semi-axes a >= b along unit directions e, f, is
+// the image of k's disc (radius r) under a linear part L with L L^T = (a^2 e e^T + b^2 f f^T) / r^2,
+// so L = S R(alpha), S = (a e e^T + b f f^T) / r: the blob fixes k, the scale and the tilt, and
+// leaves the turn alpha about the marker open. alpha is searched over the full turn in kTurnStepDeg
+// steps, and S's size over 0.9 ... 1.1 and its minor axis over 0.8 ... 1.25 (a disc a few px across
+// gives coarse axes), each transform ranked by its edge support on every third template point; the
+// best edge_pass_refined of distinct turns are searched again in 0.5 deg steps on the whole template
+// and refined into homographies on the scene's edges with the one marker held (RefineOnEdges).
+// Found with support >= edge_pass_one_marker_min_support and the outline and scale checks. The
+// other key point is the transform's. Three gates, each against a wrong result this pass gave on the
+// bench's frames without it (docs/recognition.md step 8):
+//   - no blob nor result flatter than a disc seen edge_pass_one_marker_max_tilt_deg off-axis: turned
+//     about one marker, a steeply seen tool is a sliver that lies on any striped clutter;
+//   - no anchor with a whole partner (a blob of the other hue of the same size and shape where the
+//     other marker can be): that pair was the edge pass's to judge, and another tool turned about one
+//     of its markers lies on it;
+//   - no blob or result under edge_pass_small_scale px per reference px: there the template is the
+//     outline alone, and a free turn about every speckle of the two hues finds clutter that fits it.
+void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
+                       const std::array<ReferenceMarker, 2>& markers, const std::vector<std::vector<MarkerBlob>>& blobs,
+                       const cv::Mat& scene_bgr, const RecognitionOptions& o, Recognition* out) {
+  Recognition& r = *out;
+  StartAnchoredRecord(matches, &r);
+  constexpr double kShapeTol = 1.4;
+  constexpr int kTurnStepDeg = 3;
+  constexpr double kDistinctTurnDeg = 9;
+  const double min_axis_ratio = std::cos(DegToRad(o.edge_pass_one_marker_max_tilt_deg));
+  const std::array<double, 2> radius{markers[0].radius_px, markers[1].radius_px};
+  std::optional<Gradient> grad;
+  // Per scale bucket the template, and every third of its points for the grid (the grid only ranks).
+  std::map<int, std::pair<EdgeTemplate, EdgeTemplate>> templates;
+  struct Coarse {
+    double support;
+    int k;
+    const MarkerBlob* b;
+    const EdgeTemplate* t;
+    int turn_deg;
+    double g, stretch;
+  };
+  auto transform = [&](const MarkerBlob& b, int k, double g, double stretch, double turn_deg) {
+    const Eigen::Vector2d e(std::cos(b.major_axis_rad), std::sin(b.major_axis_rad)), f(-e.y(), e.x());
+    const double minor = std::min(b.semi_major_px, stretch * b.semi_minor_px);
+    const Eigen::Matrix2d sym = (b.semi_major_px * e * e.transpose() + minor * f * f.transpose()) / radius[k];
+    const Eigen::Matrix2d lin = g * sym * Eigen::Rotation2Dd(DegToRad(turn_deg)).toRotationMatrix();
+    Eigen::Matrix3d a = Eigen::Matrix3d::Identity();
+    a.topLeftCorner<2, 2>() = lin;
+    a.topRightCorner<2, 1>() = b.center_px - lin * tool.keypoints_px[k];
+    return a;
+  };
+  // Whether blob c of the other hue is a whole partner of anchor b: a disc of the same size and
+  // shape (one plane, seen from nearly one direction) where the tool's other marker can be. Such a
+  // pair is the edge pass's to judge, and it did not find the tool on it.
+  const double length = (tool.keypoints_px[1] - tool.keypoints_px[0]).norm();
+  auto whole_partner = [&](int k, const MarkerBlob& b, const MarkerBlob& c) {
+    if (!(k == 0 ? BlobPairScale(markers, b, c, length) : BlobPairScale(markers, c, b, length))) return false;
+    const double rb = b.semi_minor_px / b.semi_major_px, rc = c.semi_minor_px / c.semi_major_px;
+    if (std::abs(rb - rc) > 0.15) return false;
+    if (std::min(rb, rc) > 0.85) return true;  // both nearly round: no direction to compare
+    const double turn = std::abs(std::remainder(b.major_axis_rad - c.major_axis_rad, kPi));
+    return turn <= DegToRad(20);
+  };
+  int partnered = 0;
+  std::vector<Coarse> coarse;
+  for (int k = 0; k < 2; ++k)
+    for (const MarkerBlob& b : blobs.at(k)) {
+      const double s = b.semi_major_px / radius[k];
+      if (s < o.edge_pass_small_scale || s > o.decision.max_scale) continue;
+      if (std::any_of(blobs.at(1 - k).begin(), blobs.at(1 - k).end(),
+                      [&](const MarkerBlob& c) { return whole_partner(k, b, c); })) {
+        ++partnered;
+        continue;
+      }
+      if (1.25 * b.semi_minor_px < min_axis_ratio * b.semi_major_px) continue;
+      if (!grad) grad = ImageGradient(scene_bgr);
+      const int bucket = EdgeScaleBucket(s);
+      auto it = templates.find(bucket);
+      if (it == templates.end()) {
+        EdgeTemplate full = MakeEdgeTemplate(tool, EdgeBucketScale(bucket), o.edges, radius), sparse;
+        for (size_t i = 0; i < full.px.size(); i += 3) {
+          sparse.px.push_back(full.px[i]);
+          sparse.tangent.push_back(full.tangent[i]);
+        }
+        it = templates.emplace(bucket, std::make_pair(std::move(full), std::move(sparse))).first;
+      }
+      const EdgeTemplate& full = it->second.first;
+      const EdgeTemplate& sparse = it->second.second;
+      if (static_cast<int>(full.px.size()) < o.edge_pass_min_points) continue;
+      for (const double g : {0.9, 1.0, 1.1})
+        for (const double stretch : {0.8, 0.9, 1.0, 1.12, 1.25}) {
+          if (std::min(b.semi_major_px, stretch * b.semi_minor_px) < min_axis_ratio * b.semi_major_px) continue;
+          for (int turn = 0; turn < 360; turn += kTurnStepDeg) {
+            const double support = EdgeSupport(sparse, *grad, transform(b, k, g, stretch, turn), o.edges);
+            coarse.push_back({support, k, &b, &full, turn, g, stretch});
+          }
+        }
+    }
+  if (coarse.empty()) {
+    r.reason = detail::Concat(
+        "one-marker edge pass: no marker blob of a size to decide and without a whole partner, from ",
+        blobs.at(0).size(), " + ", blobs.at(1).size(), " marker-coloured blobs (", partnered, " with a partner)");
+    return;
+  }
+  std::stable_sort(coarse.begin(), coarse.end(),
+                   [](const Coarse& x, const Coarse& y) { return x.support > y.support; });
+  // The best of distinct turns (another blob, or kDistinctTurnDeg apart about the same one).
+  std::vector<Coarse*> picked;
+  for (Coarse& c : coarse) {
+    if (static_cast<int>(picked.size()) >= o.edge_pass_refined) break;
+    bool distinct = true;
+    for (const Coarse* p : picked) {
+      const int d = std::abs(p->turn_deg - c.turn_deg) % 360;
+      if (p->b == c.b && std::min(d, 360 - d) < kDistinctTurnDeg) distinct = false;
+    }
+    if (distinct) picked.push_back(&c);
+  }
+  // Their support on the whole template, best first.
+  for (Coarse* c : picked)
+    c->support = EdgeSupport(*c->t, *grad, transform(*c->b, c->k, c->g, c->stretch, c->turn_deg), o.edges);
+  std::stable_sort(picked.begin(), picked.end(),
+                   [](const Coarse* x, const Coarse* y) { return x->support > y->support; });
+  // As the edge pass: the refined one of most support is kept when the marker still fits and its
+  // support is within 0.02 of the grid's best (else the grid's best stays).
+  const Coarse* best = picked.front();
+  Eigen::Matrix3d best_a = transform(*best->b, best->k, best->g, best->stretch, best->turn_deg);
+  const double grid_best = best->support;
+  double best_support = grid_best, refined_best = -1;
+  for (const Coarse* c : picked) {
+    const Eigen::Vector2d kp = tool.keypoints_px[c->k];
+    // The grid's turn step moves the tool's far end by several px, more than the refinement's reach:
+    // a finer search about it first.
+    Eigen::Matrix3d a0 = transform(*c->b, c->k, c->g, c->stretch, c->turn_deg);
+    double s0 = c->support;
+    for (const double g : {0.95, 1.0, 1.05})
+      for (const double stretch : {0.95, 1.0, 1.05})
+        for (double turn = -1.5; turn <= 1.5; turn += 0.5) {
+          const Eigen::Matrix3d a = transform(*c->b, c->k, g * c->g, stretch * c->stretch, c->turn_deg + turn);
+          const double support = EdgeSupport(*c->t, *grad, a, o.edges);
+          if (support > s0) s0 = support, a0 = a;
+        }
+    const Eigen::Matrix3d h = RefineOnEdges(*c->t, *grad, {kp}, {c->b->center_px}, a0, o.edges);
+    const double support = h.allFinite() ? EdgeSupport(*c->t, *grad, h, o.edges) : 0.0;
+    if (support >= grid_best - 0.02 && support > refined_best &&
+        ShapeAgrees(LocalAffine(h, kp), markers[c->k], *c->b, kShapeTol)) {
+      best = c;
+      best_a = h;
+      best_support = refined_best = support;
+      r.model = geometry::Model2d::kHomography;
+    }
+  }
+  r.scene_from_reference = best_a;
+  r.edge_support = best_support;
+  const AnchoredFit fit = Score(best_a, r.reference_px, r.scene_px, o.ransac.threshold_px);
+  r.inlier_mask = fit.inlier_mask;
+  r.inliers = fit.inliers;
+  r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
+  const int k = best->k;
+  const double ek = (geometry::Apply(best_a, tool.keypoints_px[k]) - best->b->center_px).squaredNorm();
+  r.rmse_px = std::sqrt((fit.sse + ek) / (fit.inliers + 1));
+  r.keypoints_px[k] = best->b->center_px;
+  r.keypoints_px[1 - k] = geometry::Apply(best_a, tool.keypoints_px[1 - k]);
+  r.one_marker = k;
+  const std::string outline = MapOutline(tool, o.decision, &r);
+  const Eigen::Vector2d sv = LinearSingularValues(LocalAffine(best_a, tool.keypoints_px[k]));
+  const double scale = OutlineScale(tool, r);
+  if (sv(1) < min_axis_ratio * sv(0))
+    r.reason = detail::Concat("one-marker edge pass: the tool seen more than ", o.edge_pass_one_marker_max_tilt_deg,
+                              " deg off its normal (axis ratio ", sv(1) / sv(0), ")");
+  else if (scale < o.edge_pass_small_scale)
+    r.reason = detail::Concat("one-marker edge pass: a small image of the tool (", scale, " < ",
+                              o.edge_pass_small_scale, " px per reference px)");
+  else if (best_support < o.edge_pass_one_marker_min_support)
+    r.reason =
+        detail::Concat("one-marker edge pass: edge support ", best_support, " < ", o.edge_pass_one_marker_min_support);
+  else if (!outline.empty())
+    r.reason = "one-marker edge pass: " + outline;
+  else {
+    r.found = true;
+    r.edge_verified = true;
+    r.edge_reference_px = SupportedEdgePoints(*best->t, *grad, best_a, o.edges);
+  }
+}
+
 // The marker pass (RecognitionOptions::marker_pass) on `matches`, the last pass's: where the passes
 // before found nothing (`*r`), the tool has a marker under each key point and the scene is in
 // colour. An anchored result replaces *r (from `blank`, its record before any pass).
@@ -1255,6 +1445,13 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
       anchored = blank;
       EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &anchored);
       edge_pass = true;
+      if (!anchored.found && o.edge_pass_one_marker) {
+        r->reason += "; " + anchored.reason;
+        const double pair_support = anchored.edge_support;
+        anchored = blank;
+        OneMarkerEdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &anchored);
+        if (!anchored.found) anchored.edge_support = std::max(anchored.edge_support, pair_support);
+      }
     }
     if (anchored.found) {
       anchored.second_pass = r->second_pass;
@@ -1456,6 +1653,7 @@ Json ToJson(const Recognition& r) {
   j["edge_verified"] = r.edge_verified;
   j["edge_check"] = r.edge_check;
   j["edge_support"] = r.edge_support;
+  j["one_marker"] = r.one_marker < 0 ? Json(nullptr) : Json(r.one_marker == 0 ? "k1" : "k2");
   j["borrowed_matches"] = r.borrowed_matches;
   j["rmse_px"] = JsonNumber(r.rmse_px);
   j["keypoints_px"] = Json::array({JsonVector(r.keypoints_px[0]), JsonVector(r.keypoints_px[1])});
@@ -1490,8 +1688,15 @@ cv::Mat DrawRecognition(const ToolEntry& tool, const cv::Mat& scene, const Recog
     std::vector<cv::Point> poly;
     for (const auto& p : r.corners_px) poly.push_back(pt(p) + off);
     cv::polylines(canvas, poly, true, cv::Scalar(255, 160, 0), 2, cv::LINE_AA);
+    // An edge-verified result's evidence: the supported edge points, green.
+    for (const Eigen::Vector2d& p : r.edge_reference_px)
+      cv::circle(canvas, pt(geometry::Apply(r.scene_from_reference, p)) + off, 1, cv::Scalar(0, 220, 0), -1);
     for (int k = 0; k < 2; ++k) {
-      cv::circle(canvas, pt(r.keypoints_px[k]) + off, 6, cv::Scalar(0, 255, 255), 2, cv::LINE_AA);
+      // A key point the one-marker edge pass only mapped (its marker hidden): a thin circle and a cross.
+      const bool mapped = r.one_marker >= 0 && r.one_marker != k;
+      const cv::Point2d at = pt(r.keypoints_px[k]) + off;
+      cv::circle(canvas, at, 6, cv::Scalar(0, 255, 255), mapped ? 1 : 2, cv::LINE_AA);
+      if (mapped) cv::drawMarker(canvas, at, cv::Scalar(0, 255, 255), cv::MARKER_CROSS, 10, 1, cv::LINE_AA);
       cv::circle(canvas, pt(tool.keypoints_px[k]), 6, cv::Scalar(0, 255, 255), 2, cv::LINE_AA);
     }
   }

@@ -244,6 +244,24 @@ struct RecognitionOptions {
   // tool's entry on the bench's frames that do not hold it: best support 0.54 (affine), 0.49
   // (viewpoint), found on none, as with 1.
   int edge_pass_refined = 6;
+  // asift-ransac / sift-ransac, with the edge pass (not in the paper): when the edge pass finds
+  // nothing either, one whole marker and the tool's edges (recognize.cc, OneMarkerEdgePass): the
+  // blob fixes the marker's key point, the scale and the tilt, and the turn about the marker is
+  // searched on the scene's edges; found with support >= edge_pass_one_marker_min_support. The
+  // other key point is the transform's (Recognition::one_marker). Not used: blobs or results
+  // flatter than a disc seen edge_pass_one_marker_max_tilt_deg off-axis, under edge_pass_small_scale
+  // px per reference px, or with a whole partner of the other hue. Measured on the bench's 978
+  // frames (harness, 2026-12-18): complex accurate 252 -> 264 of 300 (found but wrong 3 -> 3), the
+  // other sets the same; the other tool's entry on the affine, illumination, scale and viewpoint
+  // frames found on none. Without the gates that entry was found on 4 affine and 9 viewpoint frames
+  // and the tool's own entry on 4 of its viewpoint frames at 80 deg, 230-330 px off; with the tilt
+  // gate alone, on 2 affine and 3 scale frames (docs/recognition.md step 8). false = the edge pass
+  // needs both markers.
+  bool edge_pass_one_marker = true;
+  double edge_pass_one_marker_min_support = 0.6;
+  // 63: the tool's own results on the complex frames read axis ratios 0.47-0.76 at the marker, the
+  // wrong ones found without the gate 0.16-0.43 (cos 63 deg = 0.45).
+  double edge_pass_one_marker_max_tilt_deg = 63;
   // The edge check (with the edge pass, not in the paper): a result of the passes before the marker
   // pass with fewer than second_pass_below_inliers inliers is set against the edge pass's own result
   // on the same scene. When that one is found and its edge support exceeds the support of the kept
@@ -327,6 +345,9 @@ struct Recognition {
   bool edge_check = false;  // the edge check ran on this scene (RecognitionOptions::edge_check)
   double edge_support = 0;
   std::vector<Eigen::Vector2d> edge_reference_px;
+  // The one-marker edge pass's result (RecognitionOptions::edge_pass_one_marker): the key point
+  // (0 = k1, 1 = k2) that is its marker's centre; the other is mapped by the transform. -1 otherwise.
+  int one_marker = -1;
   // The matches of the last pass that ran (the second pass's union when it ran), whichever result
   // was kept: what the marker pass searched, and what another image of the same scene can borrow
   // (RecognizeWithBorrowedMatches). Not in the JSON.
@@ -365,12 +386,15 @@ double KeypointJackknifePx(const ToolEntry& tool, const Recognition& r);
 
 // JSON per tool: tool, found, reason, method, model, transform (2x3 affine or 3x3 homography,
 // reference px -> scene px), matches, inliers, inlier_ratio, second_pass, marker_pass,
-// anchored_on_markers, edge_pass, edge_verified, edge_check, edge_support, borrowed_matches, rmse_px,
+// anchored_on_markers, edge_pass, edge_verified, edge_check, edge_support, one_marker ("k1" | "k2",
+// the key point on its marker, for a one-marker edge pass result; null otherwise), borrowed_matches, rmse_px,
 // keypoints_px, corners_px, time_ms {detect, match, estimate, total}.
 Json ToJson(const Recognition& r);
 
 // The paper's Figure 12: reference (left) and scene (right) side by side, inlier matches green,
-// rejected matches red, the mapped reference outline and key points in the scene.
+// rejected matches red, the mapped reference outline and key points in the scene (an edge-verified
+// result's supported edge points as green dots; a key point the one-marker edge pass only mapped as
+// a thin circle with a cross).
 cv::Mat DrawRecognition(const ToolEntry& tool, const cv::Mat& scene, const Recognition& r);
 
 }  // namespace graspvision::recognition

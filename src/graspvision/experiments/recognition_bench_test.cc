@@ -18,6 +18,22 @@
 namespace graspvision::experiments {
 namespace {
 
+// The options the bench's run recognizes frame `f` with (asift-ransac, the frame's RANSAC seed).
+recognition::RecognitionOptions RunOptions(const RecognitionBenchFrame& f) {
+  recognition::RecognitionOptions o;
+  o.method = recognition::Method::kAsiftRansac;
+  o.ransac.seed = f.seed;
+  return o;
+}
+
+// Each key point's distance from the truth (px).
+std::array<double, 2> KeypointErrors(const RecognitionBenchFrame& f, const recognition::Recognition& r) {
+  std::array<double, 2> e{};
+  for (int k = 0; k < 2; ++k)
+    e[k] = (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k])).norm();
+  return e;
+}
+
 TEST(RecognitionBenchFrame, TheSetsHaveTheirFramesAndABadSetOrIndexIsRefused) {
   const BenchOptions o;
   EXPECT_EQ(RecognitionBenchFrames(o, "viewpoint"), 198);  // 2 tools x 3 axes x 11 angles x 3
@@ -38,9 +54,7 @@ TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
   for (const int index : {87, 91}) {
     const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "viewpoint", index);
     ASSERT_EQ(f.subject.name, "wrench");
-    recognition::RecognitionOptions o;
-    o.method = recognition::Method::kAsiftRansac;
-    o.ransac.seed = f.seed;
+    recognition::RecognitionOptions o = RunOptions(f);
     // RMSE against the truth over the result's evidence (inliers and supported edge points), as
     // the bench's; and the key points' largest error.
     const auto measure = [&](const recognition::Recognition& r, double* kp_px) {
@@ -57,11 +71,8 @@ TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
         sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(f.truth_from_reference, p)).squaredNorm();
         ++n;
       }
-      *kp_px = 0;
-      for (int k = 0; k < 2; ++k)
-        *kp_px = std::max(
-            *kp_px,
-            (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k])).norm());
+      const std::array<double, 2> e = KeypointErrors(f, r);
+      *kp_px = std::max(e[0], e[1]);
       return n ? std::sqrt(sum / n) : std::nan("");
     };
     const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
@@ -87,22 +98,18 @@ TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
 }
 
 // The wrench 75 deg off its normal (viewpoint frame 27, tilted about the vertical): no match
-// survives, and its marker blobs do not pass an edge-pass gate at 75 deg: nothing is found there; at 77 (edge_pass_max_tilt_deg) the edge pass
-// finds it with the key points on the markers.
+// survives, and its marker blobs do not pass an edge-pass gate at 75 deg: nothing is found there;
+// at 77 (edge_pass_max_tilt_deg) the edge pass finds it with the key points on the markers.
 TEST(RecognitionBenchFrame, At75DegTheMarkersPassTheEdgePassGate) {
   const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "viewpoint", 27);
   ASSERT_EQ(f.subject.name, "wrench");
   ASSERT_EQ(f.view_deg, 75);
-  recognition::RecognitionOptions o;
-  o.method = recognition::Method::kAsiftRansac;
-  o.ransac.seed = f.seed;
+  recognition::RecognitionOptions o = RunOptions(f);
   const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
   ASSERT_TRUE(r.found) << r.reason;
   EXPECT_TRUE(r.edge_verified);
-  double kp = 0;
-  for (int k = 0; k < 2; ++k)
-    kp = std::max(
-        kp, (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k])).norm());
+  const std::array<double, 2> e = KeypointErrors(f, r);
+  const double kp = std::max(e[0], e[1]);
   std::printf("viewpoint frame 27 (75 deg): found, support %.3f, key points %.2f px\n", r.edge_support, kp);
   EXPECT_LT(kp, 1.0);  // measured: 0.25
   o.edge_pass_max_tilt_deg = 75;
@@ -112,22 +119,18 @@ TEST(RecognitionBenchFrame, At75DegTheMarkersPassTheEdgePassGate) {
 }
 
 // The wrench 60 deg off its normal at 0.6x with an object lying over its k1 end (complex frame 28,
-// the H4 transform): 5 inliers, k1's marker hidden, so neither the marker pass nor the edge pass has
-// a pair. The one-marker edge pass (recognize.h) turns the tool about k2's marker on the scene's
-// edges and finds it; without it nothing is found.
+// the H4 transform): 5 inliers and k1's marker hidden; the marker pass finds no hypothesis and the
+// edge pass nothing on its blob pairs. The one-marker edge pass (recognize.h) turns the tool about
+// k2's marker on the scene's edges and finds it; without it nothing is found.
 TEST(RecognitionBenchFrame, OneMarkerEdgePassFindsTheWrenchWithItsK1MarkerCovered) {
   const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "complex", 28);
   ASSERT_EQ(f.subject.name, "wrench");
-  recognition::RecognitionOptions o;
-  o.method = recognition::Method::kAsiftRansac;
-  o.ransac.seed = f.seed;
+  recognition::RecognitionOptions o = RunOptions(f);
   const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
   ASSERT_TRUE(r.found) << r.reason;
   EXPECT_TRUE(r.edge_verified);
   EXPECT_EQ(r.one_marker, 1);
-  std::array<double, 2> kp{};
-  for (int k = 0; k < 2; ++k)
-    kp[k] = (r.keypoints_px[k] - geometry::Apply(f.truth_from_reference, f.subject.entry.keypoints_px[k])).norm();
+  const std::array<double, 2> kp = KeypointErrors(f, r);
   // RMSE against the truth over the supported edge points (the result's evidence; the bench's
   // criterion is < 4 px).
   double sum = 0;
@@ -147,8 +150,8 @@ TEST(RecognitionBenchFrame, OneMarkerEdgePassFindsTheWrenchWithItsK1MarkerCovere
 }
 
 // The pliers' entry on wrench frames, each where one of the one-marker edge pass's gates was needed
-// (harness, 2026-12-18): affine frames 63 and 77 (the wrench at 60 deg; the pliers turned about one
-// of the wrench's own markers, its other marker a whole partner), scale frames 1 and 2 (the wrench at
+// (harness, 2026-12-18): affine frames 63 and 77 (the wrench at 60 deg; with the tilt gate alone
+// the pliers, turned about a marker blob with a whole partner, lay on the wrench), scale frames 1 and 2 (the wrench at
 // 0.2x in clutter: the pliers on a red speckle at 0.20-0.27 px per px) and viewpoint frame 30 (the
 // wrench at 80 deg: the pliers as a sliver on the table's stripes, axis ratio 0.2). Without the
 // gates the pliers were found there with 0.61-0.77 support.
@@ -158,10 +161,7 @@ TEST(RecognitionBenchFrame, OneMarkerEdgePassDoesNotFindTheOtherTool) {
            {"affine", 63}, {"affine", 77}, {"scale", 1}, {"scale", 2}, {"viewpoint", 30}}) {
     const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), set, index);
     ASSERT_EQ(f.subject.name, "wrench");
-    recognition::RecognitionOptions o;
-    o.method = recognition::Method::kAsiftRansac;
-    o.ransac.seed = f.seed;
-    const recognition::Recognition r = recognition::Recognize(pliers.entry, f.image_bgr, o);
+    const recognition::Recognition r = recognition::Recognize(pliers.entry, f.image_bgr, RunOptions(f));
     EXPECT_FALSE(r.found) << set << " " << index << ": support " << r.edge_support << ", one marker " << r.one_marker;
     EXPECT_NE(r.reason.find("one-marker edge pass"), std::string::npos) << r.reason;
   }

@@ -149,12 +149,41 @@ TEST(RecognitionBenchFrame, OneMarkerEdgePassFindsTheWrenchWithItsK1MarkerCovere
   EXPECT_EQ(off.one_marker, -1);
 }
 
+// The pliers seen 75 deg off their normal (viewpoint frame 192, tilted about the diagonal): the
+// matches give 16 inliers with k1 16.6 px off, and the edge pass's result on the two markers has only
+// 0.06 more support than that transform, under the edge check's 0.1 margin. A key point that far
+// off a marker in plain view (edge_check_miss_px, 8 px) lets the edge check replace it.
+TEST(RecognitionBenchFrame, EdgeCheckReplacesAResultThatMissesAMarkerInView) {
+  const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "viewpoint", 192);
+  ASSERT_EQ(f.subject.name, "pliers");
+  ASSERT_EQ(f.view_deg, 75);
+  recognition::RecognitionOptions o = RunOptions(f);
+  const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+  o.edge_check_miss_px = 0;
+  const recognition::Recognition kept = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+  const std::array<double, 2> e = KeypointErrors(f, r), e_kept = KeypointErrors(f, kept);
+  std::printf(
+      "viewpoint frame 192 (75 deg): key points %.2f / %.2f px (support %.3f); without the rule %.2f / %.2f px, "
+      "%d inliers\n",
+      e[0], e[1], r.edge_support, e_kept[0], e_kept[1], kept.inliers);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_TRUE(r.edge_check);
+  EXPECT_TRUE(r.edge_verified);
+  EXPECT_LT(std::max(e[0], e[1]), 1.0);  // measured: 0.24
+  ASSERT_TRUE(kept.found);
+  EXPECT_TRUE(kept.edge_check);
+  EXPECT_FALSE(kept.edge_verified);
+  EXPECT_GT(std::max(e_kept[0], e_kept[1]), 8.0);  // measured: 16.6
+  o.edge_check_miss_px = -1;
+  EXPECT_THROW(o.Check(), InvalidArgument);
+}
+
 // The pliers' entry on wrench frames, each where one of the one-marker edge pass's gates was needed
 // (harness, 2026-12-18): affine frames 63 and 77 (the wrench at 60 deg; with the tilt gate alone
-// the pliers, turned about a marker blob with a whole partner, lay on the wrench), scale frames 1 and 2 (the wrench at
-// 0.2x in clutter: the pliers on a red speckle at 0.20-0.27 px per px) and viewpoint frame 30 (the
-// wrench at 80 deg: the pliers as a sliver on the table's stripes, axis ratio 0.2). Without the
-// gates the pliers were found there with 0.61-0.77 support.
+// the pliers, turned about a marker blob with a whole partner, lay on the wrench), scale frames 1
+// and 2 (the wrench at 0.2x in clutter: the pliers on a red speckle at 0.20-0.27 px per px) and
+// viewpoint frame 30 (the wrench at 80 deg: the pliers as a sliver on the table's stripes, axis
+// ratio 0.2). Without the gates the pliers were found there with 0.61-0.77 support.
 TEST(RecognitionBenchFrame, OneMarkerEdgePassDoesNotFindTheOtherTool) {
   const Subject pliers = MakeSubject("pliers");
   for (const auto& [set, index] : std::vector<std::pair<std::string, int>>{

@@ -132,6 +132,8 @@ void RecognitionOptions::Check() const {
                "edge_pass_one_marker_min_support must be in (0, 1], got ", edge_pass_one_marker_min_support);
   GV_CHECK_ARG(std::isfinite(edge_check_margin) && edge_check_margin >= 0 && edge_check_margin < 1,
                "edge_check_margin must be in [0, 1), got ", edge_check_margin);
+  GV_CHECK_ARG(std::isfinite(edge_check_miss_px) && edge_check_miss_px >= 0,
+               "edge_check_miss_px must be finite and >= 0, got ", edge_check_miss_px);
   GV_CHECK_ARG(std::isfinite(edge_pass_max_tilt_deg) && edge_pass_max_tilt_deg > 0 && edge_pass_max_tilt_deg < 90,
                "edge_pass_max_tilt_deg must be in (0, 90), got ", edge_pass_max_tilt_deg);
   edges.Check();
@@ -1014,11 +1016,11 @@ Eigen::Matrix3d AffineOnAxis(const Eigen::Vector2d& k1, const Eigen::Vector2d& k
 // Refines the edge pass's transform into a homography on the scene's edges (Gauss-Newton, 5 rounds
 // at most): each reference edge point looks along its mapped normal (up to kReach px each way) for
 // the strongest scene gradient turned like it (EdgeSupportOptions' gates), and its residual is its
-// offset along that normal, Huber-weighted at 1 px; the two key points are held on the marker
-// centres with weight kMarkerWeight each (against hundreds of edge points of weight <= 1; the one-marker
-// edge pass holds only the marker in view). Why a homography: an affine transform through both markers misses the
-// tool's rim by 2-4 px on the 0.6x, 60 deg bench frames (the tool's depth changes by 12 % along it), and its grid in v
-// is coarser than the scene's edges.
+// offset along that normal, Huber-weighted at 1 px; the key points `k` are held on the marker
+// centres `c` with weight kMarkerWeight each (against hundreds of edge points of weight <= 1; the
+// edge pass holds both, the one-marker edge pass the one in view). Why a homography: an affine
+// transform through both markers misses the tool's rim by 2-4 px on the 0.6x, 60 deg bench frames
+// (the tool's depth changes by 12 % along it), and its grid in v is coarser than the scene's edges.
 Eigen::Matrix3d RefineOnEdges(const EdgeTemplate& t, const Gradient& g, const std::vector<Eigen::Vector2d>& k,
                               const std::vector<Eigen::Vector2d>& c, Eigen::Matrix3d h, const EdgeSupportOptions& o) {
   constexpr int kReach = 4;
@@ -1421,7 +1423,12 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
     double kept_support = 0;
     EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &e, &r->scene_from_reference, &kept_support);
     r->edge_check = true;
-    if (e.found && e.edge_support > kept_support + o.edge_check_margin) {
+    // Or a kept key point off the edge result's marker by more than edge_check_miss_px, at no loss
+    // of support (RecognitionOptions::edge_check_miss_px).
+    const bool misses = o.edge_check_miss_px > 0 && e.found && e.edge_support >= kept_support &&
+                        std::max((r->keypoints_px[0] - e.keypoints_px[0]).norm(),
+                                 (r->keypoints_px[1] - e.keypoints_px[1]).norm()) > o.edge_check_miss_px;
+    if (e.found && (e.edge_support > kept_support + o.edge_check_margin || misses)) {
       e.second_pass = r->second_pass;
       e.time_ms = r->time_ms;
       e.anchored_on_markers = true;

@@ -276,6 +276,12 @@ struct RecognitionOptions {
   // the other 3 within 0.5 px of where they were.
   bool edge_check = true;
   double edge_check_margin = 0.1;
+  // Or (2026-12-18) when the edge pass's result has at least the kept transform's support and a kept
+  // key point lies more than edge_check_miss_px (2 th) from that result's marker centre (0 = off):
+  // the markers in plain view are the sharper evidence. Bench viewpoint frame 192 (the pliers at
+  // 75 deg): 16 inliers with k1 16.6 px off the truth, support 0.65; the edge pass's 0.71 (+0.06),
+  // its key points within 0.25 px.
+  double edge_check_miss_px = 8.0;
   EdgeSupportOptions edges;
   DecisionOptions decision;
   void Check() const;  // InvalidArgument naming the field

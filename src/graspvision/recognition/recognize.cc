@@ -1100,6 +1100,15 @@ Eigen::Matrix3d LocalAffine(const Eigen::Matrix3d& h, const Eigen::Vector2d& x) 
   return a;
 }
 
+// The reference's edge template at a scale bucket (EdgeScaleBucket), made once per pass.
+const EdgeTemplate& CachedTemplate(std::map<int, EdgeTemplate>* cache, const ToolEntry& tool, int bucket,
+                                   const EdgeSupportOptions& o, const std::array<double, 2>& marker_radius_ref_px) {
+  auto it = cache->find(bucket);
+  if (it == cache->end())
+    it = cache->emplace(bucket, MakeEdgeTemplate(tool, EdgeBucketScale(bucket), o, marker_radius_ref_px)).first;
+  return it->second;
+}
+
 // The edge pass: every blob pair that the marker pass would pair (sizes that agree with each other
 // and with their distance) gives the transform of AcrossAxisFromEllipses; around it, v is searched
 // over scale x {0.8 ... 1.25} and turn {-12 ... 12 deg} (the ellipses of discs a few px across are
@@ -1139,17 +1148,14 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
       const std::optional<Eigen::Vector2d> v0 = AcrossAxisFromEllipses(k1, k2, markers, b1, b2);
       if (!v0) continue;
       if (!grad) grad = ImageGradient(scene_bgr);
-      const int bucket = EdgeScaleBucket(s);
-      auto it = templates.find(bucket);
-      if (it == templates.end())
-        it = templates.emplace(bucket, MakeEdgeTemplate(tool, EdgeBucketScale(bucket), o.edges, radius)).first;
+      const EdgeTemplate& t = CachedTemplate(&templates, tool, EdgeScaleBucket(s), o.edges, radius);
       for (const double f : {0.8, 0.9, 1.0, 1.1, 1.25})
         for (int turn = -12; turn <= 12; turn += 6) {
           const Eigen::Vector2d v = f * (Eigen::Rotation2Dd(DegToRad(turn)) * *v0);
           const Eigen::Matrix3d a = AffineOnAxis(k1, k2, b1.center_px, b2.center_px, v);
           if (!ShapeAgrees(a, markers[0], b1, kShapeTol) || !ShapeAgrees(a, markers[1], b2, kShapeTol)) continue;
-          const double support = EdgeSupport(it->second, *grad, a, o.edges);
-          coarse.push_back({support, a, &b1, &b2, &it->second});
+          const double support = EdgeSupport(t, *grad, a, o.edges);
+          coarse.push_back({support, a, &b1, &b2, &t});
         }
     }
   if (coarse.empty()) {
@@ -1252,7 +1258,7 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
   const std::array<double, 2> radius{markers[0].radius_px, markers[1].radius_px};
   std::optional<Gradient> grad;
   // Per scale bucket the template, and every third of its points for the grid (the grid only ranks).
-  std::map<int, std::pair<EdgeTemplate, EdgeTemplate>> templates;
+  std::map<int, EdgeTemplate> templates, sparse_templates;
   struct Coarse {
     double support;
     int k;
@@ -1297,17 +1303,17 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
       if (1.25 * b.semi_minor_px < min_axis_ratio * b.semi_major_px) continue;
       if (!grad) grad = ImageGradient(scene_bgr);
       const int bucket = EdgeScaleBucket(s);
-      auto it = templates.find(bucket);
-      if (it == templates.end()) {
-        EdgeTemplate full = MakeEdgeTemplate(tool, EdgeBucketScale(bucket), o.edges, radius), sparse;
+      const EdgeTemplate& full = CachedTemplate(&templates, tool, bucket, o.edges, radius);
+      auto sp = sparse_templates.find(bucket);
+      if (sp == sparse_templates.end()) {
+        EdgeTemplate every_third;
         for (size_t i = 0; i < full.px.size(); i += 3) {
-          sparse.px.push_back(full.px[i]);
-          sparse.tangent.push_back(full.tangent[i]);
+          every_third.px.push_back(full.px[i]);
+          every_third.tangent.push_back(full.tangent[i]);
         }
-        it = templates.emplace(bucket, std::make_pair(std::move(full), std::move(sparse))).first;
+        sp = sparse_templates.emplace(bucket, std::move(every_third)).first;
       }
-      const EdgeTemplate& full = it->second.first;
-      const EdgeTemplate& sparse = it->second.second;
+      const EdgeTemplate& sparse = sp->second;
       if (static_cast<int>(full.px.size()) < o.edge_pass_min_points) continue;
       for (const double g : {0.9, 1.0, 1.1})
         for (const double stretch : {0.8, 0.9, 1.0, 1.12, 1.25}) {

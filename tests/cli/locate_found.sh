@@ -58,9 +58,9 @@ assert loc["keypoints_from_rigid_pose"] is True and 0 < loc["rigid_rms_px"] <= 1
 # Located by its recognitions, not by the one-marker step (box.png has no markers anyway).
 assert "one_marker" in loc and loc["one_marker"] is None, loc.get("one_marker")
 PY
-# --no-rigid-pose: each image's own transfer, as the paper (and the one-marker step off: no change).
+# --no-rigid-pose: each image's own transfer, as the paper (and both one-marker steps off: no change).
 "$GV" locate --library "$tmp/lib" --tool box --stereo "$D/rigs/stereo_800x600.yaml" --left "$tmp/s/left.png" \
-  --right "$tmp/s/right.png" --no-rigid-pose --no-one-marker --json > "$tmp/loc2.json" 2> "$tmp/err"; rc=$?
+  --right "$tmp/s/right.png" --no-rigid-pose --no-one-marker --no-one-marker-edges --json > "$tmp/loc2.json" 2> "$tmp/err"; rc=$?
 [ $rc -eq 0 ] || fail "locate --no-rigid-pose exit $rc: $(cat "$tmp/err")"
 python3 - "$tmp/loc.json" "$tmp/loc2.json" <<'PY' || fail "--no-rigid-pose"
 import json, math, sys

@@ -92,6 +92,10 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--no-one-marker", no_one_marker,
                "do not locate a tool from one marker seen whole in both images and the pose that both "
                "recognitions' matches give through it (docs/localization.md)");
+  bool no_one_marker_edges = false;
+  app.add_flag("--no-one-marker-edges", no_one_marker_edges,
+               "do not locate a tool from one marker seen whole in both images and the pose fitted to both "
+               "images' edges through it (docs/localization.md)");
   app.add_flag("--retry", options.retry_reference_to_scene,
                "match a view where the tool was not found again, reference-to-scene: finds more tools, but also "
                "more wrong ones (docs/localization.md)");
@@ -104,6 +108,7 @@ int RunLocate(int argc, char** argv) {
   options.markers_in_both_views = !no_markers_alone;
   options.rigid_pose = !no_rigid;
   options.one_marker_with_matches = !no_one_marker;
+  options.one_marker_on_edges = !no_one_marker_edges;
   options.recognition.second_pass = !single_pass;
   options.recognition.marker_pass = !no_marker_pass;
   options.transfer_model = geometry::Model2dFromString(model);

@@ -226,6 +226,25 @@ Eigen::Vector2d CameraModel::DistortNormalized(const Eigen::Vector2d& xy) const 
   return {img[0].x, img[0].y};
 }
 
+std::vector<Eigen::Vector2d> CameraModel::DistortNormalized(const std::vector<Eigen::Vector2d>& xy) const {
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(xy.size());
+  if (xy.empty()) return out;
+  if (!has_distortion()) {
+    for (const auto& p : xy)
+      out.emplace_back(camera_matrix(0, 0) * p.x() + camera_matrix(0, 1) * p.y() + camera_matrix(0, 2),
+                       camera_matrix(1, 1) * p.y() + camera_matrix(1, 2));
+    return out;
+  }
+  std::vector<cv::Point3d> obj;
+  obj.reserve(xy.size());
+  for (const auto& p : xy) obj.emplace_back(p.x(), p.y(), 1.0);
+  std::vector<cv::Point2d> img;
+  cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), camera_matrix_cv(), distortion_cv(), img);
+  for (const auto& p : img) out.emplace_back(p.x, p.y);
+  return out;
+}
+
 Eigen::Vector2d CameraModel::Project(const Eigen::Vector3d& p_in_cam) const {
   GV_CHECK_ARG(p_in_cam.z() > 0, "CameraModel::Project: point is behind the camera (z=", p_in_cam.z(), ")");
   return DistortNormalized(Eigen::Vector2d(p_in_cam.x() / p_in_cam.z(), p_in_cam.y() / p_in_cam.z()));

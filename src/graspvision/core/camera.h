@@ -85,6 +85,9 @@ struct CameraModel {
   std::vector<Eigen::Vector2d> UndistortPixels(const std::vector<Eigen::Vector2d>& pixels) const;
   // Distorts normalised coordinates (x/z, y/z) and applies K.
   Eigen::Vector2d DistortNormalized(const Eigen::Vector2d& xy) const;
+  // The same for many points in one cv::projectPoints call (each single call converts K and D and
+  // allocates: the edge tests of stereo localization map thousands of points per pose search).
+  std::vector<Eigen::Vector2d> DistortNormalized(const std::vector<Eigen::Vector2d>& xy) const;
 };
 
 struct StereoRig {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "graspvision/geometry/affine.h"
 #include "graspvision/localization/marker_keypoints.h"
 #include "graspvision/localization/marker_stereo.h"
+#include "graspvision/localization/one_marker.h"
 #include "graspvision/localization/stereo_locate.h"
 #include "graspvision/recognition/markers.h"
 
@@ -143,6 +145,91 @@ TEST(LocalizationBenchPair, Pair75TransferFittedAgainOnItsMarkers) {
   // The key points, and so the grasp point, are the markers' either way.
   EXPECT_LT((loc.grasp_point_mm - raw.grasp_point_mm).norm(), 1e-9);
   EXPECT_LT((loc.grasp_point_mm - grasp).norm(), 0.3);  // measured: 0.145
+}
+
+// Pair 41 (the wrench, complex: its k1 marker and most of its texture under an occluder): 4 matches
+// in each image, none of the steps before one marker and the edges locates it. Through k2's
+// marker, whole in both images, the pose on both images' edges (localization/one_marker.h,
+// LocateOnOneMarkerEdges): edge support 0.709 / 0.685, no rival pose, grasp point 0.485 mm off,
+// k1 0.36 mm (bench localization's plan, 2026-12-18, harness).
+TEST(LocalizationBenchPair, Pair41LocatedFromOneMarkerAndTheEdges) {
+  const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 41);
+  ASSERT_EQ(p.subject.name, "wrench");
+  ASSERT_EQ(p.condition, "complex");
+  localization::LocalizationOptions lo;
+  lo.recognition.method = recognition::Method::kAsiftRansac;
+  lo.recognition.ransac.seed = p.seed;
+  const localization::StereoLocalization loc =
+      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  const Eigen::Vector3d grasp = 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]);
+  const double k1_mm = (loc.k1_mm - p.keypoints_mm[0]).norm(), k2_mm = (loc.k2_mm - p.keypoints_mm[1]).norm();
+  std::printf(
+      "pair 41: edge support %.3f / %.3f, rival %.3f; grasp point %.3f mm off (k1 %.3f, k2 %.3f), sigma %.3f mm\n",
+      loc.one_marker_edge_support_left, loc.one_marker_edge_support_right, loc.one_marker_rival_support,
+      (loc.grasp_point_mm - grasp).norm(), k1_mm, k2_mm, loc.sigma_position_mm);
+  EXPECT_FALSE(loc.left.found);
+  EXPECT_FALSE(loc.right.found);
+  EXPECT_TRUE(loc.one_marker_on_edges);
+  EXPECT_EQ(loc.one_marker_keypoint, 1);
+  EXPECT_TRUE(loc.keypoints_on_markers[1]);
+  EXPECT_FALSE(loc.keypoints_on_markers[0]);
+  EXPECT_GE(std::min(loc.one_marker_edge_support_left, loc.one_marker_edge_support_right),
+            lo.one_marker_edges.min_edge_support);
+  EXPECT_LT((loc.grasp_point_mm - grasp).norm(), 1.0);  // measured: 0.485
+  EXPECT_LT(k1_mm, 1.5);                                // the covered marker's key point
+  EXPECT_TRUE(localization::InScope(loc, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
+  EXPECT_TRUE(loc.has_full_pose);
+  lo.one_marker_on_edges = false;
+  const localization::StereoLocalization without =
+      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  EXPECT_FALSE(without.found);
+}
+
+// Pair 36 (the wrench, complex) searched with the pliers' entry: the pliers' k1 marker has the
+// wrench's hue, and the best pose through the wrench's marker lays the pliers along the wrench's
+// edges at support 0.671 (the smaller image's), over the 0.58 bar; a rival pose, its key points
+// elsewhere, reaches 0.609. The rival margin (0.15) refuses it; without it the pliers would be
+// located there, a grasp point on another tool.
+TEST(LocalizationBenchPair, Pair36TheOtherToolIsNotLocatedOnOneMarkerAndTheEdges) {
+  const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 36);
+  ASSERT_EQ(p.subject.name, "wrench");
+  const BenchOptions o;
+  const Subject pliers = MakeSubject(o.tools.at(1));
+  ASSERT_EQ(pliers.name, "pliers");
+  const localization::OneMarkerEdgesOptions eo;
+  const localization::OneMarkerResult r =
+      localization::LocateOnOneMarkerEdges(pliers.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, eo);
+  std::printf("pair 36, the pliers' entry: %s; support %.3f / %.3f, rival %.3f\n", r.found ? "found" : r.reason.c_str(),
+              r.edge_support_left, r.edge_support_right, r.rival_support);
+  EXPECT_FALSE(r.found);
+  EXPECT_NE(r.reason.find("ambiguous"), std::string::npos) << r.reason;
+  EXPECT_GE(std::min(r.edge_support_left, r.edge_support_right), eo.min_edge_support);  // measured: 0.671
+  localization::OneMarkerEdgesOptions no_margin = eo;
+  no_margin.min_rival_margin = 0;
+  const localization::OneMarkerResult wrong = localization::LocateOnOneMarkerEdges(
+      pliers.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, no_margin);
+  ASSERT_TRUE(wrong.found) << wrong.reason;
+  EXPECT_TRUE(wrong.on_edges);
+  EXPECT_TRUE(wrong.fit.valid);
+}
+
+TEST(OneMarkerEdgesOptions, RefusesBadValues) {
+  const auto refused = [](const std::function<void(localization::OneMarkerEdgesOptions*)>& set) {
+    localization::OneMarkerEdgesOptions o;
+    set(&o);
+    EXPECT_THROW(o.Check(), InvalidArgument);
+  };
+  refused([](auto* o) { o->normal_step_deg = 0; });
+  refused([](auto* o) { o->max_tilt_deg = 90; });
+  refused([](auto* o) { o->shape_tolerance = 1; });
+  refused([](auto* o) { o->turn_step_deg = std::nan(""); });
+  refused([](auto* o) { o->max_refined = 0; });
+  refused([](auto* o) { o->min_edge_support = 0; });
+  refused([](auto* o) { o->min_rival_margin = 1; });
+  refused([](auto* o) { o->min_scale = -1; });
+  refused([](auto* o) { o->edges.max_edge_points = 5; });
+  EXPECT_NO_THROW(localization::OneMarkerEdgesOptions().Check());
 }
 
 }  // namespace

@@ -123,7 +123,8 @@ std::array<std::vector<MarkerCandidate3d>, 2> MarkerCandidates3d(
         const double expect_l = focal * r_mm / zl, expect_r = focal * r_mm / zr;
         auto size_ok = [&](double a, double b) { return a <= o.max_size_ratio * b && b <= o.max_size_ratio * a; };
         if (!size_ok(bl.semi_major_px, expect_l) || !size_ok(br.semi_major_px, expect_r)) continue;
-        cands[k].push_back({ul, ur, p.point, bl.semi_minor_px / bl.semi_major_px, br.semi_minor_px / br.semi_major_px});
+        cands[k].push_back(
+            {ul, ur, p.point, bl.semi_minor_px / bl.semi_major_px, br.semi_minor_px / br.semi_major_px, bl, br});
       }
     }
   }

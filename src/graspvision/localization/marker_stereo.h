@@ -113,6 +113,7 @@ struct MarkerCandidate3d {
   Eigen::Vector2d left_px, right_px;  // undistorted blob centroids
   Eigen::Vector3d point_mm;           // left camera frame
   double axis_ratio_l = 1, axis_ratio_r = 1;  // minor / major semi-axis: cos of the disc's tilt
+  recognition::MarkerBlob blob_l, blob_r;     // the two blobs (raw px)
 };
 std::array<std::vector<MarkerCandidate3d>, 2> MarkerCandidates3d(
     const recognition::ToolEntry& tool, const StereoRig& rig, const std::array<KeypointMarker, 2>& markers,

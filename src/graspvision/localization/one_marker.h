@@ -45,6 +45,7 @@
 #include "graspvision/localization/marker_keypoints.h"
 #include "graspvision/localization/marker_stereo.h"
 #include "graspvision/localization/rigid_stereo.h"
+#include "graspvision/recognition/edge_support.h"
 #include "graspvision/recognition/tool_library.h"
 
 namespace graspvision::localization {
@@ -89,6 +90,11 @@ struct OneMarkerResult {
   int inliers = 0;             // matches supporting the best pose (refused or not)
   int left_inliers = 0, right_inliers = 0;  // of those, per image (set when found)
   int rival_inliers = 0;       // the best rival's support
+  // LocateOnOneMarkerEdges: the pose found on the edges (fit.matches then counts edge points), the
+  // edge support of each image at it and the best rival pose's (the smaller of its two images').
+  bool on_edges = false;
+  double edge_support_left = 0, edge_support_right = 0;
+  double rival_support = 0;
 };
 
 // One observation per match of both images (PlaneObservation, sigma_px <= 0, undistorted px); the
@@ -99,5 +105,62 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
                                   const cv::Mat& right_bgr, const std::vector<PlaneObservation>& matches,
                                   const OneMarkerOptions& options = {},
                                   const OneMarkerSharedOptions& shared = {});
+
+// The tool from one marker and the edges of both images (not in the paper): where an occluder
+// covers one marker and most of the tool's texture, each image may hold 0-6 true matches (bench
+// localization's complex pairs, 2026-12-18, harness), too few for LocateOnOneMarker, while the
+// other marker is whole in both images and much of the tool's outline is in view.
+//   1. 3D candidates of each key point's marker, as LocateOnOneMarker's step 1. K is the disc's
+//      centre; the plane through it has 3 degrees of freedom left: its normal and the turn about K.
+//   2. Normals on a grid (normal_step_deg, tilted at most max_tilt_deg from the line of sight to
+//      K): kept where the disc they give projects into both images as the candidate's blobs are
+//      (semi-axes within shape_tolerance, the major axis within max_axis_angle_deg where the blob is
+//      not round). A disc's image fixes its normal up to the sign of its tilt; two views tell the
+//      signs apart.
+//   3. For each kept normal, turns about K every turn_step_deg: the pose maps the reference into
+//      both images, ranked by the smaller of the two images' edge support
+//      (recognition/edge_support.h), on every third of the template's points.
+//   4. The best max_refined poses that put the other key point more than rival_distance_mm apart
+//      are refined on both images' edges at once: each template point's residual is its offset
+//      along the mapped edge's normal to the strongest image edge turned like it, within 4 px for
+//      three rounds and 1 px after (Huber at 1 px), the marker's centres held with
+//      marker_sigma_px; Gauss-Newton on the 6 degrees of freedom of the pose. The marker is then
+//      measured again in both images where the pose puts it, as a whole disc (as
+//      LocateOnOneMarker's step 5), and the fit runs once more.
+//   5. The best pose (the larger smaller-image support on the whole template) is the tool when
+//      that support reaches min_edge_support in both images, exceeds the best rival's by
+//      min_rival_margin, and the tool is seen at least min_scale image px per reference px.
+// The covariance is the fit's: the edge residuals' robust sigma and marker_sigma_px through the
+// Gauss-Newton's normal equations. OpenCV has no pose fit to oriented edge points in two calibrated
+// views (its chamfer matching, in contrib, scores one image's 2D templates), so this is written
+// here.
+struct OneMarkerEdgesOptions {
+  double normal_step_deg = 4.0;
+  double max_tilt_deg = 63.0;  // as the recognition's one-marker edge pass (recognize.h)
+  double shape_tolerance = 1.3;
+  double max_axis_angle_deg = 20.0;
+  double round_axis_ratio = 0.9;  // a blob at least this round has no axis to compare
+  double turn_step_deg = 3.0;
+  int max_refined = 6;
+  double rival_distance_mm = 5.0;
+  // Measured (2026-12-18, harness) on bench localization's 100 pairs: the 16 complex pairs no
+  // step before this one locates, and the other tool's entry run on all 100. That entry's best
+  // poses reached 0.67 (rival 0.61: margin 0.06) and 0.62 (margin 0.004), the other 98 at most
+  // 0.54; the tool's own best poses 0.40-0.71, among them two wrong ones (5.6 mm off at margin
+  // 0.13, 73 mm off at 0.004). At 0.58 and 0.15: none of the other entry's, 4 of the 16 pairs,
+  // 0.49-1.32 mm off.
+  double min_edge_support = 0.58;
+  double min_rival_margin = 0.15;
+  double min_scale = 0.3;
+  recognition::EdgeSupportOptions edges;
+  void Check() const;  // InvalidArgument naming the field
+};
+
+// On the raw colour images. A tool without a marker under either key point or without size_mm gives
+// a result with the reason. InvalidArgument for bad options or images that are not the rig's size.
+OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const StereoRig& rig,
+                                       const cv::Mat& left_bgr, const cv::Mat& right_bgr,
+                                       const OneMarkerEdgesOptions& options = {},
+                                       const OneMarkerSharedOptions& shared = {});
 
 }  // namespace graspvision::localization

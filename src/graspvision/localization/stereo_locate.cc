@@ -464,6 +464,7 @@ void LocalizationOptions::Check() const {
                "LocalizationOptions: markers_alone_sigma_px must be positive, got ", markers_alone_sigma_px);
   marker_stereo.Check();
   one_marker.Check();
+  one_marker_edges.Check();
 }
 
 bool GraspScope::Contains(const Vec3& p_mm) const {
@@ -560,6 +561,10 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     out.one_marker_left_inliers = on_one_marker->left_inliers;
     out.one_marker_right_inliers = on_one_marker->right_inliers;
     out.one_marker_rival_inliers = on_one_marker->rival_inliers;
+    out.one_marker_on_edges = on_one_marker->on_edges;
+    out.one_marker_edge_support_left = on_one_marker->edge_support_left;
+    out.one_marker_edge_support_right = on_one_marker->edge_support_right;
+    out.one_marker_rival_support = on_one_marker->rival_support;
     rigid = on_one_marker->fit;
     for (int side = 0; side < 2; ++side) {
       ViewTransfer& t = side == 0 ? out.left_transfer : out.right_transfer;
@@ -934,6 +939,27 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
       refused(ms, from, r.reason);
     }
   }
+  // And then: one marker whole in both images and the tool's edges in both.
+  if (options.one_marker_on_edges) {
+    const auto t0 = std::chrono::steady_clock::now();
+    OneMarkerSharedOptions shared;
+    shared.marker_sigma_px = options.marker_sigma_px;
+    shared.candidates = options.marker_stereo;
+    shared.markers = options.markers;
+    shared.rigid = options.rigid;
+    const OneMarkerResult r =
+        LocateOnOneMarkerEdges(tool, rig, left_image, right_image, options.one_marker_edges, shared);
+    const double ms = since_ms(t0);
+    const std::string from = "one marker and the edges";
+    if (r.found) {
+      if (auto l = take(
+              LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt, nullptr, false, &r),
+              ms, from))
+        return *l;
+    } else {
+      refused(ms, from, r.reason);
+    }
+  }
   both.time_ms += spent_ms;
   both.reason += why;
   return both;
@@ -1043,10 +1069,16 @@ Json ToJson(const StereoLocalization& loc) {
   j["rigid_over_transfer_checks"] = loc.rigid_over_transfer_checks;
   j["rigid_rms_px"] = loc.keypoints_from_rigid_pose ? JsonNumber(loc.rigid_rms_px) : Json(nullptr);
   if (loc.one_marker_keypoint >= 0) {
-    j["one_marker"] = {{"keypoint", loc.one_marker_keypoint == 0 ? "k1" : "k2"},
-                       {"left_inliers", loc.one_marker_left_inliers},
-                       {"right_inliers", loc.one_marker_right_inliers},
-                       {"rival_inliers", loc.one_marker_rival_inliers}};
+    j["one_marker"] = {
+        {"keypoint", loc.one_marker_keypoint == 0 ? "k1" : "k2"},
+        {"left_inliers", loc.one_marker_left_inliers},
+        {"right_inliers", loc.one_marker_right_inliers},
+        {"rival_inliers", loc.one_marker_rival_inliers},
+        {"on_edges", loc.one_marker_on_edges},
+        {"edge_support", loc.one_marker_on_edges
+                             ? Json::array({loc.one_marker_edge_support_left, loc.one_marker_edge_support_right})
+                             : Json(nullptr)},
+        {"rival_edge_support", loc.one_marker_on_edges ? Json(loc.one_marker_rival_support) : Json(nullptr)}};
   } else {
     j["one_marker"] = nullptr;
   }
@@ -1171,16 +1203,17 @@ cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const 
       cv::drawMarker(canvas, ToCv(project(loc.grasp_point_mm)) + off, green, cv::MARKER_CROSS, 14, 2);
     }
   }
-  const std::string how = loc.markers_alone ? " (from both images' markers alone)"
-                          : loc.one_marker_keypoint >= 0
-                              ? std::string(" (from ") + (loc.one_marker_keypoint == 0 ? "k1" : "k2") +
-                                    "'s marker and " + std::to_string(loc.one_marker_left_inliers) + " + " +
-                                    std::to_string(loc.one_marker_right_inliers) + " matches)"
-                          : loc.one_view
-                              ? std::string(" (from the ") + (*loc.one_view == StereoSide::kLeft ? "left" : "right") +
-                                    " image's recognition and both images' markers)"
-                          : loc.shared_matches ? " (with shared matches)"
-                                               : "";
+  const std::string how =
+      loc.markers_alone ? " (from both images' markers alone)"
+      : loc.one_marker_on_edges
+          ? std::string(" (from ") + (loc.one_marker_keypoint == 0 ? "k1" : "k2") + "'s marker and the edges)"
+      : loc.one_marker_keypoint >= 0 ? std::string(" (from ") + (loc.one_marker_keypoint == 0 ? "k1" : "k2") +
+                                           "'s marker and " + std::to_string(loc.one_marker_left_inliers) + " + " +
+                                           std::to_string(loc.one_marker_right_inliers) + " matches)"
+      : loc.one_view ? std::string(" (from the ") + (*loc.one_view == StereoSide::kLeft ? "left" : "right") +
+                           " image's recognition and both images' markers)"
+      : loc.shared_matches ? " (with shared matches)"
+                           : "";
   const std::string label = loc.tool + (loc.found ? ": found" + how : ": not found - " + loc.reason);
   cv::putText(canvas, label, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
   cv::putText(canvas, label, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6,

@@ -37,6 +37,8 @@
 //   11. [One marker and the matches, one_marker_with_matches] one marker seen whole in both
 //      images, the other not: the tool plane's pose through it from pairs of both images' matches
 //      (one_marker.h), K1', K2' from the pose (one_marker_keypoint in the result).
+//   12. [One marker and the edges, one_marker_on_edges] as 11, with too few matches: the pose
+//      through the marker found on both images' edges (one_marker.h, LocateOnOneMarkerEdges).
 //   A view the recognition anchored on the markers (its marker pass) is trusted only where each
 //   anchor is a whole marker where the view's re-fitted transfer puts it (the refinement's gates);
 //   a partly covered marker's centre is off, and so is every match chosen to agree with it.
@@ -257,6 +259,12 @@ struct LocalizationOptions {
   // false = off.
   bool one_marker_with_matches = true;
   OneMarkerOptions one_marker;
+  // Not in the paper (localization/one_marker.h, LocateOnOneMarkerEdges), after that: one marker
+  // whole in both images and the tool's edges in both, for a tool whose matches are too few even
+  // for that step. K1', K2' and their covariance from the pose fitted on the edges; the same
+  // shared options. false = off.
+  bool one_marker_on_edges = true;
+  OneMarkerEdgesOptions one_marker_edges;
   void Check() const;  // InvalidArgument naming the field
 };
 
@@ -318,6 +326,11 @@ struct StereoLocalization {
   int one_marker_keypoint = -1;
   int one_marker_left_inliers = 0, one_marker_right_inliers = 0;
   int one_marker_rival_inliers = 0;
+  // Located from one marker and the edges of both images (one_marker_on_edges; one_marker_keypoint
+  // is set too): each image's edge support at the pose and the best rival pose's.
+  bool one_marker_on_edges = false;
+  double one_marker_edge_support_left = 0, one_marker_edge_support_right = 0;
+  double one_marker_rival_support = 0;
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
 

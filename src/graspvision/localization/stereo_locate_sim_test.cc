@@ -99,6 +99,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   o.markers_from_one_view = false;
   o.markers_in_both_views = false;
   o.one_marker_with_matches = false;
+  o.one_marker_on_edges = false;
   const StereoLocalization first = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(first.found);
   EXPECT_TRUE(first.left.found) << first.left.reason;
@@ -259,6 +260,15 @@ TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
               (one.grasp_point_mm - loc.grasp_point_mm).norm(), (one.grasp_point_mm - truth).norm());
   EXPECT_LT((one.grasp_point_mm - truth).norm(), 0.1);  // measured: 0.022
   o.one_marker_with_matches = false;
+  // Without that step, one marker and the edges (one_marker.h, LocateOnOneMarkerEdges) does.
+  const StereoLocalization edges = Locate(entry, rig, images[0], images[1], o);
+  ASSERT_TRUE(edges.found) << edges.reason;
+  EXPECT_TRUE(edges.one_marker_on_edges);
+  EXPECT_EQ(edges.one_marker_keypoint, 0);
+  std::printf("length gate, no rigid pose, no matches: one marker and the edges %.3f mm from the truth (k2 %.3f mm)\n",
+              (edges.grasp_point_mm - truth).norm(), (edges.k2_mm - c.k2_mm).norm());
+  EXPECT_LT((edges.grasp_point_mm - truth).norm(), 0.4);  // measured: 0.120
+  o.one_marker_on_edges = false;
   const StereoLocalization refused = Locate(entry, rig, images[0], images[1], o);
   EXPECT_FALSE(refused.found);
   EXPECT_NE(refused.reason.find("apart"), std::string::npos) << refused.reason;
@@ -389,8 +399,26 @@ TEST(LocateRendered, OneMarkerAndTheMatchesWhereNoRecognitionFoundTheTool) {
   EXPECT_EQ(j.at("one_marker").at("left_inliers").get<int>(), loc.one_marker_left_inliers);
   EXPECT_TRUE(j.at("epipolar_error_px").is_null());
 
-  // Off: nothing locates the tool, and the reason says which steps were tried.
+  // Off: one marker and the edges locates it instead (k2's marker is painted over, so k1's again).
   o.one_marker_with_matches = false;
+  const StereoLocalization edges = Locate(entry, rig, images[0], images[1], o);
+  ASSERT_TRUE(edges.found) << edges.reason;
+  EXPECT_TRUE(edges.one_marker_on_edges);
+  EXPECT_EQ(edges.one_marker_keypoint, 0);
+  const Json je = ToJson(edges);
+  EXPECT_TRUE(je.at("one_marker").at("on_edges").get<bool>());
+  EXPECT_EQ(je.at("one_marker").at("edge_support").size(), 2u);
+  std::printf(
+      "one marker and the edges: grasp point %.3f mm from the truth (sigma %.3f), k2 %.3f mm off, support %.3f / %.3f, "
+      "rival %.3f\n",
+      (edges.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), edges.sigma_position_mm,
+      (edges.k2_mm - c.k2_mm).norm(), edges.one_marker_edge_support_left, edges.one_marker_edge_support_right,
+      edges.one_marker_rival_support);
+  EXPECT_LT((edges.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.4);  // measured: 0.120
+  EXPECT_LT((edges.k2_mm - c.k2_mm).norm(), 0.6);                             // the covered one: 0.179
+  EXPECT_TRUE(InScope(edges, c.k1_mm, c.k2_mm));
+  // Both off: nothing locates the tool, and the reason says which steps were tried.
+  o.one_marker_on_edges = false;
   const StereoLocalization off = Locate(entry, rig, images[0], images[1], o);
   EXPECT_FALSE(off.found);
   EXPECT_EQ(off.reason.find("one marker"), std::string::npos) << off.reason;
@@ -519,6 +547,7 @@ TEST(LocateRendered, MarkersFromOneViewWhenTheOtherImageFindsNothing) {
   LocalizationOptions o;
   o.markers_from_one_view = false;
   o.markers_in_both_views = false;
+  o.one_marker_on_edges = false;
   const StereoLocalization two = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(two.found);
   EXPECT_TRUE(two.shared_matches);
@@ -550,6 +579,7 @@ TEST(LocateRendered, MarkersFromOneViewWhenTheOtherImageFindsNothing) {
   // The one-marker step (k1's marker and both images' matches) locates it instead.
   LocalizationOptions no_one_marker;
   no_one_marker.one_marker_with_matches = false;
+  no_one_marker.one_marker_on_edges = false;
   const StereoLocalization covered = Locate(entry, rig, left, c.frame.right.image_bgr, no_one_marker);
   EXPECT_FALSE(covered.found);
   EXPECT_NE(covered.reason.find("k2's marker: 0 blobs of its hue on the epipolar line in the left image"),
@@ -587,6 +617,7 @@ TEST(LocateRendered, MarkersAloneWhenNoImageFindsTheTool) {
   LocalizationOptions o = unchecked;
   o.markers_in_both_views = false;
   o.one_marker_with_matches = false;  // it would locate it from k2's marker and the matches
+  o.one_marker_on_edges = false;      // and so would k2's marker and the edges
   const StereoLocalization without = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   EXPECT_FALSE(without.found);
   EXPECT_FALSE(without.right.found) << without.reason;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -94,7 +95,8 @@ Gradient ImageGradient(const cv::Mat& image) {
 
 namespace {
 
-// Calls on_point(i, supported) for every template point.
+// Calls on_point(i, supported) for every template point. With `distortion`, the mapped points are
+// distorted in one batch (CameraModel::DistortNormalized).
 template <typename F>
 void ForEachPoint(const EdgeTemplate& t, const Gradient& g, const Eigen::Matrix3d& h, const EdgeSupportOptions& o,
                   const CameraModel* distortion, F&& on_point) {
@@ -102,30 +104,42 @@ void ForEachPoint(const EdgeTemplate& t, const Gradient& g, const Eigen::Matrix3
       distortion ? Eigen::Matrix3d(distortion->camera_matrix.inverse()) : Eigen::Matrix3d::Identity();
   const double cos_max = std::cos(DegToRad(o.edge_angle_deg));
   const double min_g2 = o.min_gradient * o.min_gradient;
+  // First the mapped points and tangents; a point behind the camera or with no tangent is out.
+  std::vector<Vec2> at(t.px.size()), tangent(t.px.size());
+  std::vector<char> mapped(t.px.size(), 0);
   for (size_t i = 0; i < t.px.size(); ++i) {
-    const Vec2& x = t.px[i];
-    const Vec3 hx = h * x.homogeneous();
+    const Vec3 hx = h * t.px[i].homogeneous();
+    if (!(hx.z() > 0)) continue;
+    // Jacobian of the homography at x, applied to the tangent.
+    Eigen::Matrix<double, 2, 3> jd;
+    jd << 1 / hx.z(), 0, -hx.x() / (hx.z() * hx.z()), 0, 1 / hx.z(), -hx.y() / (hx.z() * hx.z());
+    tangent[i] = jd * h.leftCols<2>() * t.tangent[i];
+    if (!(tangent[i].norm() > 1e-12)) continue;
+    at[i] = hx.hnormalized();
+    mapped[i] = 1;
+  }
+  if (distortion) {
+    std::vector<Vec2> normalized;
+    for (size_t i = 0; i < t.px.size(); ++i)
+      if (mapped[i]) normalized.push_back((k_inv * at[i].homogeneous()).hnormalized());
+    const std::vector<Vec2> distorted = distortion->DistortNormalized(normalized);
+    for (size_t i = 0, j = 0; i < t.px.size(); ++i)
+      if (mapped[i]) at[i] = distorted[j++];
+  }
+  for (size_t i = 0; i < t.px.size(); ++i) {
     bool ok = false;
-    if (hx.z() > 0) {
-      const Vec2 u = hx.hnormalized();
-      // Jacobian of the homography at x, applied to the tangent.
-      Eigen::Matrix<double, 2, 3> jd;
-      jd << 1 / hx.z(), 0, -hx.x() / (hx.z() * hx.z()), 0, 1 / hx.z(), -hx.y() / (hx.z() * hx.z());
-      const Vec2 tan = jd * h.leftCols<2>() * t.tangent[i];
-      const Vec2 p = distortion ? distortion->DistortNormalized((k_inv * u.homogeneous()).hnormalized()) : u;
-      const double px = p.x(), py = p.y();
-      if (tan.norm() > 1e-12 && std::isfinite(px) && std::isfinite(py) && px > 0.5 && py > 0.5 &&
-          px < g.gx.cols - 1.5 && py < g.gx.rows - 1.5) {
-        const Vec2 normal = Vec2(-tan.y(), tan.x()).normalized();
-        const int cx = static_cast<int>(std::lround(px)), cy = static_cast<int>(std::lround(py));
-        for (int dy = -1; dy <= 1 && !ok; ++dy)
-          for (int dx = -1; dx <= 1 && !ok; ++dx) {
-            const double ux = g.gx.at<float>(cy + dy, cx + dx), uy = g.gy.at<float>(cy + dy, cx + dx);
-            const double m2 = ux * ux + uy * uy;
-            if (m2 < min_g2) continue;
-            ok = std::abs(ux * normal.x() + uy * normal.y()) >= cos_max * std::sqrt(m2);
-          }
-      }
+    const double px = at[i].x(), py = at[i].y();
+    if (mapped[i] && std::isfinite(px) && std::isfinite(py) && px > 0.5 && py > 0.5 && px < g.gx.cols - 1.5 &&
+        py < g.gx.rows - 1.5) {
+      const Vec2 normal = Vec2(-tangent[i].y(), tangent[i].x()).normalized();
+      const int cx = static_cast<int>(std::lround(px)), cy = static_cast<int>(std::lround(py));
+      for (int dy = -1; dy <= 1 && !ok; ++dy)
+        for (int dx = -1; dx <= 1 && !ok; ++dx) {
+          const double ux = g.gx.at<float>(cy + dy, cx + dx), uy = g.gy.at<float>(cy + dy, cx + dx);
+          const double m2 = ux * ux + uy * uy;
+          if (m2 < min_g2) continue;
+          ok = std::abs(ux * normal.x() + uy * normal.y()) >= cos_max * std::sqrt(m2);
+        }
     }
     on_point(i, ok);
   }

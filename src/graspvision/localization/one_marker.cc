@@ -85,6 +85,28 @@ double KeypointDistance(const std::array<Vec3, 2>& a, const std::array<Vec3, 2>&
   return std::max((a[0] - b[0]).norm(), (a[1] - b[1]).norm());
 }
 
+// Step 4 of both steps: whether a start whose key points are `kps` is the first of those within
+// `distance_mm` of each other (then it is added to *tried).
+bool FirstOfItsKind(const std::array<Vec3, 2>& kps, double distance_mm, std::vector<std::array<Vec3, 2>>* tried) {
+  for (const auto& q : *tried)
+    if (KeypointDistance(q, kps) < distance_mm) return false;
+  tried->push_back(kps);
+  return true;
+}
+
+// The refined pose with the largest support (the first of equals), and in *rival the largest
+// support of a pose that puts K1' or K2' more than distance_mm elsewhere (left as it is if none).
+template <typename T, typename S>
+size_t BestAndRival(const std::vector<T>& refined, double distance_mm, S* rival) {
+  size_t best = 0;
+  for (size_t i = 1; i < refined.size(); ++i)
+    if (refined[i].support > refined[best].support) best = i;
+  for (const T& r : refined)
+    if (KeypointDistance(r.keypoints_mm, refined[best].keypoints_mm) > distance_mm)
+      *rival = std::max(*rival, r.support);
+  return best;
+}
+
 // Key point k's marker where the pose puts it, measured as a whole disc in both images (`whole`:
 // MarkerSearchOptions without fit_part); its centres undistorted, the centroid's bias removed.
 // false where it is not whole in either image.
@@ -310,11 +332,7 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
       std::vector<std::array<Vec3, 2>> tried;  // the key points of each refined start
       for (const Hyp& h : hyps) {
         if (static_cast<int>(tried.size()) >= o.max_refined) break;
-        const std::array<Vec3, 2> kps = KeypointsUnder(tool, h.pose, mm_per_px);
-        bool seen = false;
-        for (const auto& q : tried) seen = seen || KeypointDistance(q, kps) < o.rival_distance_mm;
-        if (seen) continue;
-        tried.push_back(kps);
+        if (!FirstOfItsKind(KeypointsUnder(tool, h.pose, mm_per_px), o.rival_distance_mm, &tried)) continue;
         Pose p = h.pose;
         Refined r;
         r.keypoint = k;
@@ -342,13 +360,8 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
                                                 out.candidates, " marker candidates");
     return out;
   }
-  size_t best = 0;
-  for (size_t i = 1; i < refined.size(); ++i)
-    if (refined[i].support > refined[best].support) best = i;
+  const size_t best = BestAndRival(refined, o.rival_distance_mm, &out.rival_inliers);
   const Refined& b = refined[best];
-  for (const Refined& r : refined)
-    if (KeypointDistance(r.keypoints_mm, b.keypoints_mm) > o.rival_distance_mm)
-      out.rival_inliers = std::max(out.rival_inliers, r.support);
   out.keypoint = b.keypoint;
   const int k = out.keypoint;
   out.inliers = b.support;
@@ -703,11 +716,7 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
       std::vector<std::array<Vec3, 2>> tried;
       for (const Hyp& h : hyps) {
         if (static_cast<int>(tried.size()) >= o.max_refined) break;
-        const std::array<Vec3, 2> kps = KeypointsUnder(tool, h.pose, mm_per_px);
-        bool seen = false;
-        for (const auto& q : tried) seen = seen || KeypointDistance(q, kps) < o.rival_distance_mm;
-        if (seen) continue;
-        tried.push_back(kps);
+        if (!FirstOfItsKind(KeypointsUnder(tool, h.pose, mm_per_px), o.rival_distance_mm, &tried)) continue;
         Candidate c;
         c.keypoint = k;
         c.fit = FitOnEdges(tmpl, views, tool.keypoints_px[k], {cand.left_px, cand.right_px}, shared.marker_sigma_px,
@@ -740,13 +749,8 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
                                       not_whole > 0 ? " finds its marker whole in both images where it puts it" : "");
     return out;
   }
-  size_t best = 0;
-  for (size_t i = 1; i < refined.size(); ++i)
-    if (refined[i].support > refined[best].support) best = i;
+  const size_t best = BestAndRival(refined, o.rival_distance_mm, &out.rival_support);
   const Candidate& b = refined[best];
-  for (const Candidate& c : refined)
-    if (KeypointDistance(c.keypoints_mm, b.keypoints_mm) > o.rival_distance_mm)
-      out.rival_support = std::max(out.rival_support, c.support);
   out.keypoint = b.keypoint;
   out.edge_support_left = b.support_l;
   out.edge_support_right = b.support_r;

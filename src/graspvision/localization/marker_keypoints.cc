@@ -146,13 +146,15 @@ void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, 
 
 recognition::MarkerBlob PredictMarkerEllipse(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
                                              double radius_px, const CameraModel& cam) {
+  const Eigen::Matrix3d k_inv = cam.camera_matrix.inverse();
+  std::vector<Eigen::Vector2d> normalized;
+  normalized.reserve(kDiscSides);
+  for (const Eigen::Vector2d& u : DiscImage(h, center_ref, radius_px))
+    normalized.push_back((k_inv * u.homogeneous()).hnormalized());
   std::vector<cv::Point2f> poly;
   poly.reserve(kDiscSides);
-  const Eigen::Matrix3d k_inv = cam.camera_matrix.inverse();
-  for (const Eigen::Vector2d& u : DiscImage(h, center_ref, radius_px)) {
-    const Eigen::Vector2d d = cam.DistortNormalized((k_inv * u.homogeneous()).hnormalized());
+  for (const Eigen::Vector2d& d : cam.DistortNormalized(normalized))
     poly.emplace_back(static_cast<float>(d.x()), static_cast<float>(d.y()));
-  }
   return recognition::EllipseOfMoments(cv::moments(poly));
 }
 

@@ -132,7 +132,8 @@ int RunLocate(int argc, char** argv) {
   for (const auto* tool : tools) {
     if (tools.size() > 1) Note("locating " + tool->name + " ...");
     localization::StereoLocalization loc = localization::Locate(*tool, rig, left, right, options);
-    // The matches the result rests on: the one-marker step's own support where it located the tool.
+    // The matches the result rests on: the one-marker step's own support where it located the tool
+    // (none for the one on the edges).
     auto support = [](const localization::StereoLocalization& l) {
       if (!l.found) return -1;
       return l.one_marker_keypoint >= 0 ? l.one_marker_left_inliers + l.one_marker_right_inliers
@@ -167,6 +168,12 @@ int RunLocate(int argc, char** argv) {
       if (best.marker_background_support >= 0)
         std::cout << ", " << static_cast<int>(std::lround(100 * best.marker_background_support)) << " % beside it";
       std::cout << "; no full 6-DoF pose)";
+    } else if (best.one_marker_on_edges) {
+      std::cout << " (from " << (best.one_marker_keypoint == 0 ? "k1" : "k2")
+                << "'s marker in both images and the tool's edges, found in "
+                << static_cast<int>(std::lround(100 * best.one_marker_edge_support_left)) << " % / "
+                << static_cast<int>(std::lround(100 * best.one_marker_edge_support_right))
+                << " % of their places by the pose through it)";
     } else if (best.one_marker_keypoint >= 0) {
       std::cout << " (from " << (best.one_marker_keypoint == 0 ? "k1" : "k2") << "'s marker in both images and "
                 << best.one_marker_left_inliers << " + " << best.one_marker_right_inliers

@@ -616,7 +616,6 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
   const double focal = 0.5 * (rig.left.camera_matrix(0, 0) + rig.left.camera_matrix(1, 1));
   const double step = o.normal_step_deg * M_PI / 180, max_tilt = o.max_tilt_deg * M_PI / 180;
   const double max_axis = o.max_axis_angle_deg * M_PI / 180;
-  const double min_support = std::min(o.min_edge_support, 1.0);
 
   struct Candidate {
     int keypoint = 0;
@@ -755,9 +754,9 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
   out.edge_support_left = b.support_l;
   out.edge_support_right = b.support_r;
   const char* kname = b.keypoint == 0 ? "k1" : "k2";
-  if (b.support < min_support) {
-    out.reason =
-        detail::Concat("the best pose through ", kname, "'s marker has edge support ", b.support, " < ", min_support);
+  if (b.support < o.min_edge_support) {
+    out.reason = detail::Concat("the best pose through ", kname, "'s marker has edge support ", b.support, " < ",
+                                o.min_edge_support);
     return out;
   }
   if (b.support - out.rival_support < o.min_rival_margin) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/error.h"
 #include "graspvision/experiments/localization_bench.h"
@@ -212,6 +213,34 @@ TEST(LocalizationBenchPair, Pair36TheOtherToolIsNotLocatedOnOneMarkerAndTheEdges
   ASSERT_TRUE(wrong.found) << wrong.reason;
   EXPECT_TRUE(wrong.on_edges);
   EXPECT_TRUE(wrong.fit.valid);
+}
+
+TEST(LocateOnOneMarkerEdges, RefusesBadInput) {
+  const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 41);
+  const cv::Mat& left = p.frame.left.image_bgr;
+  const cv::Mat& right = p.frame.right.image_bgr;
+  cv::Mat small;
+  cv::resize(left, small, cv::Size(), 0.5, 0.5);
+  EXPECT_THROW(localization::LocateOnOneMarkerEdges(p.subject.entry, p.rig, small, right), InvalidArgument);
+  localization::OneMarkerEdgesOptions bad;
+  bad.turn_step_deg = 0;
+  EXPECT_THROW(localization::LocateOnOneMarkerEdges(p.subject.entry, p.rig, left, right, bad), InvalidArgument);
+  cv::Mat gray_l, gray_r;
+  cv::cvtColor(left, gray_l, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(right, gray_r, cv::COLOR_BGR2GRAY);
+  const localization::OneMarkerResult gray =
+      localization::LocateOnOneMarkerEdges(p.subject.entry, p.rig, gray_l, gray_r);
+  EXPECT_FALSE(gray.found);
+  EXPECT_NE(gray.reason.find("not in colour"), std::string::npos) << gray.reason;
+  recognition::ToolEntry no_size = p.subject.entry;
+  no_size.size_mm = Eigen::Vector2d::Zero();
+  const localization::OneMarkerResult unsized = localization::LocateOnOneMarkerEdges(no_size, p.rig, left, right);
+  EXPECT_FALSE(unsized.found);
+  EXPECT_NE(unsized.reason.find("size_mm"), std::string::npos) << unsized.reason;
+  // The same pair as given: found (Pair41LocatedFromOneMarkerAndTheEdges goes through Locate).
+  const localization::OneMarkerResult ok = localization::LocateOnOneMarkerEdges(p.subject.entry, p.rig, left, right);
+  EXPECT_TRUE(ok.found) << ok.reason;
+  EXPECT_EQ(ok.keypoint, 1);
 }
 
 TEST(OneMarkerEdgesOptions, RefusesBadValues) {

@@ -129,6 +129,16 @@ bool MeasureWholeMarker(const recognition::ToolEntry& tool, const StereoRig& rig
   return true;
 }
 
+// Both one-marker steps' argument checks: InvalidArgument naming `step`.
+void CheckSharedInput(const OneMarkerSharedOptions& shared, const StereoRig& rig, const cv::Mat& left_bgr,
+                      const cv::Mat& right_bgr, const char* step) {
+  shared.Check();
+  rig.Check();
+  GV_CHECK_ARG(left_bgr.cols == rig.left.image_width && left_bgr.rows == rig.left.image_height &&
+                   right_bgr.cols == rig.right.image_width && right_bgr.rows == rig.right.image_height,
+               step, ": the images are not the rig's size");
+}
+
 // Both one-marker steps' start: the markers under the key points, the blobs of their hues and the 3D
 // candidates (MarkerCandidates3d). `reason` says why there is nothing to try.
 struct MarkerSetup {
@@ -209,11 +219,7 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
                                   const cv::Mat& right_bgr, const std::vector<PlaneObservation>& matches,
                                   const OneMarkerOptions& o, const OneMarkerSharedOptions& shared) {
   o.Check();
-  shared.Check();
-  rig.Check();
-  GV_CHECK_ARG(left_bgr.cols == rig.left.image_width && left_bgr.rows == rig.left.image_height &&
-                   right_bgr.cols == rig.right.image_width && right_bgr.rows == rig.right.image_height,
-               "LocateOnOneMarker: the images are not the rig's size");
+  CheckSharedInput(shared, rig, left_bgr, right_bgr, "LocateOnOneMarker");
   for (const PlaneObservation& m : matches)
     GV_CHECK_ARG((m.camera == 0 || m.camera == 1) && m.sigma_px <= 0 && m.reference_px.allFinite() &&
                      m.undistorted_px.allFinite(),
@@ -590,11 +596,7 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
                                        const cv::Mat& left_bgr, const cv::Mat& right_bgr,
                                        const OneMarkerEdgesOptions& o, const OneMarkerSharedOptions& shared) {
   o.Check();
-  shared.Check();
-  rig.Check();
-  GV_CHECK_ARG(left_bgr.cols == rig.left.image_width && left_bgr.rows == rig.left.image_height &&
-                   right_bgr.cols == rig.right.image_width && right_bgr.rows == rig.right.image_height,
-               "LocateOnOneMarkerEdges: the images are not the rig's size");
+  CheckSharedInput(shared, rig, left_bgr, right_bgr, "LocateOnOneMarkerEdges");
   OneMarkerResult out;
   out.on_edges = true;
   const MarkerSetup setup = SetUpMarkers(tool, rig, left_bgr, right_bgr, shared.candidates);

@@ -848,6 +848,24 @@ AnchoredFit Score(const Eigen::Matrix3d& a, const std::vector<Eigen::Vector2d>& 
   return f;
 }
 
+// The anchored passes' record (marker pass, edge pass, one-marker edge pass) of the transform `f`
+// (scored on r's matches): its inliers, the RMSE over them and the anchors (key points
+// `anchored[i]` held on the marker centres `centres[i]`), and the key points: an anchored one is
+// its marker's centre (paper A.1 defines it so), another the transform's.
+void SetAnchoredRecord(const ToolEntry& tool, AnchoredFit f, const std::vector<int>& anchored,
+                       const std::vector<Eigen::Vector2d>& centres, Recognition* r) {
+  r->scene_from_reference = f.scene_from_reference;
+  r->inlier_mask = std::move(f.inlier_mask);
+  r->inliers = f.inliers;
+  r->inlier_ratio = r->matches > 0 ? double(r->inliers) / r->matches : 0.0;
+  double sse = f.sse;
+  for (size_t i = 0; i < anchored.size(); ++i)
+    sse += (geometry::Apply(f.scene_from_reference, tool.keypoints_px[anchored[i]]) - centres[i]).squaredNorm();
+  r->rmse_px = std::sqrt(sse / (f.inliers + static_cast<int>(anchored.size())));
+  for (int k = 0; k < 2; ++k) r->keypoints_px[k] = geometry::Apply(f.scene_from_reference, tool.keypoints_px[k]);
+  for (size_t i = 0; i < anchored.size(); ++i) r->keypoints_px[anchored[i]] = centres[i];
+}
+
 // The record of an anchored pass (marker or edge pass) before its estimate: every match, none an
 // inlier yet, the affine model.
 void StartAnchoredRecord(const std::vector<Match>& matches, Recognition* r) {
@@ -944,19 +962,11 @@ void MarkerPass(const ToolEntry& tool, const std::vector<Match>& matches, const 
     if (f.inliers < best.inliers) break;
     best = std::move(f);
   }
-  r.scene_from_reference = best.scene_from_reference;
-  r.inlier_mask = best.inlier_mask;
-  r.inliers = best.inliers;
-  r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
-  const Eigen::Matrix3d& a = best.scene_from_reference;
-  const double e1 = (geometry::Apply(a, k1) - best1->center_px).squaredNorm();
-  const double e2 = (geometry::Apply(a, k2) - best2->center_px).squaredNorm();
-  r.rmse_px = std::sqrt((best.sse + e1 + e2) / (best.inliers + 2));
+  // The key points are the marker centres themselves, not the fit's extrapolation: under
+  // perspective the affine fit over a few matches and both anchors misses a marker by up to th.
+  SetAnchoredRecord(tool, std::move(best), {0, 1}, {best1->center_px, best2->center_px}, &r);
+  const Eigen::Matrix3d& a = r.scene_from_reference;
   const std::string outline = MapOutline(tool, o.decision, &r);
-  // The key points are the marker centres themselves (paper A.1 defines them so), not the fit's
-  // extrapolation: under perspective the affine fit over a few matches and both anchors misses a
-  // marker by up to th.
-  r.keypoints_px = {best1->center_px, best2->center_px};
   if (r.inliers < o.marker_pass_min_inliers)
     r.reason = detail::Concat("marker pass: ", r.inliers, " inliers < ", o.marker_pass_min_inliers);
   else if (!(r.rmse_px < o.decision.max_rmse_px))
@@ -1196,17 +1206,9 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
       r.model = geometry::Model2d::kHomography;
     }
   }
-  r.scene_from_reference = best_a;
   r.edge_support = best_support;
-  const AnchoredFit f = Score(best_a, ref, sc, o.ransac.threshold_px);
-  r.inlier_mask = f.inlier_mask;
-  r.inliers = f.inliers;
-  r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
-  // Over the matches within th and the two marker centres (as the marker pass).
-  const double e1 = (geometry::Apply(best_a, k1) - best1->center_px).squaredNorm();
-  const double e2 = (geometry::Apply(best_a, k2) - best2->center_px).squaredNorm();
-  r.rmse_px = std::sqrt((f.sse + e1 + e2) / (f.inliers + 2));
-  r.keypoints_px = {best1->center_px, best2->center_px};
+  SetAnchoredRecord(tool, Score(best_a, ref, sc, o.ransac.threshold_px), {0, 1}, {best1->center_px, best2->center_px},
+                    &r);
   const std::string outline = MapOutline(tool, o.decision, &r);
   const bool small = OutlineScale(tool, r) < o.edge_pass_small_scale;
   const double bar = small ? o.edge_pass_min_support_small : o.edge_pass_min_support;
@@ -1377,17 +1379,10 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
       r.model = geometry::Model2d::kHomography;
     }
   }
-  r.scene_from_reference = best_a;
   r.edge_support = best_support;
-  const AnchoredFit fit = Score(best_a, r.reference_px, r.scene_px, o.ransac.threshold_px);
-  r.inlier_mask = fit.inlier_mask;
-  r.inliers = fit.inliers;
-  r.inlier_ratio = r.matches > 0 ? double(r.inliers) / r.matches : 0.0;
   const int k = best->k;
-  const double ek = (geometry::Apply(best_a, tool.keypoints_px[k]) - best->b->center_px).squaredNorm();
-  r.rmse_px = std::sqrt((fit.sse + ek) / (fit.inliers + 1));
-  r.keypoints_px[k] = best->b->center_px;
-  r.keypoints_px[1 - k] = geometry::Apply(best_a, tool.keypoints_px[1 - k]);
+  SetAnchoredRecord(tool, Score(best_a, r.reference_px, r.scene_px, o.ransac.threshold_px), {k}, {best->b->center_px},
+                    &r);
   r.one_marker = k;
   const std::string outline = MapOutline(tool, o.decision, &r);
   const Eigen::Vector2d sv = LinearSingularValues(LocalAffine(best_a, tool.keypoints_px[k]));

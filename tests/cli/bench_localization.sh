@@ -27,6 +27,10 @@ pyjson "grasp errors for every method" "$J" "sorted(d['summary']['grasp_errors']
 pyjson "grasp errors consistent" "$J" "all(g['frames'] == 15 and 0 < g['located'] <= 15 and \
   g['median_grasp_error_mm'] <= g['p90_grasp_error_mm'] <= g['worst_grasp_error_mm'] and \
   0 <= g['sigma_covers_percent'] <= 100 for g in d['summary']['grasp_errors'].values())"
+# The sigma's calibration: a covariance's expected coverage of its own sigma lies between the
+# isotropic 60.8 % and the one-axis 68.3 %; the ellipsoid's share is a share.
+pyjson "sigma calibration reported" "$J" "all(60.8 <= g['sigma_covers_expected_percent'] <= 68.3 and \
+  0 <= g['ellipsoid_covers_percent'] <= 100 for g in d['summary']['grasp_errors'].values())"
 # asift-ransac: no frame located at a wrong place, the worst grasp error under issue 5's 1.5 mm,
 # and its located count as table2_paths' (frames minus not located).
 G="d['summary']['grasp_errors']['asift-ransac']"

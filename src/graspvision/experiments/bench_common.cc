@@ -5,6 +5,8 @@
 #include <iomanip>
 #include <sstream>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/error.h"
@@ -172,6 +174,56 @@ Stats Summarize(std::vector<double> v) {
 double Fraction(const std::vector<bool>& hits) {
   if (hits.empty()) return 0;
   return static_cast<double>(std::count(hits.begin(), hits.end(), true)) / hits.size();
+}
+
+namespace {
+
+// Composite Simpson over [lo, hi] with n (even) intervals.
+template <typename F>
+double Simpson(F&& f, double lo, double hi, int n) {
+  const double h = (hi - lo) / n;
+  double sum = f(lo) + f(hi);
+  for (int i = 1; i < n; ++i) sum += (i % 2 ? 4 : 2) * f(lo + i * h);
+  return sum * h / 3;
+}
+
+double Phi(double z) { return std::exp(-0.5 * z * z) / std::sqrt(2 * M_PI); }
+
+// E over z ~ N(0, 1) of g(s - l z^2), where g(t) = 0 for t <= 0. Where the edge |z| = sqrt(s / l)
+// lies inside +-8, z = sqrt(s / l) sin(a) takes its square-root kink out of the integrand.
+template <typename G>
+double OverOneAxis(G&& g, double s, double l) {
+  constexpr int kIntervals = 160;
+  if (l <= 0) return g(s);
+  const double edge = std::sqrt(s / l);
+  if (edge > 8) return Simpson([&](double z) { return Phi(z) * g(s - l * z * z); }, -8, 8, kIntervals);
+  return Simpson(
+      [&](double a) { return Phi(edge * std::sin(a)) * g(s * std::cos(a) * std::cos(a)) * edge * std::cos(a); },
+      -M_PI / 2, M_PI / 2, kIntervals);
+}
+
+}  // namespace
+
+double RadiusCoverage(const Eigen::Matrix3d& cov) {
+  if (!cov.allFinite()) return std::nan("");
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(0.5 * (cov + cov.transpose()));
+  const Eigen::Vector3d l = es.eigenvalues();  // ascending
+  const double tr = l.sum();
+  if (!(tr > 0) || l(0) < -1e-9 * tr) return std::nan("");
+  const double l1 = l(2);
+  const auto zero_small = [&](double v) { return v > 1e-12 * tr ? v : 0.0; };
+  const double l2 = zero_small(l(1)), l3 = zero_small(l(0));
+  // P(l1 z1^2 <= t) = erf(sqrt(t / (2 l1))); then z2, then z3.
+  const auto first = [&](double t) { return t > 0 ? std::erf(std::sqrt(0.5 * t / l1)) : 0.0; };
+  const auto two = [&](double t) { return t > 0 ? OverOneAxis(first, t, l2) : 0.0; };
+  return OverOneAxis(two, tr, l3);
+}
+
+double MahalanobisSquared(const Eigen::Vector3d& error, const Eigen::Matrix3d& cov) {
+  if (!cov.allFinite() || !error.allFinite()) return std::nan("");
+  const Eigen::LLT<Eigen::Matrix3d> llt(0.5 * (cov + cov.transpose()));
+  if (llt.info() != Eigen::Success) return std::nan("");
+  return error.dot(llt.solve(error));
 }
 
 std::string Fixed(double v, int digits) {

@@ -107,6 +107,23 @@ struct Stats {
 Stats Summarize(std::vector<double> values);
 double Fraction(const std::vector<bool>& hits);  // in [0, 1], 0 for none
 
+// Calibration of a reported 3D covariance against an actual error (issue 5: "the reported sigma
+// covers the actual error in roughly 68 % of cases").
+//   RadiusCoverage: the probability that an error drawn from N(0, cov) lies within
+//   sqrt(trace(cov)) (the reported sigma.position_mm) of zero. It is 68.3 % only where one axis
+//   dominates; for an isotropic cov it is P(chi2_3 <= 3) = 60.8 %. So the share of frames whose error
+//   is within their sigma is to be compared with the mean of this over the same frames, not with 68 %.
+//   NaN where cov is not positive semi-definite with a positive trace.
+//   By quadrature, not sampling: with eigenvalues l1 >= l2 >= l3 and z ~ N(0, I), the probability is
+//   E over (z2, z3) of P(l1 z1^2 <= tr - l2 z2^2 - l3 z3^2), the inner one erf(sqrt(r / (2 l1))), and
+//   each outer one by Simpson's rule, its square-root edge substituted away. Eigen and the standard
+//   library have no generalized chi-square distribution.
+//   MahalanobisSquared: e' cov^-1 e, NaN where cov is not positive definite. A calibrated cov puts
+//   68.27 % of the errors at or under kChi2ThreeDofOneSigma.
+double RadiusCoverage(const Eigen::Matrix3d& cov);
+double MahalanobisSquared(const Eigen::Vector3d& error, const Eigen::Matrix3d& cov);
+inline constexpr double kChi2ThreeDofOneSigma = 3.5267;  // P(chi2_3 <= x) = 0.6827
+
 std::string Fixed(double v, int digits);  // "12.35"; "nan" for non-finite
 
 }  // namespace graspvision::experiments

@@ -4,6 +4,9 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
+
+#include <Eigen/Geometry>
 
 #include "graspvision/core/error.h"
 #include "graspvision/geometry/affine.h"
@@ -62,6 +65,54 @@ TEST(KeypointsInGraspScope, NonFiniteEstimatesFailAndABadResolutionThrows) {
   est[1].x() = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(KeypointsInGraspScope(est, truth, kReferenceKeypointsPx, kPxPerMm));
   EXPECT_THROW(KeypointsInGraspScope(Estimate(truth, {0, 0}), truth, kReferenceKeypointsPx, 0.0), InvalidArgument);
+}
+
+// The closed forms: one axis, P(|z| <= 1); two equal axes, P(chi2_2 <= 2) = 1 - e^-1; three,
+// P(chi2_3 <= 3) = erf(sqrt(3/2)) - sqrt(6 / pi) e^-1.5.
+TEST(RadiusCoverage, MatchesTheChiSquareClosedForms) {
+  EXPECT_NEAR(RadiusCoverage(Eigen::Vector3d(0, 0, 2.5).asDiagonal()), std::erf(std::sqrt(0.5)), 1e-7);
+  EXPECT_NEAR(RadiusCoverage(Eigen::Vector3d(0, 3, 3).asDiagonal()), 1 - std::exp(-1.0), 1e-7);
+  EXPECT_NEAR(RadiusCoverage(Eigen::Matrix3d::Identity() * 0.04),
+              std::erf(std::sqrt(1.5)) - std::sqrt(6 / M_PI) * std::exp(-1.5), 1e-7);
+}
+
+// Anisotropic covariances, turned: the same as their diagonal, and as 400000 samples of them. The
+// second one's small axis takes the quadrature's other branch (its edge beyond 8 sigma).
+TEST(RadiusCoverage, IsRotationInvariantAndAgreesWithSampling) {
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n01;
+  for (const Eigen::Vector3d& var : {Eigen::Vector3d(9, 1, 0.25), Eigen::Vector3d(100, 1, 0.01)}) {
+    const Eigen::Matrix3d d = var.asDiagonal();
+    const double p = RadiusCoverage(d);
+    EXPECT_NEAR(RadiusCoverage(r * d * r.transpose()), p, 1e-6);
+    int in = 0;
+    constexpr int kSamples = 400000;
+    for (int i = 0; i < kSamples; ++i) {
+      const Eigen::Vector3d e = var.cwiseSqrt().cwiseProduct(Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
+      in += e.squaredNorm() <= d.trace();
+    }
+    EXPECT_NEAR(p, static_cast<double>(in) / kSamples, 3e-3);  // the sampling's sigma is 7.4e-4
+    // Between the isotropic and the one-axis values.
+    EXPECT_GT(p, 0.6084);
+    EXPECT_LT(p, 0.6827);
+  }
+}
+
+TEST(RadiusCoverage, NaNForCovariancesThatAreNone) {
+  EXPECT_TRUE(std::isnan(RadiusCoverage(Eigen::Matrix3d::Zero())));
+  EXPECT_TRUE(std::isnan(RadiusCoverage(Eigen::Vector3d(1, -0.5, 1).asDiagonal())));
+  Eigen::Matrix3d bad = Eigen::Matrix3d::Identity();
+  bad(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(std::isnan(RadiusCoverage(bad)));
+}
+
+TEST(MahalanobisSquared, WeighsEachAxisByItsVarianceAndRefusesASingularCovariance) {
+  const Eigen::Matrix3d cov = Eigen::Vector3d(1, 4, 9).asDiagonal();
+  EXPECT_NEAR(MahalanobisSquared(Eigen::Vector3d(1, 2, 3), cov), 3.0, 1e-12);
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, 1, -1).normalized()).toRotationMatrix();
+  EXPECT_NEAR(MahalanobisSquared(r * Eigen::Vector3d(1, 2, 3), r * cov * r.transpose()), 3.0, 1e-9);
+  EXPECT_TRUE(std::isnan(MahalanobisSquared(Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(1, 1, 0).asDiagonal())));
 }
 
 }  // namespace

@@ -35,6 +35,8 @@ struct MethodOutcome {
   double angle_error_deg = std::nan("");
   double rmse_px = std::nan("");
   double sigma_position_mm = std::nan("");  // the reported 1-sigma of the grasp point
+  double sigma_coverage = std::nan("");     // RadiusCoverage of the reported covariance
+  double mahalanobis2 = std::nan("");       // of the grasp point's error under that covariance
   double ms = 0;
   std::string path;  // how it was located: "own", "shared", "one view", "markers alone", "one marker"; "" when not
 };
@@ -139,6 +141,8 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
       if (loc.found) {
         o.grasp_error_mm = (loc.grasp_point_mm - truth_grasp).norm();
         o.sigma_position_mm = loc.sigma_position_mm;
+        o.sigma_coverage = RadiusCoverage(loc.grasp_point_covariance_mm2);
+        o.mahalanobis2 = MahalanobisSquared(loc.grasp_point_mm - truth_grasp, loc.grasp_point_covariance_mm2);
         o.angle_error_deg =
             RadToDeg(std::acos(std::clamp((loc.k1_mm - loc.k2_mm).normalized().dot(truth_dir), -1.0, 1.0)));
         // RMSE (paper A.4) of the left transfer against the truth, over the left inliers; for a
@@ -302,17 +306,21 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
   }
   report.tables.push_back(paths);
   // Issue 5's measures over every frame of the run, per method: the grasp point's error over the
-  // located frames, and how often the reported sigma (sqrt(trace(Cov(O')))) covers it.
+  // located frames, how often the reported sigma (sqrt(trace(Cov(O')))) covers it, how often a
+  // calibrated covariance would (RadiusCoverage, bench_common.h: 60.8-68.3 % by its shape), and how
+  // often the error lies inside the covariance's own 68.3 % ellipsoid.
   Table errors{"table2_grasp_errors",
                "Grasp-point error over the located frames (all conditions), and the reported sigma",
                {"method", "frames", "located", "located but wrong", "median (mm)", "p90 (mm)", "worst (mm)",
-                "error <= sigma (%)"},
+                "error <= sigma (%)", "expected (%)", "in the 68.3 % ellipsoid (%)"},
                {},
                "error: |O' - O| against the truth; sigma: the localization's sigma.position_mm, "
-               "sqrt(trace(Cov(O'))) propagated from the image residuals."};
+               "sqrt(trace(Cov(O'))) propagated from the image residuals; expected: the mean over the same "
+               "frames of the probability that an error drawn from the reported covariance lies within "
+               "its sigma; ellipsoid: error' Cov^-1 error <= 3.53."};
   for (Method m : methods) {
-    std::vector<double> ge;
-    std::vector<bool> covered;
+    std::vector<double> ge, expected;
+    std::vector<bool> covered, in_ellipsoid;
     int frames = 0, wrong = 0;
     for (const std::string& c : conditions)
       for (const auto& o : by[c][m]) {
@@ -321,11 +329,16 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
         wrong += !o.accurate;
         ge.push_back(o.grasp_error_mm);
         covered.push_back(o.grasp_error_mm <= o.sigma_position_mm);
+        in_ellipsoid.push_back(o.mahalanobis2 <= kChi2ThreeDofOneSigma);  // false for NaN
+        if (std::isfinite(o.sigma_coverage)) expected.push_back(o.sigma_coverage);
       }
     const Stats st = Summarize(ge);
+    const double expected_mean = expected.empty() ? std::nan("") : Summarize(expected).mean;
     errors.rows.push_back({recognition::ToString(m), std::to_string(frames), std::to_string(ge.size()),
                            std::to_string(wrong), Fixed(st.median, 3), Fixed(st.p90, 3), Fixed(st.max, 3),
-                           covered.empty() ? std::string("-") : Fixed(100 * Fraction(covered), 1)});
+                           covered.empty() ? std::string("-") : Fixed(100 * Fraction(covered), 1),
+                           expected.empty() ? std::string("-") : Fixed(100 * expected_mean, 1),
+                           in_ellipsoid.empty() ? std::string("-") : Fixed(100 * Fraction(in_ellipsoid), 1)});
     Json j;
     j["frames"] = frames;
     j["located"] = ge.size();
@@ -334,6 +347,8 @@ Report RunLocalizationBench(const BenchOptions& options, bool retry_reference_to
     j["p90_grasp_error_mm"] = JsonNumber(st.p90);
     j["worst_grasp_error_mm"] = JsonNumber(st.max);
     j["sigma_covers_percent"] = covered.empty() ? Json(nullptr) : Json(100 * Fraction(covered));
+    j["sigma_covers_expected_percent"] = expected.empty() ? Json(nullptr) : JsonNumber(100 * expected_mean);
+    j["ellipsoid_covers_percent"] = in_ellipsoid.empty() ? Json(nullptr) : Json(100 * Fraction(in_ellipsoid));
     report.summary["grasp_errors"][recognition::ToString(m)] = j;
   }
   report.tables.push_back(errors);

@@ -95,53 +95,63 @@ Gradient ImageGradient(const cv::Mat& image) {
 
 namespace {
 
-// Calls on_point(i, supported) for every template point. With `distortion`, the mapped points are
-// distorted in one batch (CameraModel::DistortNormalized).
+// Calls on_point(i, supported) for every template point. Without distortion each point is mapped
+// and looked up in one pass, with nothing allocated: the 2D passes' turn grids call this for every
+// turn they try (bench/edge_support_bench.cc: 1.4-1.5x faster than through three vectors per call
+// on the grids' every-third-point template). With `distortion`, the mapped points are distorted
+// in one batch first (CameraModel::DistortNormalized).
 template <typename F>
 void ForEachPoint(const EdgeTemplate& t, const Gradient& g, const Eigen::Matrix3d& h, const EdgeSupportOptions& o,
                   const CameraModel* distortion, F&& on_point) {
-  const Eigen::Matrix3d k_inv =
-      distortion ? Eigen::Matrix3d(distortion->camera_matrix.inverse()) : Eigen::Matrix3d::Identity();
   const double cos_max = std::cos(DegToRad(o.edge_angle_deg));
   const double min_g2 = o.min_gradient * o.min_gradient;
-  // First the mapped points and tangents; a point behind the camera or with no tangent is out.
-  std::vector<Vec2> at(t.px.size()), tangent(t.px.size());
-  std::vector<char> mapped(t.px.size(), 0);
-  for (size_t i = 0; i < t.px.size(); ++i) {
+  // The point mapped by h and its tangent by h's Jacobian there; false behind the camera or with
+  // no tangent.
+  const auto map = [&](size_t i, Vec2* at, Vec2* tangent) {
     const Vec3 hx = h * t.px[i].homogeneous();
-    if (!(hx.z() > 0)) continue;
-    // Jacobian of the homography at x, applied to the tangent.
+    if (!(hx.z() > 0)) return false;
     Eigen::Matrix<double, 2, 3> jd;
     jd << 1 / hx.z(), 0, -hx.x() / (hx.z() * hx.z()), 0, 1 / hx.z(), -hx.y() / (hx.z() * hx.z());
-    tangent[i] = jd * h.leftCols<2>() * t.tangent[i];
-    if (!(tangent[i].norm() > 1e-12)) continue;
-    at[i] = hx.hnormalized();
-    mapped[i] = 1;
+    *tangent = jd * h.leftCols<2>() * t.tangent[i];
+    if (!(tangent->norm() > 1e-12)) return false;
+    *at = hx.hnormalized();
+    return true;
+  };
+  // An image gradient within 1 px (3x3) of `at`, turned within edge_angle_deg of the normal.
+  const auto supported = [&](const Vec2& at, const Vec2& tangent) {
+    const double px = at.x(), py = at.y();
+    if (!(std::isfinite(px) && std::isfinite(py) && px > 0.5 && py > 0.5 && px < g.gx.cols - 1.5 &&
+          py < g.gx.rows - 1.5))
+      return false;
+    const Vec2 normal = Vec2(-tangent.y(), tangent.x()).normalized();
+    const int cx = static_cast<int>(std::lround(px)), cy = static_cast<int>(std::lround(py));
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const double ux = g.gx.at<float>(cy + dy, cx + dx), uy = g.gy.at<float>(cy + dy, cx + dx);
+        const double m2 = ux * ux + uy * uy;
+        if (m2 < min_g2) continue;
+        if (std::abs(ux * normal.x() + uy * normal.y()) >= cos_max * std::sqrt(m2)) return true;
+      }
+    return false;
+  };
+  if (!distortion) {
+    Vec2 at, tangent;
+    for (size_t i = 0; i < t.px.size(); ++i) on_point(i, map(i, &at, &tangent) && supported(at, tangent));
+    return;
   }
-  if (distortion) {
-    std::vector<Vec2> normalized;
-    for (size_t i = 0; i < t.px.size(); ++i)
-      if (mapped[i]) normalized.push_back((k_inv * at[i].homogeneous()).hnormalized());
-    const std::vector<Vec2> distorted = distortion->DistortNormalized(normalized);
-    for (size_t i = 0, j = 0; i < t.px.size(); ++i)
-      if (mapped[i]) at[i] = distorted[j++];
-  }
+  const Eigen::Matrix3d k_inv = distortion->camera_matrix.inverse();
+  std::vector<Vec2> at(t.px.size()), tangent(t.px.size());
+  std::vector<char> mapped(t.px.size(), 0);
+  std::vector<Vec2> normalized;
+  normalized.reserve(t.px.size());
   for (size_t i = 0; i < t.px.size(); ++i) {
-    bool ok = false;
-    const double px = at[i].x(), py = at[i].y();
-    if (mapped[i] && std::isfinite(px) && std::isfinite(py) && px > 0.5 && py > 0.5 && px < g.gx.cols - 1.5 &&
-        py < g.gx.rows - 1.5) {
-      const Vec2 normal = Vec2(-tangent[i].y(), tangent[i].x()).normalized();
-      const int cx = static_cast<int>(std::lround(px)), cy = static_cast<int>(std::lround(py));
-      for (int dy = -1; dy <= 1 && !ok; ++dy)
-        for (int dx = -1; dx <= 1 && !ok; ++dx) {
-          const double ux = g.gx.at<float>(cy + dy, cx + dx), uy = g.gy.at<float>(cy + dy, cx + dx);
-          const double m2 = ux * ux + uy * uy;
-          if (m2 < min_g2) continue;
-          ok = std::abs(ux * normal.x() + uy * normal.y()) >= cos_max * std::sqrt(m2);
-        }
-    }
-    on_point(i, ok);
+    mapped[i] = map(i, &at[i], &tangent[i]);
+    if (mapped[i]) normalized.push_back((k_inv * at[i].homogeneous()).hnormalized());
+  }
+  const std::vector<Vec2> distorted = distortion->DistortNormalized(normalized);
+  for (size_t i = 0, j = 0; i < t.px.size(); ++i) {
+    if (mapped[i]) at[i] = distorted[j++];
+    on_point(i, mapped[i] && supported(at[i], tangent[i]));
   }
 }
 

@@ -107,6 +107,12 @@ TEST(RadiusCoverage, NaNForCovariancesThatAreNone) {
   EXPECT_TRUE(std::isnan(RadiusCoverage(bad)));
 }
 
+// The ellipsoid's bound is chi2_3's 68.27 % quantile: P(chi2_3 <= x) = erf(sqrt(x/2)) - sqrt(2x/pi) e^-x/2.
+TEST(MahalanobisSquared, TheOneSigmaBoundIsTheChiSquareQuantile) {
+  const double x = kChi2ThreeDofOneSigma;
+  EXPECT_NEAR(std::erf(std::sqrt(x / 2)) - std::sqrt(2 * x / M_PI) * std::exp(-x / 2), std::erf(std::sqrt(0.5)), 2e-5);
+}
+
 TEST(MahalanobisSquared, WeighsEachAxisByItsVarianceAndRefusesASingularCovariance) {
   const Eigen::Matrix3d cov = Eigen::Vector3d(1, 4, 9).asDiagonal();
   EXPECT_NEAR(MahalanobisSquared(Eigen::Vector3d(1, 2, 3), cov), 3.0, 1e-12);

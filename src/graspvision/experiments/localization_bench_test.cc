@@ -152,7 +152,8 @@ TEST(LocalizationBenchPair, Pair75TransferFittedAgainOnItsMarkers) {
 // in each image, none of the steps before one marker and the edges locates it. Through k2's
 // marker, whole in both images, the pose on both images' edges (localization/one_marker.h,
 // LocateOnOneMarkerEdges): edge support 0.709 / 0.685, no rival pose, grasp point 0.485 mm off,
-// k1 0.36 mm (bench localization's plan, 2026-12-18, harness).
+// k1 0.36 mm (bench localization's plan, 2026-12-18, harness); with step 6's loosened hold (k2's
+// whole-disc and rim-in-view centres 0.58 px apart) 0.528 mm, k1 1.10 mm.
 TEST(LocalizationBenchPair, Pair41LocatedFromOneMarkerAndTheEdges) {
   const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 41);
   ASSERT_EQ(p.subject.name, "wrench");
@@ -177,7 +178,7 @@ TEST(LocalizationBenchPair, Pair41LocatedFromOneMarkerAndTheEdges) {
   EXPECT_FALSE(loc.keypoints_on_markers[0]);
   EXPECT_GE(std::min(loc.one_marker_edge_support_left, loc.one_marker_edge_support_right),
             lo.one_marker_edges.min_edge_support);
-  EXPECT_LT((loc.grasp_point_mm - grasp).norm(), 1.0);  // measured: 0.485
+  EXPECT_LT((loc.grasp_point_mm - grasp).norm(), 1.0);  // measured: 0.528
   EXPECT_LT(k1_mm, 1.5);                                // the covered marker's key point
   EXPECT_TRUE(localization::InScope(loc, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
   EXPECT_TRUE(loc.has_full_pose);
@@ -213,6 +214,44 @@ TEST(LocalizationBenchPair, Pair36TheOtherToolIsNotLocatedOnOneMarkerAndTheEdges
   ASSERT_TRUE(wrong.found) << wrong.reason;
   EXPECT_TRUE(wrong.on_edges);
   EXPECT_TRUE(wrong.fit.valid);
+}
+
+// Seed 2's pair 21 (the wrench, complex): k2's marker, partly under the occluder's handle, passes
+// as a whole disc, its centre 1.6 px off in the left image. Held there with marker_sigma_px, the
+// pose on the edges put the grasp point 3.986 mm off. Step 6 measures the centre from the rim in
+// view too (1.43 px from the whole disc's), holds the marker with half that, and the edges place
+// the pose: 0.888 mm (harness, 2026-12-18).
+TEST(LocalizationBenchPair, Seed2Pair21OneMarkerAndTheEdgesLoosenACoveredMarkersHold) {
+  BenchOptions options;
+  options.seed = 2;
+  const LocalizationBenchPair p = RenderLocalizationBenchPair(options, 21);
+  ASSERT_EQ(p.subject.name, "wrench");
+  ASSERT_EQ(p.condition, "complex");
+  localization::LocalizationOptions lo;
+  lo.recognition.method = recognition::Method::kAsiftRansac;
+  lo.recognition.ransac.seed = p.seed;
+  const Eigen::Vector3d grasp = 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]);
+  const localization::StereoLocalization loc =
+      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  ASSERT_TRUE(loc.one_marker_on_edges);
+  const double error_mm = (loc.grasp_point_mm - grasp).norm();
+  lo.one_marker_edges.arc_offset_sigma = 0;
+  const localization::StereoLocalization held =
+      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  ASSERT_TRUE(held.found) << held.reason;
+  const double held_mm = (held.grasp_point_mm - grasp).norm();
+  std::printf("seed 2 pair 21: grasp point %.3f mm off, %.3f with the marker held (sigma %.3f / %.3f mm)\n", error_mm,
+              held_mm, loc.sigma_position_mm, held.sigma_position_mm);
+  EXPECT_LT(error_mm, 1.2);  // measured: 0.888
+  EXPECT_GT(held_mm, 3.0);   // measured: 3.986
+  EXPECT_TRUE(localization::InScope(loc, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
+  // The step on its own: the two centres' distance it measured.
+  const localization::OneMarkerResult r =
+      localization::LocateOnOneMarkerEdges(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr);
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_GT(r.marker_arc_offset_px, 1.0);  // measured: 1.43
+  EXPECT_LT(r.marker_arc_offset_px, 2.0);
 }
 
 TEST(LocateOnOneMarkerEdges, RefusesBadInput) {
@@ -258,6 +297,8 @@ TEST(OneMarkerEdgesOptions, RefusesBadValues) {
   refused([](auto* o) { o->min_rival_margin = 1; });
   refused([](auto* o) { o->min_scale = -1; });
   refused([](auto* o) { o->edges.max_edge_points = 5; });
+  refused([](auto* o) { o->arc_offset_sigma = -0.5; });
+  refused([](auto* o) { o->arc_offset_sigma = std::nan(""); });
   EXPECT_NO_THROW(localization::OneMarkerEdgesOptions().Check());
 }
 

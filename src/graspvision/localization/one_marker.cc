@@ -107,6 +107,25 @@ size_t BestAndRival(const std::vector<T>& refined, double distance_mm, S* rival)
   return best;
 }
 
+// Key point k's marker as pose p predicts it in image `cam`: its area (px^2), the bias of its
+// centroid from its centre's image, where it lies (raw px) and its ellipse.
+struct MarkerPrediction {
+  double area = 0;
+  Vec2 bias = Vec2::Zero(), raw_px = Vec2::Zero();
+  recognition::MarkerBlob ellipse;
+};
+MarkerPrediction PredictMarkerAt(const recognition::ToolEntry& tool, const StereoRig& rig, const KeypointMarker& marker,
+                                 int k, const Pose& p, double mm_per_px, int cam) {
+  const CameraModel& c = cam == 0 ? rig.left : rig.right;
+  const Eigen::Matrix3d h = PoseHomography(rig, p, mm_per_px, cam);
+  MarkerPrediction out;
+  PredictMarker(h, tool.keypoints_px[k], marker.radius_ref_px, &out.area, &out.bias);
+  const Vec2 at = geometry::Apply(h, tool.keypoints_px[k]);
+  out.raw_px = c.DistortNormalized((c.camera_matrix.inverse() * at.homogeneous()).hnormalized());
+  out.ellipse = PredictMarkerEllipse(h, tool.keypoints_px[k], marker.radius_ref_px, c);
+  return out;
+}
+
 // Key point k's marker where the pose puts it, measured as a whole disc in both images (`whole`:
 // MarkerSearchOptions without fit_part); its centres undistorted, the centroid's bias removed.
 // false where it is not whole in either image.
@@ -114,19 +133,32 @@ bool MeasureWholeMarker(const recognition::ToolEntry& tool, const StereoRig& rig
                         const KeypointMarker& marker, int k, const Pose& p, double mm_per_px,
                         const MarkerSearchOptions& whole, std::array<Vec2, 2>* centre) {
   for (int cam = 0; cam < 2; ++cam) {
-    const CameraModel& c = cam == 0 ? rig.left : rig.right;
-    const Eigen::Matrix3d h = PoseHomography(rig, p, mm_per_px, cam);
-    double area = 0;
-    Vec2 bias;
-    PredictMarker(h, tool.keypoints_px[k], marker.radius_ref_px, &area, &bias);
-    const Vec2 at = geometry::Apply(h, tool.keypoints_px[k]);
-    const Vec2 predicted = c.DistortNormalized((c.camera_matrix.inverse() * at.homogeneous()).hnormalized());
-    const recognition::MarkerBlob ellipse = PredictMarkerEllipse(h, tool.keypoints_px[k], marker.radius_ref_px, c);
-    const std::optional<Vec2> m = FindMarkerNear(bgr[cam], predicted, area, marker.hue_deg, whole, &ellipse);
+    const MarkerPrediction e = PredictMarkerAt(tool, rig, marker, k, p, mm_per_px, cam);
+    const std::optional<Vec2> m = FindMarkerNear(bgr[cam], e.raw_px, e.area, marker.hue_deg, whole, &e.ellipse);
     if (!m) return false;
-    (*centre)[cam] = c.UndistortPixels({*m}).front() - bias;
+    (*centre)[cam] = (cam == 0 ? rig.left : rig.right).UndistortPixels({*m}).front() - e.bias;
   }
   return true;
+}
+
+// How far apart, in the worse image, key point k's marker centre measured as a whole disc and from
+// the part of its rim in view (FitMarkerArc on the ellipse pose p predicts) lie: 0 where the marker
+// is not found or the arc fit refuses it.
+double ArcOffset(const recognition::ToolEntry& tool, const StereoRig& rig, const std::array<cv::Mat, 2>& bgr,
+                 const KeypointMarker& marker, int k, const Pose& p, double mm_per_px,
+                 const MarkerSearchOptions& whole) {
+  MarkerSearchOptions arc = whole;
+  arc.fit_part = true;
+  arc.max_part_area_ratio = arc.max_area_ratio;
+  double worst = 0;
+  for (int cam = 0; cam < 2; ++cam) {
+    const MarkerPrediction e = PredictMarkerAt(tool, rig, marker, k, p, mm_per_px, cam);
+    const std::optional<Vec2> m = FindMarkerNear(bgr[cam], e.raw_px, e.area, marker.hue_deg, whole, &e.ellipse);
+    bool in_part = false;
+    const std::optional<Vec2> a = FindMarkerNear(bgr[cam], e.raw_px, e.area, marker.hue_deg, arc, &e.ellipse, &in_part);
+    if (m && a && in_part) worst = std::max(worst, (*a - *m).norm());
+  }
+  return worst;
 }
 
 // Both one-marker steps' argument checks: InvalidArgument naming `step`.
@@ -412,6 +444,8 @@ void OneMarkerEdgesOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(min_rival_margin) && min_rival_margin >= 0 && min_rival_margin < 1,
                "OneMarkerEdgesOptions: min_rival_margin must be in [0, 1)");
   GV_CHECK_ARG(std::isfinite(min_scale) && min_scale > 0, "OneMarkerEdgesOptions: min_scale must be positive");
+  GV_CHECK_ARG(std::isfinite(arc_offset_sigma) && arc_offset_sigma >= 0,
+               "OneMarkerEdgesOptions: arc_offset_sigma must be >= 0");
   edges.Check();
 }
 
@@ -624,6 +658,7 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
     double support = 0;  // the smaller of the two images'
     double support_l = 0, support_r = 0;
     EdgeFit fit;
+    const recognition::EdgeTemplate* tmpl = nullptr;
     std::array<Vec2, 2> marker_px;
     std::array<Vec3, 2> keypoints_mm{Vec3::Zero(), Vec3::Zero()};
   };
@@ -720,6 +755,7 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
         if (!FirstOfItsKind(KeypointsUnder(tool, h.pose, mm_per_px), o.rival_distance_mm, &tried)) continue;
         Candidate c;
         c.keypoint = k;
+        c.tmpl = &tmpl;
         c.fit = FitOnEdges(tmpl, views, tool.keypoints_px[k], {cand.left_px, cand.right_px}, shared.marker_sigma_px,
                            mm_per_px, o.edges, h.pose);
         if (!c.fit.valid) continue;
@@ -766,14 +802,26 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
                                 ", a pose that puts the key points elsewhere ", out.rival_support, ": ambiguous");
     return out;
   }
+  // Step 6: the marker's hold loosened where its centre is unsure.
+  EdgeFit fit = b.fit;
+  if (o.arc_offset_sigma > 0) {
+    out.marker_arc_offset_px = ArcOffset(tool, rig, {left_bgr, right_bgr}, setup.markers[b.keypoint], b.keypoint,
+                                         b.fit.pose, mm_per_px, whole);
+    const double sigma = o.arc_offset_sigma * out.marker_arc_offset_px;
+    if (sigma > shared.marker_sigma_px) {
+      const EdgeFit loose =
+          FitOnEdges(*b.tmpl, views, tool.keypoints_px[b.keypoint], b.marker_px, sigma, mm_per_px, o.edges, fit.pose);
+      if (loose.valid) fit = loose;
+    }
+  }
   out.left_px = b.marker_px[0];
   out.right_px = b.marker_px[1];
   out.fit.valid = true;
-  out.fit.cam_from_reference = Rigid3d(b.fit.pose.r, b.fit.pose.t);
-  out.fit.covariance = b.fit.covariance;
-  out.fit.match_sigma_px = b.fit.sigma_px;
-  out.fit.rms_px = b.fit.rms_px;
-  out.fit.matches = b.fit.points;
+  out.fit.cam_from_reference = Rigid3d(fit.pose.r, fit.pose.t);
+  out.fit.covariance = fit.covariance;
+  out.fit.match_sigma_px = fit.sigma_px;
+  out.fit.rms_px = fit.rms_px;
+  out.fit.matches = fit.points;
   out.found = true;
   return out;
 }

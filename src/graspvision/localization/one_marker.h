@@ -95,6 +95,9 @@ struct OneMarkerResult {
   bool on_edges = false;
   double edge_support_left = 0, edge_support_right = 0;
   double rival_support = 0;
+  // LocateOnOneMarkerEdges, step 6: the marker's whole-disc and rim-in-view centres' distance in
+  // the worse image (0 where the rim fit refuses it or the step is off).
+  double marker_arc_offset_px = 0;
 };
 
 // One observation per match of both images (PlaneObservation, sigma_px <= 0, undistorted px); the
@@ -130,6 +133,11 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
 //   5. The best pose (the larger smaller-image support on the whole template) is the tool when
 //      that support reaches min_edge_support in both images, exceeds the best rival's by
 //      min_rival_margin, and the tool is seen at least min_scale image px per reference px.
+//   6. A marker partly covered can still pass as a whole disc, its centre pulled off by the
+//      occluder's edge. Its centre is measured once more from the part of its rim in view
+//      (recognition::FitMarkerArc on the ellipse the pose predicts); where the two centres lie d px
+//      apart in the worse image and arc_offset_sigma * d exceeds marker_sigma_px, the fit runs once
+//      more with the marker held only that loosely, so that the edges place the pose.
 // The covariance is the fit's: the edge residuals' robust sigma and marker_sigma_px through the
 // Gauss-Newton's normal equations. OpenCV has no pose fit to oriented edge points in two calibrated
 // views (its chamfer matching, in contrib, scores one image's 2D templates), so this is written
@@ -152,6 +160,13 @@ struct OneMarkerEdgesOptions {
   double min_edge_support = 0.58;
   double min_rival_margin = 0.15;
   double min_scale = 0.3;
+  // Step 6: half the distance. Measured (2026-12-18, harness) on the 20 pairs of three plans of
+  // bench localization (seeds 1-3) that this step locates, against the fit with marker_sigma_px:
+  // seed 2's pair 21 (its visible marker partly under the occluder, its whole-disc centre 1.6 px
+  // off, the two centres 1.43 px apart) 3.986 -> 0.888 mm; seed 1's pair 28 1.322 -> 0.968 mm;
+  // four more moved by 0.04-0.22 mm (two worse: 0.485 -> 0.528, 1.354 -> 1.472), 14 the same.
+  // 0 = off.
+  double arc_offset_sigma = 0.5;
   recognition::EdgeSupportOptions edges;
   void Check() const;  // InvalidArgument naming the field
 };

@@ -811,7 +811,14 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
     if (sigma > shared.marker_sigma_px) {
       const EdgeFit loose =
           FitOnEdges(*b.tmpl, views, tool.keypoints_px[b.keypoint], b.marker_px, sigma, mm_per_px, o.edges, fit.pose);
-      if (loose.valid) fit = loose;
+      if (loose.valid) {
+        fit = loose;
+        // The support reported is the final pose's; the gates above used the pose they judged.
+        out.edge_support_left =
+            recognition::EdgeSupport(*b.tmpl, grad_l, PoseHomography(rig, fit.pose, mm_per_px, 0), o.edges, &rig.left);
+        out.edge_support_right =
+            recognition::EdgeSupport(*b.tmpl, grad_r, PoseHomography(rig, fit.pose, mm_per_px, 1), o.edges, &rig.right);
+      }
     }
   }
   out.left_px = b.marker_px[0];

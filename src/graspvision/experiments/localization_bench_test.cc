@@ -22,6 +22,20 @@
 namespace graspvision::experiments {
 namespace {
 
+// The bench's localization of a pair: asift-ransac with the pair's RANSAC seed, as
+// RunLocalizationBench runs it; the true grasp point.
+localization::LocalizationOptions BenchLocalizationOptions(const LocalizationBenchPair& p) {
+  localization::LocalizationOptions lo;
+  lo.recognition.method = recognition::Method::kAsiftRansac;
+  lo.recognition.ransac.seed = p.seed;
+  return lo;
+}
+localization::StereoLocalization LocatePair(const LocalizationBenchPair& p,
+                                            const localization::LocalizationOptions& lo) {
+  return localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+}
+Eigen::Vector3d TrueGraspPoint(const LocalizationBenchPair& p) { return 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]); }
+
 TEST(LocalizationBenchPair, ThePlanHasItsHundredPairsAndRefusesAnIndexOutsideIt) {
   const BenchOptions o;
   EXPECT_EQ(LocalizationBenchPairs(o), 100);  // 2 tools x (12 illumination + 8 affine + 30 complex)
@@ -51,7 +65,7 @@ TEST(LocalizationBenchPair, Pair46WithBothMarkersCutIsNotLocatedWrong) {
     ASSERT_TRUE(m.has_value());
     hues.push_back(m->hue_deg);
   }
-  const Eigen::Vector3d mid = 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]);
+  const Eigen::Vector3d mid = TrueGraspPoint(p);
   const double truth_cos = std::abs(p.cam_from_object.rotation_matrix().col(2).dot(mid.normalized()));
   std::vector<double> ratios;
   for (int side = 0; side < 2; ++side) {
@@ -76,12 +90,9 @@ TEST(LocalizationBenchPair, Pair46WithBothMarkersCutIsNotLocatedWrong) {
   EXPECT_GT(truth_cos - mean, ms.max_tilt_cos_error);                // the mean's planes miss the tool's
   EXPECT_LT(std::abs(truth_cos - roundest), ms.max_tilt_cos_error);  // the roundest blob's do not
 
-  localization::LocalizationOptions lo;
-  lo.recognition.method = recognition::Method::kAsiftRansac;
-  lo.recognition.ransac.seed = p.seed;
-  const localization::StereoLocalization loc =
-      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
-  const double error_mm = loc.found ? (loc.grasp_point_mm - 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1])).norm() : 0.0;
+  localization::LocalizationOptions lo = BenchLocalizationOptions(p);
+  const localization::StereoLocalization loc = LocatePair(p, lo);
+  const double error_mm = loc.found ? (loc.grasp_point_mm - TrueGraspPoint(p)).norm() : 0.0;
   std::printf("pair 46: %s, %s\n", loc.found ? "located" : "not located",
               loc.found ? std::to_string(error_mm).c_str() : loc.reason.c_str());
   EXPECT_FALSE(loc.left.found);
@@ -115,20 +126,16 @@ TEST(LocalizationBenchPair, Pair75TransferFittedAgainOnItsMarkers) {
         (geometry::Apply(loc.left_transfer.undistorted_from_reference, k1) - geometry::Apply(truth, k1)).norm();
     return std::sqrt(sum / n);
   };
-  localization::LocalizationOptions lo;
-  lo.recognition.method = recognition::Method::kAsiftRansac;
-  lo.recognition.ransac.seed = p.seed;
-  const Eigen::Vector3d grasp = 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]);
-  const localization::StereoLocalization loc =
-      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  localization::LocalizationOptions lo = BenchLocalizationOptions(p);
+  const Eigen::Vector3d grasp = TrueGraspPoint(p);
+  const localization::StereoLocalization loc = LocatePair(p, lo);
   ASSERT_TRUE(loc.found) << loc.reason;
   ASSERT_TRUE(loc.left.found && loc.right.found);
   ASSERT_TRUE(loc.keypoints_on_markers[0] && loc.keypoints_on_markers[1]);
   double k1_miss = 0;
   const double rmse = measure(loc, &k1_miss);
   lo.refit_transfers_on_markers = false;
-  const localization::StereoLocalization raw =
-      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  const localization::StereoLocalization raw = LocatePair(p, lo);
   ASSERT_TRUE(raw.found) << raw.reason;
   double raw_k1_miss = 0;
   const double raw_rmse = measure(raw, &raw_k1_miss);
@@ -158,13 +165,10 @@ TEST(LocalizationBenchPair, Pair41LocatedFromOneMarkerAndTheEdges) {
   const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 41);
   ASSERT_EQ(p.subject.name, "wrench");
   ASSERT_EQ(p.condition, "complex");
-  localization::LocalizationOptions lo;
-  lo.recognition.method = recognition::Method::kAsiftRansac;
-  lo.recognition.ransac.seed = p.seed;
-  const localization::StereoLocalization loc =
-      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  localization::LocalizationOptions lo = BenchLocalizationOptions(p);
+  const localization::StereoLocalization loc = LocatePair(p, lo);
   ASSERT_TRUE(loc.found) << loc.reason;
-  const Eigen::Vector3d grasp = 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]);
+  const Eigen::Vector3d grasp = TrueGraspPoint(p);
   const double k1_mm = (loc.k1_mm - p.keypoints_mm[0]).norm(), k2_mm = (loc.k2_mm - p.keypoints_mm[1]).norm();
   std::printf(
       "pair 41: edge support %.3f / %.3f, rival %.3f; grasp point %.3f mm off (k1 %.3f, k2 %.3f), sigma %.3f mm\n",
@@ -183,8 +187,7 @@ TEST(LocalizationBenchPair, Pair41LocatedFromOneMarkerAndTheEdges) {
   EXPECT_TRUE(localization::InScope(loc, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
   EXPECT_TRUE(loc.has_full_pose);
   lo.one_marker_on_edges = false;
-  const localization::StereoLocalization without =
-      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  const localization::StereoLocalization without = LocatePair(p, lo);
   EXPECT_FALSE(without.found);
 }
 
@@ -227,18 +230,14 @@ TEST(LocalizationBenchPair, Seed2Pair21OneMarkerAndTheEdgesLoosenACoveredMarkers
   const LocalizationBenchPair p = RenderLocalizationBenchPair(options, 21);
   ASSERT_EQ(p.subject.name, "wrench");
   ASSERT_EQ(p.condition, "complex");
-  localization::LocalizationOptions lo;
-  lo.recognition.method = recognition::Method::kAsiftRansac;
-  lo.recognition.ransac.seed = p.seed;
-  const Eigen::Vector3d grasp = 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]);
-  const localization::StereoLocalization loc =
-      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  localization::LocalizationOptions lo = BenchLocalizationOptions(p);
+  const Eigen::Vector3d grasp = TrueGraspPoint(p);
+  const localization::StereoLocalization loc = LocatePair(p, lo);
   ASSERT_TRUE(loc.found) << loc.reason;
   ASSERT_TRUE(loc.one_marker_on_edges);
   const double error_mm = (loc.grasp_point_mm - grasp).norm();
   lo.one_marker_edges.arc_offset_sigma = 0;
-  const localization::StereoLocalization held =
-      localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
+  const localization::StereoLocalization held = LocatePair(p, lo);
   ASSERT_TRUE(held.found) << held.reason;
   const double held_mm = (held.grasp_point_mm - grasp).norm();
   std::printf("seed 2 pair 21: grasp point %.3f mm off, %.3f with the marker held (sigma %.3f / %.3f mm)\n", error_mm,

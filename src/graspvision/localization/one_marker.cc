@@ -285,9 +285,8 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
     }
   }
   // The fits weigh the matches by their robust sigma, and their covariance takes the RMS residual
-  // where that is larger (covariance_sigma_from_rms): the support is within inlier_px already.
-  RigidStereoOptions rigid = shared.rigid;
-  rigid.covariance_sigma_from_rms = true;
+  // where that is larger (RigidStereoOptions::covariance_sigma_from_rms, the default).
+  const RigidStereoOptions& rigid = shared.rigid;
   const double sin_min_angle = std::sin(o.min_pair_angle_deg * M_PI / 180);
   const double cos_max_tilt = std::cos(o.max_tilt_deg * M_PI / 180);
 
@@ -826,7 +825,7 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
   out.fit.valid = true;
   out.fit.cam_from_reference = Rigid3d(fit.pose.r, fit.pose.t);
   out.fit.covariance = fit.covariance;
-  out.fit.match_sigma_px = fit.sigma_px;
+  out.fit.match_sigma_px = out.fit.covariance_sigma_px = fit.sigma_px;
   out.fit.rms_px = fit.rms_px;
   out.fit.matches = fit.points;
   out.found = true;

@@ -232,13 +232,14 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
   }
   // The covariance's sigma: the robust one, or with covariance_sigma_from_rms the matches' RMS
   // residual (dof-corrected) where that is larger.
+  double cov_sigma = match_sigma;
   if (o.covariance_sigma_from_rms && 2 * out.matches > 6) {
     const Cost at = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, nullptr, nullptr);
     double ss = 0;
     for (const double v : at.match_residuals) ss += v * v;
-    match_sigma = std::max(match_sigma, std::sqrt(ss / (2.0 * out.matches - 6)));
+    cov_sigma = std::max(match_sigma, std::sqrt(ss / (2.0 * out.matches - 6)));
   }
-  const Cost c = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, &a, &b);
+  const Cost c = Linearize(obs, cams, mm_per_px, r, t, cov_sigma, o.huber_sigmas, &a, &b);
   if (!c.ok) {
     out.reason = "the pose's fit put the tool behind a camera";
     return out;
@@ -252,6 +253,7 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
   out.cam_from_reference = Rigid3d(r, t);
   out.covariance = lu.inverse();
   out.match_sigma_px = match_sigma;
+  out.covariance_sigma_px = cov_sigma;
   out.rms_px = std::sqrt(c.all_ss / (2.0 * obs.size()));
   return out;
 }

@@ -48,10 +48,18 @@ struct RigidStereoOptions {
   int max_iterations = 30;
   double huber_sigmas = 2.0;        // residuals beyond this many sigmas are down-weighted
   double min_match_sigma_px = 0.1;  // floor of the matches' estimated sigma
-  // The covariance from the matches' RMS residual where it is larger than the robust sigma the
-  // fit weighs them by: for a set of matches already within a few px of the pose (one_marker.h),
-  // whose tail of coarse but true matches the median does not see.
-  bool covariance_sigma_from_rms = false;
+  // The covariance from the matches' RMS residual (dof-corrected) where it is larger than the
+  // robust sigma the fit weighs them by (false: the robust sigma for both, the default until
+  // 2026-12-18, when only one_marker.h's step took the RMS). The median sets the weights (a few
+  // wrong matches do not move it); the pose's spread follows the errors the fit sees, a tail of
+  // coarse but true matches and errors shared by neighbouring matches, which the median does not
+  // see. Measured (harness, 2026-12-18) on bench localization's plans of seeds 1-3 (88, 85, 86
+  // located pairs): the grasp point within its sigma on 63.6 / 61.2 / 61.6 % with the robust
+  // sigma, 64.8 / 60.0 / 62.8 % with Huber's asymptotic variance of the fit (which holds for
+  // independent errors), 69.3 / 65.9 / 67.4 % with this (68.0-68.1 % expected from the covariances'
+  // shapes); on the 24 pairs whose key point this fit carried far from its marker, 5 -> 14 within.
+  // For independent errors with a tail it is conservative (rigid_stereo_test.cc).
+  bool covariance_sigma_from_rms = true;
   void Check() const;               // InvalidArgument naming the field
 };
 
@@ -66,6 +74,8 @@ struct RigidStereoFit {
   // The matches' estimated sigma per axis: from the median of their residuals (robust to a few
   // wrong ones), corrected for the pose's 6 degrees of freedom.
   double match_sigma_px = 0;
+  // The matches' sigma per axis the covariance stands for (covariance_sigma_from_rms).
+  double covariance_sigma_px = 0;
   double rms_px = 0;  // RMS residual over all observations
   int matches = 0;    // observations with sigma_px <= 0
 

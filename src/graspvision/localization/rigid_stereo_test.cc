@@ -1,5 +1,6 @@
 #include "graspvision/localization/rigid_stereo.h"
 
+#include <algorithm>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -178,9 +179,10 @@ TEST(FitRigidStereo, FromAGivenStart) {
   EXPECT_THROW(PlaneImageFromReference(rig, truth, kMmPerPx, 2), InvalidArgument);
 }
 
-// covariance_sigma_from_rms: matches within a few px of the pose whose errors have a tail (a fifth
-// of them 1-3 px off, the rest 0.3 px): the robust sigma follows the core, the RMS the tail. The
-// option leaves the pose as it was and takes the covariance from the RMS.
+// covariance_sigma_from_rms (the default): matches within a few px of the pose whose errors have a
+// tail (a fifth of them 1-3 px off, the rest 0.3 px): the robust sigma follows the core, the RMS the
+// tail. The option leaves the pose and the robust sigma as they were and takes the covariance from
+// the RMS.
 TEST(FitRigidStereo, CovarianceFromTheRmsResidual) {
   const StereoRig rig = Rig();
   const Rigid3d truth = TruePose();
@@ -191,23 +193,76 @@ TEST(FitRigidStereo, CovarianceFromTheRmsResidual) {
     const double a = angle(rng);
     obs[i].undistorted_px += tail(rng) * Vec2(std::cos(a), std::sin(a));
   }
-  const RigidStereoFit robust = FitRigidStereo(rig, kMmPerPx, obs);
-  RigidStereoOptions o;
-  o.covariance_sigma_from_rms = true;
-  const RigidStereoFit rms = FitRigidStereo(rig, kMmPerPx, obs, o);
+  RigidStereoOptions robust_only;
+  robust_only.covariance_sigma_from_rms = false;
+  const RigidStereoFit robust = FitRigidStereo(rig, kMmPerPx, obs, robust_only);
+  const RigidStereoFit rms = FitRigidStereo(rig, kMmPerPx, obs);
   ASSERT_TRUE(robust.valid && rms.valid);
   EXPECT_LT(Rigid3d::AngularDistance(robust.cam_from_reference, rms.cam_from_reference), 1e-12);
+  EXPECT_NEAR(rms.match_sigma_px, robust.match_sigma_px, 1e-12);
   double ss = 0;
   for (const PlaneObservation& ob : obs) {
     const Vec3 p = rms.cam_from_reference * Vec3(ob.reference_px.x() * kMmPerPx, ob.reference_px.y() * kMmPerPx, 0);
     ss += (ProjectUndistorted(rig, ob.camera, p) - ob.undistorted_px).squaredNorm();
   }
   const double rms_sigma = std::sqrt(ss / (2.0 * obs.size() - 6));
-  std::printf("robust sigma %.3f px, RMS sigma %.3f px\n", robust.match_sigma_px, rms.match_sigma_px);
+  std::printf("robust sigma %.3f px, RMS sigma %.3f px\n", robust.covariance_sigma_px, rms.covariance_sigma_px);
   EXPECT_LT(robust.match_sigma_px, 0.45);
-  EXPECT_NEAR(rms.match_sigma_px, rms_sigma, 1e-9);
-  EXPECT_GT(rms.match_sigma_px, 1.5 * robust.match_sigma_px);
+  EXPECT_NEAR(robust.covariance_sigma_px, robust.match_sigma_px, 1e-12);
+  EXPECT_NEAR(rms.covariance_sigma_px, rms_sigma, 1e-9);
+  EXPECT_GT(rms.covariance_sigma_px, 1.5 * robust.match_sigma_px);
   EXPECT_GT(rms.covariance.trace(), 2.0 * robust.covariance.trace());
+}
+
+// The covariance's calibration where it matters, at a point far from the matches: 400 draws of 12
+// matches per image on the reference's far half, each error N(0, 0.3 px) or, for one in five,
+// N(0, 1.2 px) (a tail of coarse but true matches); the point 240 px beyond the matches' end. For a
+// calibrated covariance the point's squared Mahalanobis error is chi2 with 3 degrees of freedom,
+// within 3.527 on 68.3 % of the draws. The robust sigma alone is overconfident there (56.8 %); the
+// RMS, with these independent errors, errs the safe way (82.0 %).
+TEST(FitRigidStereo, ThePointsCovarianceWithATailOfCoarseMatches) {
+  const StereoRig rig = Rig();
+  const Rigid3d truth = TruePose();
+  std::mt19937_64 rng(11);
+  std::bernoulli_distribution coarse(0.2);
+  std::normal_distribution<double> core(0, 0.3), tail(0, 1.2);
+  std::uniform_real_distribution<double> ux(540, 1080), uy(20, 190);
+  const Vec2 k(300, 100);  // the matches lie on x in [540, 1080)
+  const Vec3 k_true = truth * Vec3(k.x() * kMmPerPx, k.y() * kMmPerPx, 0);
+  RigidStereoOptions robust_only;
+  robust_only.covariance_sigma_from_rms = false;
+  std::vector<double> d2_rms, d2_robust;
+  for (int draw = 0; draw < 400; ++draw) {
+    std::vector<PlaneObservation> obs;
+    for (int cam = 0; cam < 2; ++cam)
+      for (int i = 0; i < 12; ++i) {
+        const Vec2 ref(ux(rng), uy(rng));
+        const Vec3 p = truth * Vec3(ref.x() * kMmPerPx, ref.y() * kMmPerPx, 0);
+        std::normal_distribution<double>& noise = coarse(rng) ? tail : core;
+        obs.push_back({cam, ref, ProjectUndistorted(rig, cam, p) + Vec2(noise(rng), noise(rng)), 0});
+      }
+    for (const RigidStereoOptions& o : {RigidStereoOptions{}, robust_only}) {
+      const RigidStereoFit fit = FitRigidStereo(rig, kMmPerPx, obs, o);
+      ASSERT_TRUE(fit.valid) << fit.reason;
+      const Eigen::Matrix<double, 3, 6> j = fit.PointJacobian(k, kMmPerPx);
+      const Eigen::Matrix3d cov = j * fit.covariance * j.transpose();
+      const Vec3 e = fit.Point(k, kMmPerPx) - k_true;
+      (o.covariance_sigma_from_rms ? d2_rms : d2_robust).push_back(e.dot(cov.ldlt().solve(e)));
+    }
+  }
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const auto within = [](const std::vector<double>& v) {
+    return std::count_if(v.begin(), v.end(), [](double d) { return d <= 3.527; }) / static_cast<double>(v.size());
+  };
+  std::printf("median d2: RMS %.3f, robust %.3f; within the 68.3 %% ellipsoid: RMS %.3f, robust %.3f\n", median(d2_rms),
+              median(d2_robust), within(d2_rms), within(d2_robust));
+  EXPECT_LT(within(d2_robust), 0.62);
+  EXPECT_GT(median(d2_robust), 2.6);  // chi2_3's median: 2.366
+  EXPECT_GT(within(d2_rms), 0.683);
+  EXPECT_LT(within(d2_rms), 0.9);
 }
 
 }  // namespace graspvision::localization

@@ -253,6 +253,37 @@ TEST(LocalizationBenchPair, Seed2Pair21OneMarkerAndTheEdgesLoosenACoveredMarkers
   EXPECT_LT(r.marker_arc_offset_px, 2.0);
 }
 
+// Seed 3's pair 85: the tool found in the right image only, both key points measured on their
+// markers, k2's partly under the occluder in both images (its whole-disc centre 1.20 px off in the
+// right image, 2.34 px in the left). The one-view step cannot tell where it lies, but its doubt on
+// the marker (one_view_arc_offset_sigma) puts the sigma near the error instead of a sixteenth of it.
+TEST(LocalizationBenchPair, Seed3Pair85OneViewDoubtsAPartlyCoveredMarker) {
+  BenchOptions options;
+  options.seed = 3;
+  const LocalizationBenchPair p = RenderLocalizationBenchPair(options, 85);
+  ASSERT_EQ(p.subject.name, "pliers");
+  ASSERT_EQ(p.condition, "complex");
+  localization::LocalizationOptions lo = BenchLocalizationOptions(p);
+  const localization::StereoLocalization loc = LocatePair(p, lo);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  ASSERT_TRUE(loc.one_view.has_value());
+  const double error_mm = (loc.grasp_point_mm - TrueGraspPoint(p)).norm();
+  lo.one_view_arc_offset_sigma = 0;
+  const localization::StereoLocalization sure = LocatePair(p, lo);
+  ASSERT_TRUE(sure.found) << sure.reason;
+  std::printf("seed 3 pair 85: grasp point %.3f mm off, sigma %.3f mm (%.3f without the doubt)\n", error_mm,
+              loc.sigma_position_mm, sure.sigma_position_mm);
+  EXPECT_NEAR((sure.grasp_point_mm - loc.grasp_point_mm).norm(), 0.0, 1e-9);  // the doubt moves no point
+  EXPECT_GT(error_mm, 3.0);                                                   // measured: 3.918
+  EXPECT_LT(sure.sigma_position_mm, 0.35);                                    // measured: 0.242
+  EXPECT_GT(loc.sigma_position_mm, 0.9);                                      // measured: 1.091
+  EXPECT_LT(loc.sigma_position_mm, error_mm);
+  lo.one_view_arc_offset_sigma = -0.5;
+  EXPECT_THROW(LocatePair(p, lo), InvalidArgument);
+  lo.one_view_arc_offset_sigma = std::nan("");
+  EXPECT_THROW(LocatePair(p, lo), InvalidArgument);
+}
+
 TEST(LocateOnOneMarkerEdges, RefusesBadInput) {
   const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 41);
   const cv::Mat& left = p.frame.left.image_bgr;

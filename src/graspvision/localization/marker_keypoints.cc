@@ -158,6 +158,25 @@ recognition::MarkerBlob PredictMarkerEllipse(const Eigen::Matrix3d& h, const Eig
   return recognition::EllipseOfMoments(cv::moments(poly));
 }
 
+double MarkerArcOffset(const cv::Mat& image_bgr, const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
+                       double radius_ref_px, double hue_deg, const CameraModel& cam,
+                       const MarkerSearchOptions& options) {
+  double area = 0;
+  Eigen::Vector2d bias;
+  PredictMarker(h, center_ref, radius_ref_px, &area, &bias);
+  const Eigen::Vector2d at = geometry::Apply(h, center_ref);
+  const Eigen::Vector2d raw = cam.DistortNormalized((cam.camera_matrix.inverse() * at.homogeneous()).hnormalized());
+  const recognition::MarkerBlob ellipse = PredictMarkerEllipse(h, center_ref, radius_ref_px, cam);
+  MarkerSearchOptions whole = options, arc = options;
+  whole.fit_part = false;
+  arc.fit_part = true;
+  arc.max_part_area_ratio = arc.max_area_ratio;
+  const std::optional<Eigen::Vector2d> w = FindMarkerNear(image_bgr, raw, area, hue_deg, whole, &ellipse);
+  bool in_part = false;
+  const std::optional<Eigen::Vector2d> a = FindMarkerNear(image_bgr, raw, area, hue_deg, arc, &ellipse, &in_part);
+  return w && a && in_part ? (*a - *w).norm() : 0.0;
+}
+
 std::optional<KeypointMarker> MarkerUnder(const recognition::ToolEntry& tool, int k) {
   if (tool.reference_bgr.empty()) return std::nullopt;
   for (const recognition::Marker& m : tool.ReferenceMarkers().candidates)

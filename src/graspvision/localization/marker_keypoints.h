@@ -89,4 +89,15 @@ void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, 
 recognition::MarkerBlob PredictMarkerEllipse(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
                                              double radius_px, const CameraModel& cam);
 
+// How far apart the centres of the marker disc of `radius_ref_px` around `center_ref` lie, measured in
+// `image_bgr` where `h` (reference px -> undistorted px of `cam`) puts it as a whole disc and from the
+// part of its rim in view (FitMarkerArc on the ellipse h predicts; options' other fields as given):
+// px, 0 where either is not found or the arc fit takes the whole rim. A marker partly covered can
+// pass as a whole disc, its centre pulled off by the occluder's edge; under a loose `h` the arc fit
+// can also err on a whole marker (fit_part's note above), so callers use this as a doubt on the
+// centre, not as a centre.
+double MarkerArcOffset(const cv::Mat& image_bgr, const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
+                       double radius_ref_px, double hue_deg, const CameraModel& cam,
+                       const MarkerSearchOptions& options = {});
+
 }  // namespace graspvision::localization

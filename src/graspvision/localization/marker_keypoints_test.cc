@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
 #include "graspvision/core/error.h"
@@ -194,6 +196,37 @@ TEST(FitMarkerArc, ACoveredMarkersCentreFromTheRimInView) {
   const recognition::MarkerBlob whole_predicted = EllipseOf(whole);
   EXPECT_TRUE(FindMarkerNear(whole.image, whole.center, whole.area(), 0.0, {}, &whole_predicted, &in_part));
   EXPECT_FALSE(in_part);
+}
+
+// MarkerArcOffset: the transfer maps a reference disc onto the scene's ellipse exactly. A quarter
+// covered, the whole-disc centre and the arc's lie as far apart as the whole rim's error; a whole
+// marker's two centres agree.
+TEST(MarkerArcOffset, APartlyCoveredMarkersTwoCentresDisagree) {
+  CameraModel cam;
+  cam.image_width = 400;
+  cam.image_height = 300;
+  cam.camera_matrix << 800, 0, 200, 0, 800, 150, 0, 0, 1;
+  const Scene covered = DrawCovered(205.5), whole = Draw(kRed);
+  const Eigen::Vector2d centre_ref(50, 40);
+  const double radius_ref = 10;
+  const double ar = covered.angle_deg * kPi / 180;
+  Eigen::Matrix2d a = Eigen::Rotation2Dd(ar).toRotationMatrix() *
+                      Eigen::Vector2d(covered.a / radius_ref, covered.b / radius_ref).asDiagonal();
+  Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
+  h.topLeftCorner<2, 2>() = a;
+  h.topRightCorner<2, 1>() = covered.center - a * centre_ref;
+  const double d_covered = MarkerArcOffset(covered.image, h, centre_ref, radius_ref, 0.0, cam);
+  const double d_whole = MarkerArcOffset(whole.image, h, centre_ref, radius_ref, 0.0, cam);
+  const auto unpredicted = FindMarkerNear(covered.image, covered.center, covered.area(), 0.0);
+  ASSERT_TRUE(unpredicted.has_value());
+  std::printf("arc offset: covered %.3f px (whole rim %.3f px off), whole %.3f px\n", d_covered,
+              (*unpredicted - covered.center).norm(), d_whole);
+  EXPECT_NEAR(d_covered, (*unpredicted - covered.center).norm(), 0.1);  // the arc's centre within 0.1 px
+  EXPECT_GT(d_covered, 1.5);
+  EXPECT_LT(d_whole, 0.1);
+  // Not in view: 0.
+  EXPECT_EQ(MarkerArcOffset(cv::Mat(300, 400, CV_8UC3, cv::Scalar(128, 128, 128)), h, centre_ref, radius_ref, 0.0, cam),
+            0.0);
 }
 
 TEST(FitMarkerArc, RefusesWhatItCannotMeasure) {

@@ -147,17 +147,11 @@ bool MeasureWholeMarker(const recognition::ToolEntry& tool, const StereoRig& rig
 double ArcOffset(const recognition::ToolEntry& tool, const StereoRig& rig, const std::array<cv::Mat, 2>& bgr,
                  const KeypointMarker& marker, int k, const Pose& p, double mm_per_px,
                  const MarkerSearchOptions& whole) {
-  MarkerSearchOptions arc = whole;
-  arc.fit_part = true;
-  arc.max_part_area_ratio = arc.max_area_ratio;
   double worst = 0;
-  for (int cam = 0; cam < 2; ++cam) {
-    const MarkerPrediction e = PredictMarkerAt(tool, rig, marker, k, p, mm_per_px, cam);
-    const std::optional<Vec2> m = FindMarkerNear(bgr[cam], e.raw_px, e.area, marker.hue_deg, whole, &e.ellipse);
-    bool in_part = false;
-    const std::optional<Vec2> a = FindMarkerNear(bgr[cam], e.raw_px, e.area, marker.hue_deg, arc, &e.ellipse, &in_part);
-    if (m && a && in_part) worst = std::max(worst, (*a - *m).norm());
-  }
+  for (int cam = 0; cam < 2; ++cam)
+    worst =
+        std::max(worst, MarkerArcOffset(bgr[cam], PoseHomography(rig, p, mm_per_px, cam), tool.keypoints_px[k],
+                                        marker.radius_ref_px, marker.hue_deg, cam == 0 ? rig.left : rig.right, whole));
   return worst;
 }
 

@@ -342,6 +342,7 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
   std::array<Vec2, 2> ua_of, bias_of;
   const Vec2 no_bias = Vec2::Zero();
   std::array<double, 2> area_of{};
+  std::array<double, 2> sigma_of{o.marker_sigma_px, o.marker_sigma_px};
   for (int k = 0; k < 2; ++k) {
     const std::string kname = k == 0 ? "k1" : "k2";
     const std::optional<KeypointMarker> marker = MarkerUnder(tool, k);
@@ -352,6 +353,11 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
                       ta.fitted_points >= o.marker_bias_min_points ? nullptr : &no_bias, &area_of[k], &bias_of[k]);
     if (!measured) return kname + "'s marker is not where the " + a_name + " image's transfer puts it";
     ua_of[k] = *measured;
+    if (o.one_view_arc_offset_sigma > 0)
+      sigma_of[k] =
+          std::max(o.marker_sigma_px, o.one_view_arc_offset_sigma *
+                                          MarkerArcOffset(image_a, ta.undistorted_from_reference, tool.keypoints_px[k],
+                                                          marker->radius_ref_px, marker->hue_deg, cam_a, o.markers));
   }
   if (image_b.type() != CV_8UC3) return std::string("the ") + b_name + " image is not in colour: no marker to pair";
   const std::vector<std::vector<recognition::MarkerBlob>> blobs_of =
@@ -390,8 +396,8 @@ std::string MarkersFromOneView(const recognition::ToolEntry& tool, const StereoR
     }
     ta.keypoints_undistorted_px[k] = ua;
     tb.keypoints_undistorted_px[k] = ub;
-    SetMeasuredCovariance(k, o.marker_sigma_px, &ta);
-    SetMeasuredCovariance(k, o.marker_sigma_px, &tb);
+    SetMeasuredCovariance(k, sigma_of[k], &ta);
+    SetMeasuredCovariance(k, sigma_of[k], &tb);
     out->keypoints_on_markers[k] = true;
   }
   // B has no transfer of its own: identity, with only its two key points (and their covariance) set.
@@ -456,6 +462,8 @@ void LocalizationOptions::Check() const {
   markers.Check();
   GV_CHECK_ARG(std::isfinite(one_view_max_area_ratio) && one_view_max_area_ratio >= 1,
                "LocalizationOptions: one_view_max_area_ratio must be >= 1, got ", one_view_max_area_ratio);
+  GV_CHECK_ARG(std::isfinite(one_view_arc_offset_sigma) && one_view_arc_offset_sigma >= 0,
+               "LocalizationOptions: one_view_arc_offset_sigma must be >= 0, got ", one_view_arc_offset_sigma);
   cross_view.Check();
   GV_CHECK_ARG(std::isfinite(max_rigid_rms_px) && max_rigid_rms_px > 0,
                "LocalizationOptions: max_rigid_rms_px must be positive, got ", max_rigid_rms_px);

@@ -223,6 +223,17 @@ struct LocalizationOptions {
   // (has_full_pose false). Needs the images. false = both images must find the tool.
   bool markers_from_one_view = true;
   double one_view_max_area_ratio = 1.5;
+  // The one-view step's doubt on a marker (not in the paper): a marker partly covered can pass as a
+  // whole disc, its centre pulled off by the occluder's edge, and one view has no pose to check it
+  // against. Where the found image's marker, measured as a whole disc and from the part of its rim
+  // in view (MarkerArcOffset, on the ellipse its transfer predicts), gives centres d px apart, the
+  // key point's sigma in both images is max(marker_sigma_px, one_view_arc_offset_sigma * d), the
+  // rule of step 15's loosened hold (one_marker.h). Measured (harness, 2026-12-18) on the 19 pairs
+  // of bench localization's plans of seeds 1-3 that this step locates: no result moves; d 0-0.62 px
+  // on the 18 within 0.81 mm, 0.81 px on seed 3's pair 85 (3.918 mm off, k2's marker partly under
+  // the occluder), whose sigma 0.242 -> 1.091 mm; the step's pairs within their sigma 10 -> 13 of
+  // 19, all located pairs 69.3 / 65.9 / 67.4 -> 70.5 / 67.1 / 68.6 % (68.0-68.1 expected). 0 = off.
+  double one_view_arc_offset_sigma = 0.5;
   // Not in the paper (localization/marker_stereo.h): when nothing above locates the tool, its two
   // markers are looked for in both images without a recognition: blob pairs on each other's
   // epipolar line at a marker's size, a k1 and a k2 candidate |K2K1| apart (marker_stereo's own

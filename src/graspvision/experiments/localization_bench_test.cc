@@ -35,6 +35,12 @@ localization::StereoLocalization LocatePair(const LocalizationBenchPair& p,
   return localization::Locate(p.subject.entry, p.rig, p.frame.left.image_bgr, p.frame.right.image_bgr, lo);
 }
 Eigen::Vector3d TrueGraspPoint(const LocalizationBenchPair& p) { return 0.5 * (p.keypoints_mm[0] + p.keypoints_mm[1]); }
+// Pair `index` of the plan `bench localization --seed` draws.
+LocalizationBenchPair PairOfPlan(uint64_t seed, int index) {
+  BenchOptions options;
+  options.seed = seed;
+  return RenderLocalizationBenchPair(options, index);
+}
 
 TEST(LocalizationBenchPair, ThePlanHasItsHundredPairsAndRefusesAnIndexOutsideIt) {
   const BenchOptions o;
@@ -225,9 +231,7 @@ TEST(LocalizationBenchPair, Pair36TheOtherToolIsNotLocatedOnOneMarkerAndTheEdges
 // view too (1.43 px from the whole disc's), holds the marker with half that, and the edges place
 // the pose: 0.888 mm (harness, 2026-12-18).
 TEST(LocalizationBenchPair, Seed2Pair21OneMarkerAndTheEdgesLoosenACoveredMarkersHold) {
-  BenchOptions options;
-  options.seed = 2;
-  const LocalizationBenchPair p = RenderLocalizationBenchPair(options, 21);
+  const LocalizationBenchPair p = PairOfPlan(2, 21);
   ASSERT_EQ(p.subject.name, "wrench");
   ASSERT_EQ(p.condition, "complex");
   localization::LocalizationOptions lo = BenchLocalizationOptions(p);
@@ -258,9 +262,7 @@ TEST(LocalizationBenchPair, Seed2Pair21OneMarkerAndTheEdgesLoosenACoveredMarkers
 // right image, 2.34 px in the left). The one-view step cannot tell where it lies, but its doubt on
 // the marker (one_view_arc_offset_sigma) puts the sigma near the error instead of a sixteenth of it.
 TEST(LocalizationBenchPair, Seed3Pair85OneViewDoubtsAPartlyCoveredMarker) {
-  BenchOptions options;
-  options.seed = 3;
-  const LocalizationBenchPair p = RenderLocalizationBenchPair(options, 85);
+  const LocalizationBenchPair p = PairOfPlan(3, 85);
   ASSERT_EQ(p.subject.name, "pliers");
   ASSERT_EQ(p.condition, "complex");
   localization::LocalizationOptions lo = BenchLocalizationOptions(p);

@@ -158,22 +158,28 @@ recognition::MarkerBlob PredictMarkerEllipse(const Eigen::Matrix3d& h, const Eig
   return recognition::EllipseOfMoments(cv::moments(poly));
 }
 
+MarkerImage PredictMarkerImage(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, double radius_px,
+                               const CameraModel& cam) {
+  MarkerImage out;
+  PredictMarker(h, center_ref, radius_px, &out.area_px, &out.bias_px);
+  const Eigen::Vector2d at = geometry::Apply(h, center_ref);
+  out.raw_px = cam.DistortNormalized((cam.camera_matrix.inverse() * at.homogeneous()).hnormalized());
+  out.ellipse = PredictMarkerEllipse(h, center_ref, radius_px, cam);
+  return out;
+}
+
 double MarkerArcOffset(const cv::Mat& image_bgr, const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
                        double radius_ref_px, double hue_deg, const CameraModel& cam,
                        const MarkerSearchOptions& options) {
-  double area = 0;
-  Eigen::Vector2d bias;
-  PredictMarker(h, center_ref, radius_ref_px, &area, &bias);
-  const Eigen::Vector2d at = geometry::Apply(h, center_ref);
-  const Eigen::Vector2d raw = cam.DistortNormalized((cam.camera_matrix.inverse() * at.homogeneous()).hnormalized());
-  const recognition::MarkerBlob ellipse = PredictMarkerEllipse(h, center_ref, radius_ref_px, cam);
+  const MarkerImage e = PredictMarkerImage(h, center_ref, radius_ref_px, cam);
   MarkerSearchOptions whole = options, arc = options;
   whole.fit_part = false;
   arc.fit_part = true;
   arc.max_part_area_ratio = arc.max_area_ratio;
-  const std::optional<Eigen::Vector2d> w = FindMarkerNear(image_bgr, raw, area, hue_deg, whole, &ellipse);
+  const std::optional<Eigen::Vector2d> w = FindMarkerNear(image_bgr, e.raw_px, e.area_px, hue_deg, whole, &e.ellipse);
   bool in_part = false;
-  const std::optional<Eigen::Vector2d> a = FindMarkerNear(image_bgr, raw, area, hue_deg, arc, &ellipse, &in_part);
+  const std::optional<Eigen::Vector2d> a =
+      FindMarkerNear(image_bgr, e.raw_px, e.area_px, hue_deg, arc, &e.ellipse, &in_part);
   return w && a && in_part ? (*a - *w).norm() : 0.0;
 }
 

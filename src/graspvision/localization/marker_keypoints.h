@@ -89,6 +89,17 @@ void PredictMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, 
 recognition::MarkerBlob PredictMarkerEllipse(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref,
                                              double radius_px, const CameraModel& cam);
 
+// Where `h` (reference px -> undistorted px of `cam`) puts the marker disc of `radius_px` around
+// `center_ref`, in what FindMarkerNear takes: its area and centroid bias (PredictMarker), the raw
+// (distorted) px of its centre's image, and its ellipse (PredictMarkerEllipse).
+struct MarkerImage {
+  double area_px = 0;
+  Eigen::Vector2d bias_px = Eigen::Vector2d::Zero(), raw_px = Eigen::Vector2d::Zero();
+  recognition::MarkerBlob ellipse;
+};
+MarkerImage PredictMarkerImage(const Eigen::Matrix3d& h, const Eigen::Vector2d& center_ref, double radius_px,
+                               const CameraModel& cam);
+
 // How far apart the centres of the marker disc of `radius_ref_px` around `center_ref` lie, measured in
 // `image_bgr` where `h` (reference px -> undistorted px of `cam`) puts it as a whole disc and from the
 // part of its rim in view (FitMarkerArc on the ellipse h predicts; options' other fields as given):

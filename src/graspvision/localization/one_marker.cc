@@ -107,25 +107,6 @@ size_t BestAndRival(const std::vector<T>& refined, double distance_mm, S* rival)
   return best;
 }
 
-// Key point k's marker as pose p predicts it in image `cam`: its area (px^2), the bias of its
-// centroid from its centre's image, where it lies (raw px) and its ellipse.
-struct MarkerPrediction {
-  double area = 0;
-  Vec2 bias = Vec2::Zero(), raw_px = Vec2::Zero();
-  recognition::MarkerBlob ellipse;
-};
-MarkerPrediction PredictMarkerAt(const recognition::ToolEntry& tool, const StereoRig& rig, const KeypointMarker& marker,
-                                 int k, const Pose& p, double mm_per_px, int cam) {
-  const CameraModel& c = cam == 0 ? rig.left : rig.right;
-  const Eigen::Matrix3d h = PoseHomography(rig, p, mm_per_px, cam);
-  MarkerPrediction out;
-  PredictMarker(h, tool.keypoints_px[k], marker.radius_ref_px, &out.area, &out.bias);
-  const Vec2 at = geometry::Apply(h, tool.keypoints_px[k]);
-  out.raw_px = c.DistortNormalized((c.camera_matrix.inverse() * at.homogeneous()).hnormalized());
-  out.ellipse = PredictMarkerEllipse(h, tool.keypoints_px[k], marker.radius_ref_px, c);
-  return out;
-}
-
 // Key point k's marker where the pose puts it, measured as a whole disc in both images (`whole`:
 // MarkerSearchOptions without fit_part); its centres undistorted, the centroid's bias removed.
 // false where it is not whole in either image.
@@ -133,10 +114,12 @@ bool MeasureWholeMarker(const recognition::ToolEntry& tool, const StereoRig& rig
                         const KeypointMarker& marker, int k, const Pose& p, double mm_per_px,
                         const MarkerSearchOptions& whole, std::array<Vec2, 2>* centre) {
   for (int cam = 0; cam < 2; ++cam) {
-    const MarkerPrediction e = PredictMarkerAt(tool, rig, marker, k, p, mm_per_px, cam);
-    const std::optional<Vec2> m = FindMarkerNear(bgr[cam], e.raw_px, e.area, marker.hue_deg, whole, &e.ellipse);
+    const CameraModel& c = cam == 0 ? rig.left : rig.right;
+    const MarkerImage e =
+        PredictMarkerImage(PoseHomography(rig, p, mm_per_px, cam), tool.keypoints_px[k], marker.radius_ref_px, c);
+    const std::optional<Vec2> m = FindMarkerNear(bgr[cam], e.raw_px, e.area_px, marker.hue_deg, whole, &e.ellipse);
     if (!m) return false;
-    (*centre)[cam] = (cam == 0 ? rig.left : rig.right).UndistortPixels({*m}).front() - e.bias;
+    (*centre)[cam] = c.UndistortPixels({*m}).front() - e.bias_px;
   }
   return true;
 }

@@ -196,5 +196,65 @@ TEST(RecognitionBenchFrame, OneMarkerEdgePassDoesNotFindTheOtherTool) {
   }
 }
 
+// Complex frames 253 (the pliers under a disk, found on both markers) and 263 (under a disk, on
+// k1's marker): the disk covers so much of the tool that its edge support stays under the 0.6 bar,
+// and no match-based pass finds it. The support peaks at the result (RecognitionOptions::
+// edge_pass_weak_support, edge_pass_min_peak), so the weak result is found.
+TEST(RecognitionBenchFrame, AWeakEdgeResultThatPeaksIsFound) {
+  for (const auto& [index, one_marker] : std::vector<std::pair<int, int>>{{253, -1}, {263, 0}}) {
+    const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "complex", index);
+    ASSERT_EQ(f.subject.name, "pliers");
+    recognition::RecognitionOptions o = RunOptions(f);
+    const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    ASSERT_TRUE(r.found) << index << ": " << r.reason;
+    EXPECT_TRUE(r.edge_verified);
+    EXPECT_EQ(r.one_marker, one_marker);
+    const std::array<double, 2> kp = KeypointErrors(f, r);
+    std::printf("complex frame %d: support %.3f, peak %.3f, key points %.2f / %.2f px off\n", index, r.edge_support,
+                r.edge_peak, kp[0], kp[1]);
+    EXPECT_GE(r.edge_support, o.edge_pass_weak_support);
+    EXPECT_LT(r.edge_support, 0.6);          // measured: 0.588 / 0.474
+    EXPECT_GE(r.edge_peak, 0.15);            // measured: 0.181 / 0.164
+    EXPECT_LT(std::max(kp[0], kp[1]), 1.0);  // measured: 0.22 / 0.18
+    o.edge_pass_weak_support = 0;
+    const recognition::Recognition strict = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    EXPECT_FALSE(strict.found) << index;
+    EXPECT_TRUE(std::isnan(strict.edge_peak));
+    o = RunOptions(f);
+    o.edge_pass_min_peak = r.edge_peak + 0.01;
+    const recognition::Recognition sharper = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    EXPECT_FALSE(sharper.found) << index;
+    EXPECT_NE(sharper.reason.find("its peak"), std::string::npos) << sharper.reason;
+  }
+  recognition::RecognitionOptions bad;
+  bad.edge_pass_weak_support = -0.1;
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+  bad = recognition::RecognitionOptions();
+  bad.edge_pass_peak_shift_px = 0;
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+  bad = recognition::RecognitionOptions();
+  bad.edge_pass_min_peak = std::nan("");
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+}
+
+// The other tool's entry where the two tools share their marker colours: laid on the other tool's
+// markers, or turned about one of them, it reaches supports of 0.49-0.54 on these frames, partly on
+// the outline the two tools share and partly by chance, so it does not peak: 0.01-0.07 (harness, the
+// bars at 0.45 without the peak rule: found on all four).
+TEST(RecognitionBenchFrame, TheOtherToolsWeakResultsDoNotPeak) {
+  const Subject wrench = MakeSubject("wrench"), pliers = MakeSubject("pliers");
+  for (const auto& [set, index] :
+       std::vector<std::pair<std::string, int>>{{"affine", 63}, {"affine", 71}, {"viewpoint", 159}, {"complex", 31}}) {
+    const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), set, index);
+    const Subject& other = f.subject.name == "wrench" ? pliers : wrench;
+    const recognition::Recognition r = recognition::Recognize(other.entry, f.image_bgr, RunOptions(f));
+    std::printf("%s frame %d, the %s's entry: support %.3f, peak %.3f\n", set.c_str(), index, other.name.c_str(),
+                r.edge_support, r.edge_peak);
+    EXPECT_FALSE(r.found) << set << " " << index << ": " << r.reason;
+    EXPECT_TRUE(std::isfinite(r.edge_peak)) << set << " " << index << ": the rule was not asked: " << r.reason;
+    EXPECT_LT(r.edge_peak, 0.1) << set << " " << index;
+  }
+}
+
 }  // namespace
 }  // namespace graspvision::experiments

@@ -165,6 +165,19 @@ double EdgeSupport(const EdgeTemplate& t, const Gradient& g, const Eigen::Matrix
   return static_cast<double>(supported) / static_cast<double>(t.px.size());
 }
 
+double EdgeSupportPeak(const EdgeTemplate& t, const Gradient& g, const Eigen::Matrix3d& image_from_reference,
+                       const EdgeSupportOptions& o, double shift_px, const CameraModel* distortion) {
+  GV_CHECK_ARG(std::isfinite(shift_px) && shift_px > 0, "EdgeSupportPeak: shift_px must be positive, got ", shift_px);
+  double around = 0;
+  for (int i = 0; i < 8; ++i) {
+    Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
+    shift(0, 2) = shift_px * std::cos(i * kPi / 4);
+    shift(1, 2) = shift_px * std::sin(i * kPi / 4);
+    around += EdgeSupport(t, g, shift * image_from_reference, o, distortion);
+  }
+  return EdgeSupport(t, g, image_from_reference, o, distortion) - around / 8;
+}
+
 std::vector<Eigen::Vector2d> SupportedEdgePoints(const EdgeTemplate& t, const Gradient& g,
                                                  const Eigen::Matrix3d& image_from_reference,
                                                  const EdgeSupportOptions& o, const CameraModel* distortion) {

@@ -62,6 +62,15 @@ Gradient ImageGradient(const cv::Mat& image);
 // inside edge_angle_deg). Points mapped outside the image count as unsupported.
 double EdgeSupport(const EdgeTemplate& t, const Gradient& g, const Eigen::Matrix3d& image_from_reference,
                    const EdgeSupportOptions& o, const CameraModel* distortion = nullptr);
+// How sharply the support peaks at `image_from_reference` (not in the paper): its support minus the
+// mean support of the same transform shifted by shift_px (image px) in 8 directions. Edges of the
+// tool itself are supported where the mapped contour lies on them and, a few px off, mostly not
+// (the tool's flat face or the background is there); edges met by chance on clutter (text lines,
+// wood grain, another tool's outline that the template meets only in part) stay supported when
+// the transform moves, since such an image has edges all around. InvalidArgument for a shift that
+// is not positive and finite.
+double EdgeSupportPeak(const EdgeTemplate& t, const Gradient& g, const Eigen::Matrix3d& image_from_reference,
+                       const EdgeSupportOptions& o, double shift_px, const CameraModel* distortion = nullptr);
 // The reference px of the supported points.
 std::vector<Eigen::Vector2d> SupportedEdgePoints(const EdgeTemplate& t, const Gradient& g,
                                                  const Eigen::Matrix3d& image_from_reference,

@@ -12,6 +12,7 @@
 
 #include "graspvision/core/error.h"
 #include "graspvision/core/io.h"
+#include "graspvision/geometry/affine.h"
 
 namespace graspvision::recognition {
 namespace {
@@ -93,6 +94,50 @@ TEST(EdgeSupport, AWarpedSceneSupportsTheWarpAndADimOneTheSame) {
   EXPECT_NEAR(EdgeSupport(t, ImageGradient(dim), h, o), right, 0.1);
   std::printf("warped box: support %.3f, turned 30 deg %.3f, dim %.3f\n", right, turned,
               EdgeSupport(t, ImageGradient(dim), h, o));
+}
+
+// Half the box covered: its support falls to about half, and still peaks at its pose. On clutter
+// (blurred noise: edges of every direction everywhere) about as much support comes by chance, and
+// does not peak: moved by 3 px the transform keeps it.
+TEST(EdgeSupport, ThePeakTellsAHalfCoveredToolFromClutter) {
+  const ToolEntry box = Box();
+  const EdgeSupportOptions o;
+  cv::Mat m = cv::getRotationMatrix2D(cv::Point2f(162, 111), 30, 0.7);
+  m.at<double>(0, 2) += 100;
+  m.at<double>(1, 2) += 80;
+  cv::Mat scene;
+  cv::warpAffine(box.reference_bgr, scene, m, cv::Size(520, 400), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                 cv::Scalar(128, 128, 128));
+  Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 3; ++c) h(r, c) = m.at<double>(r, c);
+  const EdgeTemplate t = MakeEdgeTemplate(box, EdgeBucketScale(EdgeScaleBucket(0.7)), o, {8, 8});
+  cv::Mat covered = scene.clone();
+  const Eigen::Vector2d centre = geometry::Apply(h, Eigen::Vector2d(162, 111));
+  cv::rectangle(covered, cv::Point(static_cast<int>(centre.x()), 0), cv::Point(519, 399), cv::Scalar(128, 128, 128),
+                cv::FILLED);
+  const Gradient g_covered = ImageGradient(covered);
+  const double half = EdgeSupport(t, g_covered, h, o), half_peak = EdgeSupportPeak(t, g_covered, h, o, 3.0);
+  cv::Mat noise(400, 520, CV_8UC3);
+  cv::setRNGSeed(7);
+  cv::randn(noise, cv::Scalar::all(128), cv::Scalar::all(80));
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 0.7);
+  const Gradient g_noise = ImageGradient(noise);
+  const double chance = EdgeSupport(t, g_noise, h, o), chance_peak = EdgeSupportPeak(t, g_noise, h, o, 3.0);
+  std::printf("half-covered box: support %.3f, peak %.3f; clutter: support %.3f, peak %.3f\n", half, half_peak, chance,
+              chance_peak);
+  EXPECT_GT(half, 0.4);  // measured: 0.534
+  EXPECT_LT(half, 0.65);
+  EXPECT_GT(half_peak, 0.08);              // measured: 0.111 (box.png is textured all over: 3 px off, edges remain)
+  EXPECT_GT(chance, 0.45);                 // measured: 0.585, more than the half-covered box's
+  EXPECT_LT(std::abs(chance_peak), 0.03);  // measured: 0.002
+  // The peak is the support minus its mean over the 8 shifts.
+  double around = 0;
+  for (int i = 0; i < 8; ++i)
+    around += EdgeSupport(t, g_covered, Translation(3 * std::cos(i * M_PI / 4), 3 * std::sin(i * M_PI / 4)) * h, o);
+  EXPECT_NEAR(half_peak, half - around / 8, 1e-12);
+  EXPECT_THROW(EdgeSupportPeak(t, g_covered, h, o, 0.0), InvalidArgument);
+  EXPECT_THROW(EdgeSupportPeak(t, g_covered, h, o, std::nan("")), InvalidArgument);
 }
 
 TEST(EdgeSupport, BadInputThrows) {

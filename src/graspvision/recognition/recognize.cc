@@ -130,6 +130,12 @@ void RecognitionOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(edge_pass_one_marker_min_support) && edge_pass_one_marker_min_support > 0 &&
                    edge_pass_one_marker_min_support <= 1,
                "edge_pass_one_marker_min_support must be in (0, 1], got ", edge_pass_one_marker_min_support);
+  GV_CHECK_ARG(std::isfinite(edge_pass_weak_support) && edge_pass_weak_support >= 0 && edge_pass_weak_support <= 1,
+               "edge_pass_weak_support must be in [0, 1], got ", edge_pass_weak_support);
+  GV_CHECK_ARG(std::isfinite(edge_pass_min_peak) && edge_pass_min_peak >= 0 && edge_pass_min_peak <= 1,
+               "edge_pass_min_peak must be in [0, 1], got ", edge_pass_min_peak);
+  GV_CHECK_ARG(std::isfinite(edge_pass_peak_shift_px) && edge_pass_peak_shift_px > 0,
+               "edge_pass_peak_shift_px must be positive, got ", edge_pass_peak_shift_px);
   GV_CHECK_ARG(std::isfinite(edge_check_margin) && edge_check_margin >= 0 && edge_check_margin < 1,
                "edge_check_margin must be in [0, 1), got ", edge_check_margin);
   GV_CHECK_ARG(std::isfinite(edge_check_miss_px) && edge_check_miss_px >= 0,
@@ -1119,6 +1125,21 @@ const EdgeTemplate& CachedTemplate(std::map<int, EdgeTemplate>* cache, const Too
   return it->second;
 }
 
+// The weak-result rule (RecognitionOptions::edge_pass_weak_support): whether a result under its
+// pass's bar is found all the same, its support at least edge_pass_weak_support and peaking there
+// (EdgeSupportPeak >= edge_pass_min_peak). Sets r->edge_peak where the rule is asked.
+bool WeakResultPeaks(bool allowed, double support, const EdgeTemplate& t, const Gradient& g, const Eigen::Matrix3d& h,
+                     const RecognitionOptions& o, Recognition* r) {
+  if (!allowed || o.edge_pass_weak_support <= 0 || support < o.edge_pass_weak_support) return false;
+  r->edge_peak = EdgeSupportPeak(t, g, h, o.edges, o.edge_pass_peak_shift_px);
+  return r->edge_peak >= o.edge_pass_min_peak;
+}
+// The reason's note on a weak result the rule refused.
+std::string WeakPeakNote(const Recognition& r, const RecognitionOptions& o) {
+  if (!std::isfinite(r.edge_peak)) return "";
+  return detail::Concat(", its peak ", r.edge_peak, " < ", o.edge_pass_min_peak);
+}
+
 // The edge pass: every blob pair that the marker pass would pair (sizes that agree with each other
 // and with their distance) gives the transform of AcrossAxisFromEllipses; around it, v is searched
 // over scale x {0.8 ... 1.25} and turn {-12 ... 12 deg} (the ellipses of discs a few px across are
@@ -1128,7 +1149,8 @@ const EdgeTemplate& CachedTemplate(std::map<int, EdgeTemplate>* cache, const Too
 // a found result also gives that transform's support on the same edge points.
 void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const std::array<ReferenceMarker, 2>& markers,
               const std::vector<std::vector<MarkerBlob>>& blobs, const cv::Mat& scene_bgr, const RecognitionOptions& o,
-              Recognition* out, const Eigen::Matrix3d* rival = nullptr, double* rival_support = nullptr) {
+              bool allow_weak, Recognition* out, const Eigen::Matrix3d* rival = nullptr,
+              double* rival_support = nullptr) {
   Recognition& r = *out;
   StartAnchoredRecord(matches, &r);
   const std::vector<Eigen::Vector2d>& ref = r.reference_px;
@@ -1215,9 +1237,9 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   if (static_cast<int>(best_t->px.size()) < o.edge_pass_min_points)
     r.reason = detail::Concat("edge pass: the tool's image is too small for its edges to decide (",
                               best_t->px.size(), " edge points < ", o.edge_pass_min_points, ")");
-  else if (best_support < bar)
+  else if (best_support < bar && !WeakResultPeaks(allow_weak && !small, best_support, *best_t, *grad, best_a, o, &r))
     r.reason = detail::Concat("edge pass: edge support ", best_support, " < ", bar,
-                              small ? " (a small image of the tool)" : "");
+                              small ? " (a small image of the tool)" : "", WeakPeakNote(r, o));
   else if (!outline.empty())
     r.reason = "edge pass: " + outline;
   else {
@@ -1393,9 +1415,10 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
   else if (scale < o.edge_pass_small_scale)
     r.reason = detail::Concat("one-marker edge pass: a small image of the tool (", scale, " < ",
                               o.edge_pass_small_scale, " px per reference px)");
-  else if (best_support < o.edge_pass_one_marker_min_support)
-    r.reason =
-        detail::Concat("one-marker edge pass: edge support ", best_support, " < ", o.edge_pass_one_marker_min_support);
+  else if (best_support < o.edge_pass_one_marker_min_support &&
+           !WeakResultPeaks(true, best_support, *best->t, *grad, best_a, o, &r))
+    r.reason = detail::Concat("one-marker edge pass: edge support ", best_support, " < ",
+                              o.edge_pass_one_marker_min_support, WeakPeakNote(r, o));
   else if (!outline.empty())
     r.reason = "one-marker edge pass: " + outline;
   else {
@@ -1422,7 +1445,8 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
         FindMarkerBlobs(scene.scene_bgr, {(*markers)[0].hue_deg, (*markers)[1].hue_deg}, o.marker_blobs);
     Recognition e = blank;
     double kept_support = 0;
-    EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &e, &r->scene_from_reference, &kept_support);
+    EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, /*allow_weak=*/false, &e, &r->scene_from_reference,
+             &kept_support);
     r->edge_check = true;
     // Or a kept key point off the edge result's marker by more than edge_check_miss_px, at no loss
     // of support (RecognitionOptions::edge_check_miss_px).
@@ -1451,14 +1475,17 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
     if (!anchored.found && o.edge_pass) {
       r->reason += "; " + anchored.reason;
       anchored = blank;
-      EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &anchored);
+      EdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, /*allow_weak=*/true, &anchored);
       edge_pass = true;
       if (!anchored.found && o.edge_pass_one_marker) {
         r->reason += "; " + anchored.reason;
-        const double pair_support = anchored.edge_support;
+        const double pair_support = anchored.edge_support, pair_peak = anchored.edge_peak;
         anchored = blank;
         OneMarkerEdgePass(tool, matches, *markers, blobs, scene.scene_bgr, o, &anchored);
-        if (!anchored.found) anchored.edge_support = std::max(anchored.edge_support, pair_support);
+        if (!anchored.found) {
+          anchored.edge_support = std::max(anchored.edge_support, pair_support);
+          anchored.edge_peak = std::fmax(anchored.edge_peak, pair_peak);  // NaN where neither pass asked
+        }
       }
     }
     if (anchored.found) {
@@ -1468,7 +1495,10 @@ void RunMarkerPass(const ToolEntry& tool, const SceneFeatures& scene, const std:
       *r = std::move(anchored);
     } else {
       r->reason += "; " + anchored.reason;
-      if (edge_pass) r->edge_support = anchored.edge_support;  // the best, below the bar
+      if (edge_pass) {
+        r->edge_support = anchored.edge_support;  // the best, below the bar
+        r->edge_peak = anchored.edge_peak;
+      }
     }
     r->marker_pass = true;
     r->edge_pass = edge_pass;
@@ -1662,6 +1692,7 @@ Json ToJson(const Recognition& r) {
   j["edge_check"] = r.edge_check;
   j["edge_support"] = r.edge_support;
   j["one_marker"] = r.one_marker < 0 ? Json(nullptr) : Json(r.one_marker == 0 ? "k1" : "k2");
+  j["edge_peak"] = std::isfinite(r.edge_peak) ? Json(r.edge_peak) : Json(nullptr);
   j["borrowed_matches"] = r.borrowed_matches;
   j["rmse_px"] = JsonNumber(r.rmse_px);
   j["keypoints_px"] = Json::array({JsonVector(r.keypoints_px[0]), JsonVector(r.keypoints_px[1])});

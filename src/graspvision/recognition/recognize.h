@@ -262,6 +262,20 @@ struct RecognitionOptions {
   // 63: the tool's own results on the complex frames read axis ratios 0.47-0.76 at the marker, the
   // wrong ones found without the gate 0.16-0.43 (cos 63 deg = 0.45).
   double edge_pass_one_marker_max_tilt_deg = 63;
+  // A weak edge result (not in the paper; both edge passes, not the edge check): where an occluder
+  // covers much of the tool, even its true transform's support stays under the bar (bench complex
+  // frames, 2026-12-23: 0.27-0.59 on 25 of the 36 the passes missed). A result with support of at
+  // least edge_pass_weak_support but under the bar (not on a small image of the tool) is found when
+  // its support peaks there: EdgeSupportPeak (edge_support.h; support minus the mean support shifted
+  // by edge_pass_peak_shift_px in 8 directions) >= edge_pass_min_peak. Measured (harness) with the
+  // bars at 0.45 and no peak rule: complex accurate 264 -> 280 of 300, and found but wrong on 4 more
+  // complex frames (peaks 0.004-0.12) and 16 of the 918 negatives (the other tool's entry on every
+  // bench frame that does not hold that tool; peaks -0.009-0.081); the results that turned accurate
+  // peaked at 0.08-0.21, the tools' true transforms on the complex set at 0.05-0.42 (median 0.19).
+  // 0 = no weak results.
+  double edge_pass_weak_support = 0.45;
+  double edge_pass_min_peak = 0.1;
+  double edge_pass_peak_shift_px = 3.0;
   // The edge check (with the edge pass, not in the paper): a result of the passes before the marker
   // pass with fewer than second_pass_below_inliers inliers is set against the edge pass's own result
   // on the same scene. When that one is found and its edge support exceeds the support of the kept
@@ -354,6 +368,10 @@ struct Recognition {
   // The one-marker edge pass's result (RecognitionOptions::edge_pass_one_marker): the key point
   // (0 = k1, 1 = k2) that is its marker's centre; the other is mapped by the transform. -1 otherwise.
   int one_marker = -1;
+  // EdgeSupportPeak of an edge result whose support is under the bar and at least
+  // RecognitionOptions::edge_pass_weak_support (found when it reaches edge_pass_min_peak; when
+  // nothing is found, the larger of the two edge passes' peaks); NaN where the rule was not asked.
+  double edge_peak = std::nan("");
   // The matches of the last pass that ran (the second pass's union when it ran), whichever result
   // was kept: what the marker pass searched, and what another image of the same scene can borrow
   // (RecognizeWithBorrowedMatches). Not in the JSON.

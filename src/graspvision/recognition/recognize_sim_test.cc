@@ -449,8 +449,11 @@ TEST(SimRecognition, EdgePassFindsTheWrenchFromItsMarkersAlone) {
   const Json j = ToJson(r);
   EXPECT_TRUE(j.at("edge_verified").get<bool>());
   EXPECT_NEAR(j.at("edge_support").get<double>(), r.edge_support, 1e-12);
-  // Asking for more support than the edges give: not found, with the reason.
+  EXPECT_TRUE(j.at("edge_peak").is_null());  // over the bar: the weak-result rule was not asked
+  // Asking for more support than the edges give, and no weak results: not found, with the reason.
+  // (With them, 0.83 under a bar of 0.88 is a weak result that peaks there, and is found.)
   o.edge_pass_min_support = std::min(1.0, r.edge_support + 0.05);
+  o.edge_pass_weak_support = 0;
   const Recognition strict = Recognize(w.entry, f.image_bgr, o);
   EXPECT_FALSE(strict.found);
   EXPECT_NE(strict.reason.find("edge support"), std::string::npos) << strict.reason;

@@ -334,5 +334,32 @@ TEST(OneMarkerEdgesOptions, RefusesBadValues) {
   EXPECT_NO_THROW(localization::OneMarkerEdgesOptions().Check());
 }
 
+// Seed 2's pair 25: the wrench under a bar, found by neither recognition. The best pose through one
+// marker has edge support under step 15's 0.58 bar or a rival within its margin, and its edges
+// peak there in both images (OneMarkerEdgesOptions::weak_support, min_peak), so it is located.
+TEST(LocalizationBenchPair, Seed2Pair25LocatedOnOneMarkerWhereItsEdgesPeak) {
+  const LocalizationBenchPair p = PairOfPlan(2, 25);
+  ASSERT_EQ(p.subject.name, "wrench");
+  ASSERT_EQ(p.condition, "complex");
+  localization::LocalizationOptions lo = BenchLocalizationOptions(p);
+  const localization::StereoLocalization loc = LocatePair(p, lo);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  ASSERT_TRUE(loc.one_marker_on_edges);
+  const double error_mm = (loc.grasp_point_mm - TrueGraspPoint(p)).norm();
+  std::printf(
+      "seed 2 pair 25: grasp point %.3f mm off (sigma %.3f), support %.3f / %.3f, rival %.3f, peak %.3f, "
+      "rival peak %.3f\n",
+      error_mm, loc.sigma_position_mm, loc.one_marker_edge_support_left, loc.one_marker_edge_support_right,
+      loc.one_marker_rival_support, loc.one_marker_edge_peak, loc.one_marker_rival_peak);
+  EXPECT_LT(error_mm, 0.3);  // measured: 0.089
+  EXPECT_TRUE(localization::InScope(loc, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
+  EXPECT_GE(loc.one_marker_edge_peak, lo.one_marker_edges.min_peak);
+  lo.one_marker_edges.weak_support = 0;
+  const localization::StereoLocalization strict = LocatePair(p, lo);
+  EXPECT_FALSE(strict.found);
+  lo.one_marker_edges.weak_support = 1.5;
+  EXPECT_THROW(lo.Check(), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace graspvision::experiments

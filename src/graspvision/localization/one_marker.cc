@@ -420,6 +420,12 @@ void OneMarkerEdgesOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(min_rival_margin) && min_rival_margin >= 0 && min_rival_margin < 1,
                "OneMarkerEdgesOptions: min_rival_margin must be in [0, 1)");
   GV_CHECK_ARG(std::isfinite(min_scale) && min_scale > 0, "OneMarkerEdgesOptions: min_scale must be positive");
+  GV_CHECK_ARG(std::isfinite(weak_support) && weak_support >= 0 && weak_support <= 1,
+               "OneMarkerEdgesOptions: weak_support must be in [0, 1]");
+  GV_CHECK_ARG(std::isfinite(min_peak) && min_peak >= 0 && min_peak <= 1,
+               "OneMarkerEdgesOptions: min_peak must be in [0, 1]");
+  GV_CHECK_ARG(std::isfinite(peak_shift_px) && peak_shift_px > 0,
+               "OneMarkerEdgesOptions: peak_shift_px must be positive");
   GV_CHECK_ARG(std::isfinite(arc_offset_sigma) && arc_offset_sigma >= 0,
                "OneMarkerEdgesOptions: arc_offset_sigma must be >= 0");
   edges.Check();
@@ -768,15 +774,37 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
   out.edge_support_left = b.support_l;
   out.edge_support_right = b.support_r;
   const char* kname = b.keypoint == 0 ? "k1" : "k2";
-  if (b.support < o.min_edge_support) {
+  // The smaller of the two images' EdgeSupportPeak at a candidate (the peak rule, OneMarkerEdgesOptions::weak_support).
+  const auto peak_of = [&](const Candidate& c) {
+    return std::min(recognition::EdgeSupportPeak(*c.tmpl, grad_l, PoseHomography(rig, c.fit.pose, mm_per_px, 0),
+                                                 o.edges, o.peak_shift_px, &rig.left),
+                    recognition::EdgeSupportPeak(*c.tmpl, grad_r, PoseHomography(rig, c.fit.pose, mm_per_px, 1),
+                                                 o.edges, o.peak_shift_px, &rig.right));
+  };
+  const bool peak_rule = o.weak_support > 0 && b.support >= o.weak_support;
+  if (peak_rule) out.edge_peak = peak_of(b);
+  const bool peaks = peak_rule && out.edge_peak >= o.min_peak;
+  if (b.support < o.min_edge_support && !peaks) {
     out.reason = detail::Concat("the best pose through ", kname, "'s marker has edge support ", b.support, " < ",
-                                o.min_edge_support);
+                                o.min_edge_support,
+                                peak_rule ? detail::Concat(", its peak ", out.edge_peak, " < ", o.min_peak) : "");
     return out;
   }
   if (b.support - out.rival_support < o.min_rival_margin) {
-    out.reason = detail::Concat("the best pose through ", kname, "'s marker has edge support ", b.support,
-                                ", a pose that puts the key points elsewhere ", out.rival_support, ": ambiguous");
-    return out;
+    // With the peak rule, a best pose that peaks is not ambiguous against rivals that do not.
+    bool rival_peaks = !peaks;
+    for (const Candidate& r : refined)
+      if (!rival_peaks && KeypointDistance(r.keypoints_mm, b.keypoints_mm) > o.rival_distance_mm &&
+          b.support - r.support < o.min_rival_margin) {
+        const double rp = peak_of(r);
+        out.rival_peak = std::fmax(out.rival_peak, rp);
+        rival_peaks = rp >= o.min_peak;
+      }
+    if (rival_peaks) {
+      out.reason = detail::Concat("the best pose through ", kname, "'s marker has edge support ", b.support,
+                                  ", a pose that puts the key points elsewhere ", out.rival_support, ": ambiguous");
+      return out;
+    }
   }
   // Step 6: the marker's hold loosened where its centre is unsure.
   EdgeFit fit = b.fit;

@@ -35,6 +35,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -98,6 +99,9 @@ struct OneMarkerResult {
   // LocateOnOneMarkerEdges, step 6: the marker's whole-disc and rim-in-view centres' distance in
   // the worse image (0 where the rim fit refuses it or the step is off).
   double marker_arc_offset_px = 0;
+  // LocateOnOneMarkerEdges, the peak rule (OneMarkerEdgesOptions::weak_support): the best pose's
+  // peak and the largest of the near rivals' it was set against; NaN where not asked.
+  double edge_peak = std::nan(""), rival_peak = std::nan("");
 };
 
 // One observation per match of both images (PlaneObservation, sigma_px <= 0, undistorted px); the
@@ -160,6 +164,17 @@ struct OneMarkerEdgesOptions {
   double min_edge_support = 0.58;
   double min_rival_margin = 0.15;
   double min_scale = 0.3;
+  // The peak rule (2026-12-23, as the recognition's weak edge results, recognize.h): a best pose
+  // with support under min_edge_support but at least weak_support is the tool when the smaller of
+  // its two images' EdgeSupportPeak (edge_support.h, shifted by peak_shift_px) reaches min_peak; and
+  // a best pose that peaks so is not ambiguous against rivals within min_rival_margin that do not.
+  // Measured (harness) on bench localization's plans of seeds 1-3: located 88 / 85 / 86 -> 89 / 91 /
+  // 93 of 100, every new one in the grasp scope (0.09-1.79 mm off); the other tool's entry on the
+  // same 300 pairs found on the same two with and without the rule, both where that tool lies over
+  // the other as the occluder. 0 = off.
+  double weak_support = 0.45;
+  double min_peak = 0.1;
+  double peak_shift_px = 3.0;
   // Step 6: half the distance. Measured (2026-12-18, harness) on the 20 pairs of three plans of
   // bench localization (seeds 1-3) that this step locates, against the fit with marker_sigma_px:
   // seed 2's pair 21 (its visible marker partly under the occluder, its whole-disc centre 1.6 px

@@ -573,6 +573,8 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     out.one_marker_edge_support_left = on_one_marker->edge_support_left;
     out.one_marker_edge_support_right = on_one_marker->edge_support_right;
     out.one_marker_rival_support = on_one_marker->rival_support;
+    out.one_marker_edge_peak = on_one_marker->edge_peak;
+    out.one_marker_rival_peak = on_one_marker->rival_peak;
     rigid = on_one_marker->fit;
     for (int side = 0; side < 2; ++side) {
       ViewTransfer& t = side == 0 ? out.left_transfer : out.right_transfer;
@@ -1086,7 +1088,10 @@ Json ToJson(const StereoLocalization& loc) {
         {"edge_support", loc.one_marker_on_edges
                              ? Json::array({loc.one_marker_edge_support_left, loc.one_marker_edge_support_right})
                              : Json(nullptr)},
-        {"rival_edge_support", loc.one_marker_on_edges ? Json(loc.one_marker_rival_support) : Json(nullptr)}};
+        {"rival_edge_support", loc.one_marker_on_edges ? Json(loc.one_marker_rival_support) : Json(nullptr)},
+        {"edge_peak", std::isfinite(loc.one_marker_edge_peak) ? Json(loc.one_marker_edge_peak) : Json(nullptr)},
+        {"rival_edge_peak",
+         std::isfinite(loc.one_marker_rival_peak) ? Json(loc.one_marker_rival_peak) : Json(nullptr)}};
   } else {
     j["one_marker"] = nullptr;
   }

@@ -342,6 +342,9 @@ struct StereoLocalization {
   bool one_marker_on_edges = false;
   double one_marker_edge_support_left = 0, one_marker_edge_support_right = 0;
   double one_marker_rival_support = 0;
+  // Its peak rule (OneMarkerEdgesOptions::weak_support): the pose's edge peak and the near rivals'
+  // largest; NaN where not asked.
+  double one_marker_edge_peak = std::nan(""), one_marker_rival_peak = std::nan("");
   ViewTransfer left_transfer, right_transfer;
   double epipolar_error_px = 0;  // larger of k1's and k2's
 

@@ -334,9 +334,10 @@ TEST(OneMarkerEdgesOptions, RefusesBadValues) {
   EXPECT_NO_THROW(localization::OneMarkerEdgesOptions().Check());
 }
 
-// Seed 2's pair 25: the wrench under a bar, found by neither recognition. The best pose through one
-// marker has edge support under step 15's 0.58 bar or a rival within its margin, and its edges
-// peak there in both images (OneMarkerEdgesOptions::weak_support, min_peak), so it is located.
+// Seed 2's pair 25: the wrench in the complex set, found by neither recognition. The best pose
+// through one marker has edge support 0.690 / 0.527 (left / right), the smaller under step 15's
+// 0.58 bar, and no rival; its edges peak there in both images (0.119; OneMarkerEdgesOptions::
+// weak_support, min_peak), so it is located.
 TEST(LocalizationBenchPair, Seed2Pair25LocatedOnOneMarkerWhereItsEdgesPeak) {
   const LocalizationBenchPair p = PairOfPlan(2, 25);
   ASSERT_EQ(p.subject.name, "wrench");
@@ -353,6 +354,8 @@ TEST(LocalizationBenchPair, Seed2Pair25LocatedOnOneMarkerWhereItsEdgesPeak) {
       loc.one_marker_rival_support, loc.one_marker_edge_peak, loc.one_marker_rival_peak);
   EXPECT_LT(error_mm, 0.3);  // measured: 0.089
   EXPECT_TRUE(localization::InScope(loc, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
+  EXPECT_LT(std::min(loc.one_marker_edge_support_left, loc.one_marker_edge_support_right),
+            lo.one_marker_edges.min_edge_support);
   EXPECT_GE(loc.one_marker_edge_peak, lo.one_marker_edges.min_peak);
   lo.one_marker_edges.weak_support = 0;
   const localization::StereoLocalization strict = LocatePair(p, lo);

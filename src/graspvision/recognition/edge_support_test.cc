@@ -34,6 +34,20 @@ Eigen::Matrix3d Translation(double x, double y) {
   return t;
 }
 
+// The box turned 30 deg and shrunk to 0.7 on a 520 x 400 gray canvas; *h the warp.
+cv::Mat WarpedBox(const ToolEntry& box, Eigen::Matrix3d* h) {
+  cv::Mat m = cv::getRotationMatrix2D(cv::Point2f(162, 111), 30, 0.7);
+  m.at<double>(0, 2) += 100;
+  m.at<double>(1, 2) += 80;
+  cv::Mat scene;
+  cv::warpAffine(box.reference_bgr, scene, m, cv::Size(520, 400), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                 cv::Scalar(128, 128, 128));
+  *h = Eigen::Matrix3d::Identity();
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 3; ++c) (*h)(r, c) = m.at<double>(r, c);
+  return scene;
+}
+
 TEST(EdgeSupport, TheReferencesOwnEdgesSupportItsPoseAndNotAShift) {
   const ToolEntry box = Box();
   const EdgeSupportOptions o;
@@ -67,16 +81,8 @@ TEST(EdgeSupport, TheReferencesOwnEdgesSupportItsPoseAndNotAShift) {
 TEST(EdgeSupport, AWarpedSceneSupportsTheWarpAndADimOneTheSame) {
   const ToolEntry box = Box();
   const EdgeSupportOptions o;
-  // The box turned 30 deg and shrunk to 0.7 on a gray canvas.
-  cv::Mat m = cv::getRotationMatrix2D(cv::Point2f(162, 111), 30, 0.7);
-  m.at<double>(0, 2) += 100;
-  m.at<double>(1, 2) += 80;
-  cv::Mat scene;
-  cv::warpAffine(box.reference_bgr, scene, m, cv::Size(520, 400), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                 cv::Scalar(128, 128, 128));
-  Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
-  for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < 3; ++c) h(r, c) = m.at<double>(r, c);
+  Eigen::Matrix3d h;
+  const cv::Mat scene = WarpedBox(box, &h);
   const EdgeTemplate t = MakeEdgeTemplate(box, EdgeBucketScale(EdgeScaleBucket(0.7)), o, {8, 8});
   const double right = EdgeSupport(t, ImageGradient(scene), h, o);
   EXPECT_GE(right, 0.8);
@@ -102,15 +108,8 @@ TEST(EdgeSupport, AWarpedSceneSupportsTheWarpAndADimOneTheSame) {
 TEST(EdgeSupport, ThePeakTellsAHalfCoveredToolFromClutter) {
   const ToolEntry box = Box();
   const EdgeSupportOptions o;
-  cv::Mat m = cv::getRotationMatrix2D(cv::Point2f(162, 111), 30, 0.7);
-  m.at<double>(0, 2) += 100;
-  m.at<double>(1, 2) += 80;
-  cv::Mat scene;
-  cv::warpAffine(box.reference_bgr, scene, m, cv::Size(520, 400), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                 cv::Scalar(128, 128, 128));
-  Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
-  for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < 3; ++c) h(r, c) = m.at<double>(r, c);
+  Eigen::Matrix3d h;
+  const cv::Mat scene = WarpedBox(box, &h);
   const EdgeTemplate t = MakeEdgeTemplate(box, EdgeBucketScale(EdgeScaleBucket(0.7)), o, {8, 8});
   cv::Mat covered = scene.clone();
   const Eigen::Vector2d centre = geometry::Apply(h, Eigen::Vector2d(162, 111));

@@ -272,7 +272,9 @@ struct RecognitionOptions {
   // complex frames (peaks 0.004-0.12) and 16 of the 918 negatives (the other tool's entry on every
   // bench frame that does not hold that tool; peaks -0.009-0.081); the results that turned accurate
   // peaked at 0.08-0.21, the tools' true transforms on the complex set at 0.05-0.42 (median 0.19).
-  // 0 = no weak results.
+  // With the rule: complex 264 -> 278 (found but wrong 3 -> 5: one result 3.1 px off, one laid on a
+  // cardboard occluder's red letters), illumination and affine one frame more each, the negatives
+  // found on none (docs/recognition.md step 8). 0 = no weak results.
   double edge_pass_weak_support = 0.45;
   double edge_pass_min_peak = 0.1;
   double edge_pass_peak_shift_px = 3.0;

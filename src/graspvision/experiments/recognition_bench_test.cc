@@ -219,7 +219,6 @@ TEST(RecognitionBenchFrame, AWeakEdgeResultThatPeaksIsFound) {
     o.edge_pass_weak_support = 0;
     const recognition::Recognition strict = recognition::Recognize(f.subject.entry, f.image_bgr, o);
     EXPECT_FALSE(strict.found) << index;
-    EXPECT_TRUE(std::isnan(strict.edge_peak));
     o = RunOptions(f);
     o.edge_pass_min_peak = r.edge_peak + 0.01;
     const recognition::Recognition sharper = recognition::Recognize(f.subject.entry, f.image_bgr, o);

@@ -781,7 +781,9 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
                     recognition::EdgeSupportPeak(*c.tmpl, grad_r, PoseHomography(rig, c.fit.pose, mm_per_px, 1),
                                                  o.edges, o.peak_shift_px, &rig.right));
   };
-  const bool peak_rule = o.weak_support > 0 && b.support >= o.weak_support;
+  // Asked only where a gate below would refuse the pose without it.
+  const bool peak_rule = o.weak_support > 0 && b.support >= o.weak_support &&
+                         (b.support < o.min_edge_support || b.support - out.rival_support < o.min_rival_margin);
   if (peak_rule) out.edge_peak = peak_of(b);
   const bool peaks = peak_rule && out.edge_peak >= o.min_peak;
   if (b.support < o.min_edge_support && !peaks) {

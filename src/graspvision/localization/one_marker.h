@@ -100,7 +100,8 @@ struct OneMarkerResult {
   // the worse image (0 where the rim fit refuses it or the step is off).
   double marker_arc_offset_px = 0;
   // LocateOnOneMarkerEdges, the peak rule (OneMarkerEdgesOptions::weak_support): the best pose's
-  // peak and the largest of the near rivals' it was set against; NaN where not asked.
+  // peak and the largest of the near rivals' it was set against; NaN where not asked (it is asked
+  // only where the support bar or the rival margin would refuse the pose).
   double edge_peak = std::nan(""), rival_peak = std::nan("");
 };
 

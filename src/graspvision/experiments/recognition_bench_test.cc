@@ -76,7 +76,10 @@ TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
       return n ? std::sqrt(sum / n) : std::nan("");
     };
     const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    // The best alone, as the pass refined before the free refinement (edge_pass_free_refine, which
+    // takes frame 91's best alone to 3.91 px: under the bench's 4 px).
     o.edge_pass_refined = 1;
+    o.edge_pass_free_refine = false;
     const recognition::Recognition one = recognition::Recognize(f.subject.entry, f.image_bgr, o);
     double kp = 0, kp_one = 0;
     const double rmse = r.found ? measure(r, &kp) : std::nan("");
@@ -87,7 +90,7 @@ TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
         index, f.view_deg, r.found, r.edge_support, rmse, kp, one.found, one.edge_support, rmse_one);
     ASSERT_TRUE(r.found) << r.reason;
     EXPECT_TRUE(r.edge_verified);
-    EXPECT_LT(rmse, 3.0);  // measured: 2.62 (87), 2.00 (91)
+    EXPECT_LT(rmse, 3.0);  // measured: 2.50 (87; 2.62 with the markers held), 2.00 (91)
     EXPECT_LT(kp, 0.5);
     // The best alone: not found, or found beyond the bench's 4 px.
     EXPECT_TRUE(!one.found || rmse_one > 4.0) << rmse_one;
@@ -152,12 +155,15 @@ TEST(RecognitionBenchFrame, OneMarkerEdgePassFindsTheWrenchWithItsK1MarkerCovere
 // The pliers seen 75 deg off their normal (viewpoint frame 192, tilted about the diagonal): the
 // matches give 16 inliers with k1 16.6 px off, and the edge pass's result on the two markers has only
 // 0.06 more support than that transform, under the edge check's 0.1 margin. A key point that far
-// off a marker in plain view (edge_check_miss_px, 8 px) lets the edge check replace it.
+// off a marker in plain view (edge_check_miss_px, 8 px) lets the edge check replace it. (With the
+// free refinement, edge_pass_free_refine, the edge pass's support grows past the margin and the
+// check replaces it without the rule too: the rule is shown with the markers held.)
 TEST(RecognitionBenchFrame, EdgeCheckReplacesAResultThatMissesAMarkerInView) {
   const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "viewpoint", 192);
   ASSERT_EQ(f.subject.name, "pliers");
   ASSERT_EQ(f.view_deg, 75);
   recognition::RecognitionOptions o = RunOptions(f);
+  o.edge_pass_free_refine = false;
   const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
   o.edge_check_miss_px = 0;
   const recognition::Recognition kept = recognition::Recognize(f.subject.entry, f.image_bgr, o);
@@ -174,6 +180,15 @@ TEST(RecognitionBenchFrame, EdgeCheckReplacesAResultThatMissesAMarkerInView) {
   EXPECT_TRUE(kept.edge_check);
   EXPECT_FALSE(kept.edge_verified);
   EXPECT_GT(std::max(e_kept[0], e_kept[1]), 8.0);  // measured: 16.6
+  o = RunOptions(f);
+  o.edge_check_miss_px = 0;
+  const recognition::Recognition freed = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+  const std::array<double, 2> e_freed = KeypointErrors(f, freed);
+  std::printf("with the free refinement, without the rule: support %.3f, key points %.2f / %.2f px\n",
+              freed.edge_support, e_freed[0], e_freed[1]);
+  ASSERT_TRUE(freed.found);
+  EXPECT_TRUE(freed.edge_verified);
+  EXPECT_LT(std::max(e_freed[0], e_freed[1]), 1.0);
   o.edge_check_miss_px = -1;
   EXPECT_THROW(o.Check(), InvalidArgument);
 }
@@ -233,6 +248,53 @@ TEST(RecognitionBenchFrame, AWeakEdgeResultThatPeaksIsFound) {
   EXPECT_THROW(bad.Check(), InvalidArgument);
   bad = recognition::RecognitionOptions();
   bad.edge_pass_min_peak = std::nan("");
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+}
+
+// Complex frames where an occluder covers part of a marker, so its blob's centroid lies off the
+// marker's centre towards the visible part: the edge passes' refinement, holding the key point on
+// that centroid, lost support and left the key point 2-4 px off (frame 273, the pliers under a
+// polygon, outside the grasp scope: found but wrong). Refined once more on the edges alone
+// (RecognitionOptions::edge_pass_free_refine), the key point is the transform's where the blob is
+// not the whole disc. Frames 6 and 58 (the wrench under another tool and under a bar): found only so.
+TEST(RecognitionBenchFrame, TheFreeRefinementLetsAPartlyCoveredMarkerGo) {
+  // index, the key points' largest error with the markers held (measured 3.06, 4.34, 2.07 px).
+  for (const auto& [index, held_px] : std::vector<std::pair<int, double>>{{273, 3.06}, {128, 4.34}, {53, 2.07}}) {
+    const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "complex", index);
+    recognition::RecognitionOptions o = RunOptions(f);
+    const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    ASSERT_TRUE(r.found) << index << ": " << r.reason;
+    EXPECT_TRUE(r.edge_verified && r.edge_freed) << index;
+    const std::array<double, 2> kp = KeypointErrors(f, r);
+    o.edge_pass_free_refine = false;
+    const recognition::Recognition held = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    ASSERT_TRUE(held.found) << index << ": " << held.reason;
+    EXPECT_FALSE(held.edge_freed);
+    const std::array<double, 2> kp_held = KeypointErrors(f, held);
+    std::printf("complex frame %d (%s): support %.3f, key points %.2f / %.2f px off; markers held: %.3f, %.2f / %.2f\n",
+                index, f.subject.name.c_str(), r.edge_support, kp[0], kp[1], held.edge_support, kp_held[0], kp_held[1]);
+    EXPECT_GT(r.edge_support, held.edge_support) << index;
+    EXPECT_LT(std::max(kp[0], kp[1]), 1.0) << index;  // measured: 0.90, 0.82, 0.21
+    EXPECT_NEAR(std::max(kp_held[0], kp_held[1]), held_px, 0.3) << index;
+  }
+  for (const int index : {6, 58}) {
+    const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "complex", index);
+    ASSERT_EQ(f.subject.name, "wrench");
+    recognition::RecognitionOptions o = RunOptions(f);
+    const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    ASSERT_TRUE(r.found) << index << ": " << r.reason;
+    EXPECT_TRUE(r.edge_freed) << index;
+    const std::array<double, 2> kp = KeypointErrors(f, r);
+    std::printf("complex frame %d: support %.3f, peak %.3f, key points %.2f / %.2f px off\n", index, r.edge_support,
+                r.edge_peak, kp[0], kp[1]);
+    EXPECT_LT(std::max(kp[0], kp[1]), 3.5) << index;  // measured: 0.16, 2.84
+    o.edge_pass_free_refine = false;
+    EXPECT_FALSE(recognition::Recognize(f.subject.entry, f.image_bgr, o).found) << index;
+  }
+  recognition::RecognitionOptions bad;
+  bad.edge_pass_whole_marker_fill = 0;
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+  bad.edge_pass_whole_marker_fill = 1.2;
   EXPECT_THROW(bad.Check(), InvalidArgument);
 }
 

@@ -136,6 +136,9 @@ void RecognitionOptions::Check() const {
                "edge_pass_min_peak must be in [0, 1], got ", edge_pass_min_peak);
   GV_CHECK_ARG(std::isfinite(edge_pass_peak_shift_px) && edge_pass_peak_shift_px > 0,
                "edge_pass_peak_shift_px must be positive, got ", edge_pass_peak_shift_px);
+  GV_CHECK_ARG(
+      std::isfinite(edge_pass_whole_marker_fill) && edge_pass_whole_marker_fill > 0 && edge_pass_whole_marker_fill <= 1,
+      "edge_pass_whole_marker_fill must be in (0, 1], got ", edge_pass_whole_marker_fill);
   GV_CHECK_ARG(std::isfinite(edge_check_margin) && edge_check_margin >= 0 && edge_check_margin < 1,
                "edge_check_margin must be in [0, 1), got ", edge_check_margin);
   GV_CHECK_ARG(std::isfinite(edge_check_miss_px) && edge_check_miss_px >= 0,
@@ -830,6 +833,13 @@ bool ShapeAgrees(const Eigen::Matrix3d& a, const ReferenceMarker& ref, const Mar
   return ra <= tol && ra >= 1 / tol && rb <= tol && rb >= 1 / tol;
 }
 
+// Whether `blob` can be the visible part of the disc that `a` maps marker `ref` onto (tol): no
+// longer nor wider than the disc's image, however much smaller (a partly covered marker).
+bool ShapeWithin(const Eigen::Matrix3d& a, const ReferenceMarker& ref, const MarkerBlob& blob, double tol) {
+  const Eigen::Vector2d sv = LinearSingularValues(a) * ref.radius_px;
+  return sv(0) * tol >= blob.semi_major_px && sv(1) * tol >= blob.semi_minor_px;
+}
+
 struct AnchoredFit {
   Eigen::Matrix3d scene_from_reference = Eigen::Matrix3d::Identity();
   std::vector<char> inlier_mask;
@@ -1116,6 +1126,59 @@ Eigen::Matrix3d LocalAffine(const Eigen::Matrix3d& h, const Eigen::Vector2d& x) 
   return a;
 }
 
+// Whether `blob` is the whole image of marker k's disc (radius_px) under h: its area at least
+// `fill` of the disc's (RecognitionOptions::edge_pass_whole_marker_fill).
+bool WholeMarker(const Eigen::Matrix3d& h, const Eigen::Vector2d& k, const MarkerBlob& blob, double radius_px,
+                 double fill) {
+  const double disc_px = kPi * std::abs(LocalAffine(h, k).topLeftCorner<2, 2>().determinant()) * radius_px * radius_px;
+  return blob.area_px >= fill * disc_px;
+}
+
+// The free refinement (RecognitionOptions::edge_pass_free_refine): h, refined on the scene's edges
+// with the markers held on their blobs' centres (RefineOnEdges), refined again on the edges alone.
+// Kept (h and *support replaced, true) when its support is higher and every key point k[j] stays
+// within its marker's disc of its blob's centre: the centroid of any visible part of a disc lies
+// inside the disc.
+bool FreeRefine(const EdgeTemplate& t, const Gradient& g, const std::vector<Eigen::Vector2d>& k,
+                const std::vector<const MarkerBlob*>& blobs, const std::vector<double>& radius_px,
+                const RecognitionOptions& o, Eigen::Matrix3d* h, double* support) {
+  if (!o.edge_pass_free_refine || !h->allFinite()) return false;
+  const Eigen::Matrix3d free = RefineOnEdges(t, g, {}, {}, *h, o.edges);
+  if (!free.allFinite()) return false;
+  const double free_support = EdgeSupport(t, g, free, o.edges);
+  if (!(free_support > *support)) return false;
+  for (size_t j = 0; j < k.size(); ++j) {
+    const double disc_px = LinearSingularValues(LocalAffine(free, k[j]))(0) * radius_px[j];
+    const Eigen::Vector2d p = geometry::Apply(free, k[j]);
+    if (!p.allFinite() || (p - blobs[j]->center_px).norm() > disc_px) return false;
+  }
+  *h = free;
+  *support = free_support;
+  return true;
+}
+
+// An anchored key point's scene point: its marker blob's centre (paper A.1), except on a result of
+// the free refinement whose blob is not the whole disc (WholeMarker): there the transform's, for a
+// partly covered disc's centroid lies off its centre towards the visible part.
+Eigen::Vector2d AnchorPoint(bool freed, const Eigen::Matrix3d& h, const Eigen::Vector2d& k, const MarkerBlob& blob,
+                            double radius_px, const RecognitionOptions& o) {
+  if (!freed || WholeMarker(h, k, blob, radius_px, o.edge_pass_whole_marker_fill)) return blob.center_px;
+  return geometry::Apply(h, k);
+}
+
+// The reason's note on a result of the free refinement: its support with the markers held, which
+// its pass's bar judges (the free refinement alone lifts no result over the bar).
+std::string HeldNote(bool freed, double held_support) {
+  return freed ? detail::Concat(" (", held_support, " with the markers held)") : "";
+}
+
+// The marker's shape check of an edge pass's refined result: the blob agrees with the disc's image
+// (ShapeAgrees), or on a result of the free refinement lies within it (ShapeWithin).
+bool RefinedShapeFits(bool freed, const Eigen::Matrix3d& a, const ReferenceMarker& ref, const MarkerBlob& blob,
+                      double tol) {
+  return freed ? ShapeWithin(a, ref, blob, tol) : ShapeAgrees(a, ref, blob, tol);
+}
+
 // The reference's edge template at a scale bucket (EdgeScaleBucket), made once per pass.
 const EdgeTemplate& CachedTemplate(std::map<int, EdgeTemplate>* cache, const ToolEntry& tool, int bucket,
                                    const EdgeSupportOptions& o, const std::array<double, 2>& marker_radius_ref_px) {
@@ -1209,27 +1272,40 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   const MarkerBlob* best2 = coarse[0].b2;
   const EdgeTemplate* best_t = coarse[0].t;
   double refined_best = -1;
+  bool best_freed = false, best_over = false;
+  double best_held = 0;
   for (int i = 0; i < std::min<int>(o.edge_pass_refined, static_cast<int>(coarse.size())); ++i) {
     const Coarse& c = coarse[i];
     // A small image of the tool (edge_pass_small_scale) only from the grid's best: its template is
     // the outline alone, and each refinement more is a chance for another tool's outline.
     if (i > 0 && std::sqrt(std::abs(c.a.topLeftCorner<2, 2>().determinant())) < o.edge_pass_small_scale) continue;
-    const Eigen::Matrix3d h = RefineOnEdges(*c.t, *grad, {k1, k2}, {c.b1->center_px, c.b2->center_px}, c.a, o.edges);
-    const double support = h.allFinite() ? EdgeSupport(*c.t, *grad, h, o.edges) : 0.0;
-    if (support >= grid_best - 0.02 && support > refined_best &&
-        ShapeAgrees(LocalAffine(h, k1), markers[0], *c.b1, kShapeTol) &&
-        ShapeAgrees(LocalAffine(h, k2), markers[1], *c.b2, kShapeTol)) {
+    Eigen::Matrix3d h = RefineOnEdges(*c.t, *grad, {k1, k2}, {c.b1->center_px, c.b2->center_px}, c.a, o.edges);
+    double support = h.allFinite() ? EdgeSupport(*c.t, *grad, h, o.edges) : 0.0;
+    const double held_support = support;
+    const bool freed = FreeRefine(*c.t, *grad, {k1, k2}, {c.b1, c.b2}, {radius[0], radius[1]}, o, &h, &support);
+    // Over the bar as the decision below judges it (the held support of a freed result): such a
+    // result ranks before one under it, whatever their supports.
+    const bool over = held_support >= o.edge_pass_min_support;
+    if (support >= grid_best - 0.02 && (over != best_over ? over : support > refined_best) &&
+        RefinedShapeFits(freed, LocalAffine(h, k1), markers[0], *c.b1, kShapeTol) &&
+        RefinedShapeFits(freed, LocalAffine(h, k2), markers[1], *c.b2, kShapeTol)) {
       refined_best = support;
+      best_over = over;
       best_a = h;
       best_support = support;
       best1 = c.b1;
       best2 = c.b2;
       best_t = c.t;
+      best_freed = freed;
+      best_held = held_support;
       r.model = geometry::Model2d::kHomography;
     }
   }
   r.edge_support = best_support;
-  SetAnchoredRecord(tool, Score(best_a, ref, sc, o.ransac.threshold_px), {0, 1}, {best1->center_px, best2->center_px},
+  r.edge_freed = best_freed;
+  SetAnchoredRecord(tool, Score(best_a, ref, sc, o.ransac.threshold_px), {0, 1},
+                    {AnchorPoint(best_freed, best_a, k1, *best1, radius[0], o),
+                     AnchorPoint(best_freed, best_a, k2, *best2, radius[1], o)},
                     &r);
   const std::string outline = MapOutline(tool, o.decision, &r);
   const bool small = OutlineScale(tool, r) < o.edge_pass_small_scale;
@@ -1237,8 +1313,9 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   if (static_cast<int>(best_t->px.size()) < o.edge_pass_min_points)
     r.reason = detail::Concat("edge pass: the tool's image is too small for its edges to decide (",
                               best_t->px.size(), " edge points < ", o.edge_pass_min_points, ")");
-  else if (best_support < bar && !WeakResultPeaks(allow_weak && !small, best_support, *best_t, *grad, best_a, o, &r))
-    r.reason = detail::Concat("edge pass: edge support ", best_support, " < ", bar,
+  else if ((best_support < bar || (best_freed && best_held < bar)) &&
+           !WeakResultPeaks(allow_weak && !small, best_support, *best_t, *grad, best_a, o, &r))
+    r.reason = detail::Concat("edge pass: edge support ", best_support, HeldNote(best_freed, best_held), " < ", bar,
                               small ? " (a small image of the tool)" : "", WeakPeakNote(r, o));
   else if (!outline.empty())
     r.reason = "edge pass: " + outline;
@@ -1378,6 +1455,8 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
   Eigen::Matrix3d best_a = transform(*best->b, best->k, best->g, best->stretch, best->turn_deg);
   const double grid_best = best->support;
   double best_support = grid_best, refined_best = -1;
+  bool best_freed = false, best_over = false;
+  double best_held = 0;
   for (const Coarse* c : picked) {
     const Eigen::Vector2d kp = tool.keypoints_px[c->k];
     // The grid's turn step moves the tool's far end by several px, more than the refinement's reach:
@@ -1391,20 +1470,27 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
           const double support = EdgeSupport(*c->t, *grad, a, o.edges);
           if (support > s0) s0 = support, a0 = a;
         }
-    const Eigen::Matrix3d h = RefineOnEdges(*c->t, *grad, {kp}, {c->b->center_px}, a0, o.edges);
-    const double support = h.allFinite() ? EdgeSupport(*c->t, *grad, h, o.edges) : 0.0;
-    if (support >= grid_best - 0.02 && support > refined_best &&
-        ShapeAgrees(LocalAffine(h, kp), markers[c->k], *c->b, kShapeTol)) {
+    Eigen::Matrix3d h = RefineOnEdges(*c->t, *grad, {kp}, {c->b->center_px}, a0, o.edges);
+    double support = h.allFinite() ? EdgeSupport(*c->t, *grad, h, o.edges) : 0.0;
+    const double held_support = support;
+    const bool freed = FreeRefine(*c->t, *grad, {kp}, {c->b}, {radius[c->k]}, o, &h, &support);
+    const bool over = held_support >= o.edge_pass_one_marker_min_support;  // as the edge pass's
+    if (support >= grid_best - 0.02 && (over != best_over ? over : support > refined_best) &&
+        RefinedShapeFits(freed, LocalAffine(h, kp), markers[c->k], *c->b, kShapeTol)) {
       best = c;
+      best_over = over;
+      best_freed = freed;
+      best_held = held_support;
       best_a = h;
       best_support = refined_best = support;
       r.model = geometry::Model2d::kHomography;
     }
   }
   r.edge_support = best_support;
+  r.edge_freed = best_freed;
   const int k = best->k;
-  SetAnchoredRecord(tool, Score(best_a, r.reference_px, r.scene_px, o.ransac.threshold_px), {k}, {best->b->center_px},
-                    &r);
+  SetAnchoredRecord(tool, Score(best_a, r.reference_px, r.scene_px, o.ransac.threshold_px), {k},
+                    {AnchorPoint(best_freed, best_a, tool.keypoints_px[k], *best->b, radius[k], o)}, &r);
   r.one_marker = k;
   const std::string outline = MapOutline(tool, o.decision, &r);
   const Eigen::Vector2d sv = LinearSingularValues(LocalAffine(best_a, tool.keypoints_px[k]));
@@ -1415,10 +1501,11 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
   else if (scale < o.edge_pass_small_scale)
     r.reason = detail::Concat("one-marker edge pass: a small image of the tool (", scale, " < ",
                               o.edge_pass_small_scale, " px per reference px)");
-  else if (best_support < o.edge_pass_one_marker_min_support &&
+  else if ((best_support < o.edge_pass_one_marker_min_support ||
+            (best_freed && best_held < o.edge_pass_one_marker_min_support)) &&
            !WeakResultPeaks(true, best_support, *best->t, *grad, best_a, o, &r))
-    r.reason = detail::Concat("one-marker edge pass: edge support ", best_support, " < ",
-                              o.edge_pass_one_marker_min_support, WeakPeakNote(r, o));
+    r.reason = detail::Concat("one-marker edge pass: edge support ", best_support, HeldNote(best_freed, best_held),
+                              " < ", o.edge_pass_one_marker_min_support, WeakPeakNote(r, o));
   else if (!outline.empty())
     r.reason = "one-marker edge pass: " + outline;
   else {
@@ -1693,6 +1780,7 @@ Json ToJson(const Recognition& r) {
   j["edge_support"] = r.edge_support;
   j["one_marker"] = r.one_marker < 0 ? Json(nullptr) : Json(r.one_marker == 0 ? "k1" : "k2");
   j["edge_peak"] = std::isfinite(r.edge_peak) ? Json(r.edge_peak) : Json(nullptr);
+  j["edge_freed"] = r.edge_freed;
   j["borrowed_matches"] = r.borrowed_matches;
   j["rmse_px"] = JsonNumber(r.rmse_px);
   j["keypoints_px"] = Json::array({JsonVector(r.keypoints_px[0]), JsonVector(r.keypoints_px[1])});

@@ -278,6 +278,24 @@ struct RecognitionOptions {
   double edge_pass_weak_support = 0.45;
   double edge_pass_min_peak = 0.1;
   double edge_pass_peak_shift_px = 3.0;
+  // The free refinement (both edge passes, not the edge check's own judgement; not in the paper):
+  // each refined transform is refined once more on the scene's edges alone, the markers let go, and
+  // kept when its support is higher and every key point stays within its marker's disc of its blob's
+  // centre. Why: the refinement holds each key point on its blob's centre (RefineOnEdges), and an
+  // occluder over part of a marker moves its blob's centroid towards the visible part: on the bench's
+  // complex frames the marker-held refinement of the true transform lost support (0.744 -> 0.662,
+  // 0.717 -> 0.597, 0.626 -> 0.491 on three bar frames) and moved the key points 4-7 px, where the
+  // edges alone kept 0.765, 0.737, 0.643 within 0.4-1.9 px. On such a result the marker's shape
+  // check asks only that the blob lie within the disc's image (not as large), and a key point is its
+  // blob's centre only where the blob is the whole disc: its area at least
+  // edge_pass_whole_marker_fill of the disc's image under the result; else the transform's. The
+  // free refinement lifts no result over its pass's bar by itself: where the marker-held support is
+  // under the bar, the result is a weak one (edge_pass_weak_support: found only where it peaks).
+  // Without that, the pliers' entry was found on a complex frame of the wrench (0.541 -> 0.607).
+  // Measured (harness, 2026-12-23, docs/recognition.md step 8): complex accurate 278 -> 281 of 300,
+  // found but wrong 5 -> 3. false = the markers held, as before.
+  bool edge_pass_free_refine = true;
+  double edge_pass_whole_marker_fill = 0.85;
   // The edge check (with the edge pass, not in the paper): a result of the passes before the marker
   // pass with fewer than second_pass_below_inliers inliers is set against the edge pass's own result
   // on the same scene. When that one is found and its edge support exceeds the support of the kept
@@ -374,6 +392,9 @@ struct Recognition {
   // RecognitionOptions::edge_pass_weak_support (found when it reaches edge_pass_min_peak; when
   // nothing is found, the larger of the two edge passes' peaks); NaN where the rule was not asked.
   double edge_peak = std::nan("");
+  // The edge result is the free refinement's (RecognitionOptions::edge_pass_free_refine): its key
+  // points are the transform's where their marker's blob is not the whole disc.
+  bool edge_freed = false;
   // The matches of the last pass that ran (the second pass's union when it ran), whichever result
   // was kept: what the marker pass searched, and what another image of the same scene can borrow
   // (RecognizeWithBorrowedMatches). Not in the JSON.

@@ -450,6 +450,7 @@ TEST(SimRecognition, EdgePassFindsTheWrenchFromItsMarkersAlone) {
   EXPECT_TRUE(j.at("edge_verified").get<bool>());
   EXPECT_NEAR(j.at("edge_support").get<double>(), r.edge_support, 1e-12);
   EXPECT_TRUE(j.at("edge_peak").is_null());  // over the bar: the weak-result rule was not asked
+  EXPECT_EQ(j.at("edge_freed").get<bool>(), r.edge_freed);
   // Asking for more support than the edges give, and no weak results: not found, with the reason.
   // (With them, 0.83 under a bar of 0.88 is a weak result that peaks there, and is found.)
   o.edge_pass_min_support = std::min(1.0, r.edge_support + 0.05);

@@ -376,7 +376,8 @@ struct Recognition {
   bool marker_pass = false;
   bool anchored_on_markers = false;
   // The edge pass ran (RecognitionOptions::edge_pass); the result is its own when edge_verified
-  // (anchored_on_markers is then true as well: the key points are the marker centres), with the
+  // (anchored_on_markers is then true as well: the key points are the marker centres, or the
+  // transform's where edge_freed and the marker is partly covered), with the
   // fraction of the reference's edge points it put onto scene edges (when nothing is found: the best
   // support it reached; 0 without a hypothesis and for a result of another pass), and those points
   // (reference px: the evidence the result rests on, as the inlier matches are for the other passes).
@@ -386,7 +387,8 @@ struct Recognition {
   double edge_support = 0;
   std::vector<Eigen::Vector2d> edge_reference_px;
   // The one-marker edge pass's result (RecognitionOptions::edge_pass_one_marker): the key point
-  // (0 = k1, 1 = k2) that is its marker's centre; the other is mapped by the transform. -1 otherwise.
+  // (0 = k1, 1 = k2) that is its marker's centre (the transform's where edge_freed and the marker is
+  // partly covered); the other is mapped by the transform. -1 otherwise.
   int one_marker = -1;
   // EdgeSupportPeak of an edge result whose support is under the bar and at least
   // RecognitionOptions::edge_pass_weak_support (found when it reaches edge_pass_min_peak; when

@@ -287,7 +287,7 @@ TEST(RecognitionBenchFrame, TheFreeRefinementLetsAPartlyCoveredMarkerGo) {
     const std::array<double, 2> kp = KeypointErrors(f, r);
     std::printf("complex frame %d: support %.3f, peak %.3f, key points %.2f / %.2f px off\n", index, r.edge_support,
                 r.edge_peak, kp[0], kp[1]);
-    EXPECT_LT(std::max(kp[0], kp[1]), 3.5) << index;  // measured: 0.16, 2.84
+    EXPECT_LT(std::max(kp[0], kp[1]), index == 6 ? 0.5 : 3.5) << index;  // measured: 0.16, 2.84
     o.edge_pass_free_refine = false;
     EXPECT_FALSE(recognition::Recognize(f.subject.entry, f.image_bgr, o).found) << index;
   }
@@ -299,9 +299,11 @@ TEST(RecognitionBenchFrame, TheFreeRefinementLetsAPartlyCoveredMarkerGo) {
 }
 
 // The other tool's entry where the two tools share their marker colours: laid on the other tool's
-// markers, or turned about one of them, it reaches supports of 0.49-0.54 on these frames, partly on
-// the outline the two tools share and partly by chance, so it does not peak: 0.01-0.07 (harness, the
-// bars at 0.45 without the peak rule: found on all four).
+// markers, or turned about one of them, it reaches supports of 0.49-0.54 on these frames with the
+// markers held, partly on the outline the two tools share and partly by chance, so it does not peak:
+// 0.01-0.07 (harness, the bars at 0.45 without the peak rule: found on all four). With the free
+// refinement (edge_pass_free_refine) 0.543-0.607, peaks 0.039-0.098: complex frame 31 reaches 0.607,
+// over the 0.6 bar, and is refused only as a weak result (0.541 held) that does not peak.
 TEST(RecognitionBenchFrame, TheOtherToolsWeakResultsDoNotPeak) {
   const Subject wrench = MakeSubject("wrench"), pliers = MakeSubject("pliers");
   for (const auto& [set, index] :

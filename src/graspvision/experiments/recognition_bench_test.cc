@@ -298,6 +298,54 @@ TEST(RecognitionBenchFrame, TheFreeRefinementLetsAPartlyCoveredMarkerGo) {
   EXPECT_THROW(bad.Check(), InvalidArgument);
 }
 
+// RMSE against the truth over a result's supported edge points (its evidence), px.
+double EdgeRmsePx(const RecognitionBenchFrame& f, const recognition::Recognition& r) {
+  double sum = 0;
+  for (const Eigen::Vector2d& p : r.edge_reference_px)
+    sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(f.truth_from_reference, p)).squaredNorm();
+  return r.edge_reference_px.empty() ? NAN : std::sqrt(sum / r.edge_reference_px.size());
+}
+
+// The edge passes' grids with the perspective (RecognitionOptions::edge_pass_lean): complex frames
+// 107 (the wrench at 1.14x, 60 deg, a disk over its k1 marker) and 16 (0.66x, a second object over
+// k1), which the one-marker grid's affine transforms leave too far from the tool for the refinement
+// to reach, and frame 38 (0.37x, a bar over the middle), where the edge pass's affine starts refine
+// to a transform 4.1 px RMS off the truth.
+TEST(RecognitionBenchFrame, TheEdgePassesGridsLeanWithThePerspective) {
+  for (const auto& [index, one_marker] : std::vector<std::pair<int, int>>{{107, 1}, {16, 1}, {38, -1}}) {
+    const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "complex", index);
+    ASSERT_EQ(f.subject.name, "wrench");
+    recognition::RecognitionOptions o = RunOptions(f);
+    const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    ASSERT_TRUE(r.found) << index << ": " << r.reason;
+    EXPECT_TRUE(r.edge_verified) << index;
+    EXPECT_EQ(r.one_marker, one_marker) << index;
+    const std::array<double, 2> kp = KeypointErrors(f, r);
+    const double rmse = EdgeRmsePx(f, r);
+    o.edge_pass_lean = 0;
+    const recognition::Recognition affine = recognition::Recognize(f.subject.entry, f.image_bgr, o);
+    const std::array<double, 2> kp_affine = KeypointErrors(f, affine);
+    std::printf(
+        "complex frame %d: support %.3f, key points %.2f / %.2f px off, edge RMSE %.2f px; affine grids: found %d, "
+        "support %.3f, key points %.2f / %.2f, edge RMSE %.2f (%s)\n",
+        index, r.edge_support, kp[0], kp[1], rmse, affine.found, affine.edge_support, kp_affine[0], kp_affine[1],
+        EdgeRmsePx(f, affine), affine.reason.c_str());
+    EXPECT_LT(std::max(kp[0], kp[1]), index == 38 ? 3.0 : 1.0) << index;  // measured: 0.21, 0.86, 2.62
+    EXPECT_LT(rmse, 2.5) << index;                                        // measured: 0.58, 1.48, 1.96
+    if (index == 38) {
+      ASSERT_TRUE(affine.found) << affine.reason;
+      EXPECT_GT(EdgeRmsePx(f, affine), 3.5);  // measured: 4.11
+    } else {
+      EXPECT_FALSE(affine.found) << index;  // support 0.357 and 0.478 (peak 0.086)
+    }
+  }
+  recognition::RecognitionOptions bad;
+  bad.edge_pass_lean = -0.1;
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+  bad.edge_pass_lean = 0.5;
+  EXPECT_THROW(bad.Check(), InvalidArgument);
+}
+
 // The other tool's entry where the two tools share their marker colours: laid on the other tool's
 // markers, or turned about one of them, it reaches supports of 0.49-0.54 on these frames with the
 // markers held, partly on the outline the two tools share and partly by chance, so it does not peak:

@@ -127,6 +127,8 @@ void RecognitionOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(edge_pass_one_marker_max_tilt_deg) && edge_pass_one_marker_max_tilt_deg > 0 &&
                    edge_pass_one_marker_max_tilt_deg < 90,
                "edge_pass_one_marker_max_tilt_deg must be in (0, 90), got ", edge_pass_one_marker_max_tilt_deg);
+  GV_CHECK_ARG(std::isfinite(edge_pass_lean) && edge_pass_lean >= 0 && edge_pass_lean < 0.5,
+               "edge_pass_lean must be in [0, 0.5), got ", edge_pass_lean);
   GV_CHECK_ARG(std::isfinite(edge_pass_one_marker_min_support) && edge_pass_one_marker_min_support > 0 &&
                    edge_pass_one_marker_min_support <= 1,
                "edge_pass_one_marker_min_support must be in (0, 1], got ", edge_pass_one_marker_min_support);
@@ -1039,6 +1041,26 @@ Eigen::Matrix3d AffineOnAxis(const Eigen::Vector2d& k1, const Eigen::Vector2d& k
   return a;
 }
 
+// The perspective the edge pass's grid adds to AffineOnAxis (RecognitionOptions::edge_pass_lean): in
+// the reference frame with u along k2 - k1 (from k1, length L) and w across it,
+// (u, w) -> ((1 + lean) u, (1 + lean / 2) w) / (1 + lean u / L), which fixes k1 and k2 and scales by
+// 1 + lean at k1 and 1 / (1 + lean) at k2 along the axis (across it, 1 at the middle): a plane
+// tilted along the tool's axis, whose nearer end is the larger in the image.
+Eigen::Matrix3d AxisLean(const Eigen::Vector2d& k1, const Eigen::Vector2d& k2, double lean) {
+  const double length = (k2 - k1).norm();
+  const Eigen::Vector2d e = (k2 - k1) / length, n(-e.y(), e.x());
+  Eigen::Matrix3d to_axis = Eigen::Matrix3d::Identity();
+  to_axis.block<1, 2>(0, 0) = e.transpose();
+  to_axis.block<1, 2>(1, 0) = n.transpose();
+  to_axis(0, 2) = -e.dot(k1);
+  to_axis(1, 2) = -n.dot(k1);
+  Eigen::Matrix3d m = Eigen::Matrix3d::Identity();
+  m(0, 0) = 1 + lean;
+  m(1, 1) = 1 + lean / 2;
+  m(2, 0) = lean / length;
+  return to_axis.inverse() * m * to_axis;
+}
+
 // Refines the edge pass's transform into a homography on the scene's edges (Gauss-Newton, 5 rounds
 // at most): each reference edge point looks along its mapped normal (up to kReach px each way) for
 // the strongest scene gradient turned like it (EdgeSupportOptions' gates), and its residual is its
@@ -1206,7 +1228,8 @@ std::string WeakPeakNote(const Recognition& r, const RecognitionOptions& o) {
 // The edge pass: every blob pair that the marker pass would pair (sizes that agree with each other
 // and with their distance) gives the transform of AcrossAxisFromEllipses; around it, v is searched
 // over scale x {0.8 ... 1.25} and turn {-12 ... 12 deg} (the ellipses of discs a few px across are
-// coarse), and the transforms of most edge support, where the markers still fit their ellipses, are
+// coarse), each with its lean of most support (AxisLean, RecognitionOptions::edge_pass_lean), and
+// the transforms of most edge support, where the markers still fit their ellipses, are
 // refined into homographies on the scene's edges (RefineOnEdges; edge_pass_refined of them). Found with
 // support >= edge_pass_min_support and the outline and scale checks. With `rival` (the edge check),
 // a found result also gives that transform's support on the same edge points.
@@ -1231,7 +1254,13 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
     const MarkerBlob* b1;
     const MarkerBlob* b2;
     const EdgeTemplate* t;
+    double affine_support;  // the grid point without a lean; -1 where its markers do not fit
+    Eigen::Matrix3d affine;
   };
+  const double lean_max = o.edge_pass_lean;
+  const std::vector<double> leans =
+      lean_max > 0 ? std::vector<double>{0, -lean_max / 2, -lean_max / 4, lean_max / 4, lean_max / 2}
+                   : std::vector<double>{0};
   std::vector<Coarse> coarse;
   for (const MarkerBlob& b1 : blobs.at(0))
     for (const MarkerBlob& b2 : blobs.at(1)) {
@@ -1246,11 +1275,29 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
       const EdgeTemplate& t = CachedTemplate(&templates, tool, EdgeScaleBucket(s), o.edges, radius);
       for (const double f : {0.8, 0.9, 1.0, 1.1, 1.25})
         for (int turn = -12; turn <= 12; turn += 6) {
+          // Each grid point with the lean of most support (the affine one on a tie): the points
+          // refined below stay as distinct as without the leans.
           const Eigen::Vector2d v = f * (Eigen::Rotation2Dd(DegToRad(turn)) * *v0);
-          const Eigen::Matrix3d a = AffineOnAxis(k1, k2, b1.center_px, b2.center_px, v);
-          if (!ShapeAgrees(a, markers[0], b1, kShapeTol) || !ShapeAgrees(a, markers[1], b2, kShapeTol)) continue;
-          const double support = EdgeSupport(t, *grad, a, o.edges);
-          coarse.push_back({support, a, &b1, &b2, &t});
+          const Eigen::Matrix3d affine = AffineOnAxis(k1, k2, b1.center_px, b2.center_px, v);
+          std::optional<Coarse> point;
+          double affine_support = -1;
+          for (const double lean : leans) {
+            Eigen::Matrix3d a = affine;
+            if (lean != 0) {
+              a = affine * AxisLean(k1, k2, lean);
+              a /= a(2, 2);
+            }
+            if (!ShapeAgrees(LocalAffine(a, k1), markers[0], b1, kShapeTol) ||
+                !ShapeAgrees(LocalAffine(a, k2), markers[1], b2, kShapeTol))
+              continue;
+            const double support = EdgeSupport(t, *grad, a, o.edges);
+            if (lean == 0) affine_support = support;
+            if (!point || support > point->support) point = Coarse{support, a, &b1, &b2, &t, -1, affine};
+          }
+          if (point) {
+            point->affine_support = affine_support;
+            coarse.push_back(*point);
+          }
         }
     }
   if (coarse.empty()) {
@@ -1274,19 +1321,42 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
   double refined_best = -1;
   bool best_freed = false, best_over = false;
   double best_held = 0;
-  for (int i = 0; i < std::min<int>(o.edge_pass_refined, static_cast<int>(coarse.size())); ++i) {
-    const Coarse& c = coarse[i];
+  // The starts refined: the grid's best edge_pass_refined with their leans, and the best as many
+  // without a lean (those not already among the first), so the leans add starts and take none.
+  // Each start is judged against its own grid's best.
+  struct Start {
+    const Coarse* c;
+    Eigen::Matrix3d a;
+    double grid_best;
+  };
+  std::vector<Start> starts;
+  const int refined = std::min<int>(o.edge_pass_refined, static_cast<int>(coarse.size()));
+  for (int i = 0; i < refined; ++i) starts.push_back({&coarse[i], coarse[i].a, grid_best});
+  if (lean_max > 0) {
+    std::vector<const Coarse*> by_affine;
+    for (const Coarse& c : coarse)
+      if (c.affine_support >= 0) by_affine.push_back(&c);
+    std::stable_sort(by_affine.begin(), by_affine.end(),
+                     [](const Coarse* x, const Coarse* y) { return x->affine_support > y->affine_support; });
+    for (int i = 0; i < std::min<int>(refined, static_cast<int>(by_affine.size())); ++i) {
+      const Coarse* c = by_affine[i];
+      const bool leaned = c->affine_support < c->support;  // its start above is not the affine one
+      if (leaned || c - coarse.data() >= refined) starts.push_back({c, c->affine, by_affine[0]->affine_support});
+    }
+  }
+  for (size_t i = 0; i < starts.size(); ++i) {
+    const Coarse& c = *starts[i].c;
     // A small image of the tool (edge_pass_small_scale) only from the grid's best: its template is
     // the outline alone, and each refinement more is a chance for another tool's outline.
     if (i > 0 && std::sqrt(std::abs(c.a.topLeftCorner<2, 2>().determinant())) < o.edge_pass_small_scale) continue;
-    Eigen::Matrix3d h = RefineOnEdges(*c.t, *grad, {k1, k2}, {c.b1->center_px, c.b2->center_px}, c.a, o.edges);
+    Eigen::Matrix3d h = RefineOnEdges(*c.t, *grad, {k1, k2}, {c.b1->center_px, c.b2->center_px}, starts[i].a, o.edges);
     double support = h.allFinite() ? EdgeSupport(*c.t, *grad, h, o.edges) : 0.0;
     const double held_support = support;
     const bool freed = FreeRefine(*c.t, *grad, {k1, k2}, {c.b1, c.b2}, {radius[0], radius[1]}, o, &h, &support);
     // Over the bar as the decision below judges it (the held support of a freed result): such a
     // result ranks before one under it, whatever their supports.
     const bool over = held_support >= o.edge_pass_min_support;
-    if (support >= grid_best - 0.02 && (over != best_over ? over : support > refined_best) &&
+    if (support >= starts[i].grid_best - 0.02 && (over != best_over ? over : support > refined_best) &&
         RefinedShapeFits(freed, LocalAffine(h, k1), markers[0], *c.b1, kShapeTol) &&
         RefinedShapeFits(freed, LocalAffine(h, k2), markers[1], *c.b2, kShapeTol)) {
       refined_best = support;
@@ -1334,7 +1404,8 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
 // so L = S R(alpha), S = (a e e^T + b f f^T) / r: the blob fixes k, the scale and the tilt, and
 // leaves the turn alpha about the marker open. alpha is searched over the full turn in kTurnStepDeg
 // steps, and S's size over 0.9 ... 1.1 and its minor axis over 0.8 ... 1.25 (a disc a few px across
-// gives coarse axes), each transform ranked by its edge support on every third template point; the
+// gives coarse axes) and the perspective over the leans (RecognitionOptions::edge_pass_lean), each
+// transform ranked by its edge support on every third template point; the
 // best edge_pass_refined of distinct turns are searched again in 0.5 deg steps on the whole template
 // and refined into homographies on the scene's edges with the one marker held (RefineOnEdges).
 // Found with support >= edge_pass_one_marker_min_support and the outline and scale checks. The
@@ -1366,22 +1437,38 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
     const MarkerBlob* b;
     const EdgeTemplate* t;
     int turn_deg;
-    double g, stretch;
+    double g, stretch, lean;
   };
-  auto transform = [&](const MarkerBlob& b, int k, double g, double stretch, double turn_deg) {
+  const double length = (tool.keypoints_px[1] - tool.keypoints_px[0]).norm();
+  // The transform of blob b's ellipse at key point k (scale g, the minor axis stretched, turned by
+  // turn_deg about the marker), with the perspective of a plane tilted about the ellipse's major
+  // axis: x -> k + (x - k) / (1 + lean (x - k).d / length), d the reference direction that the
+  // minor axis foreshortens. Its first-order part at k is the ellipse's affine, and the scale at the
+  // other key point changes by 1 / (1 +- lean).
+  auto transform = [&](const MarkerBlob& b, int k, double g, double stretch, double turn_deg, double lean = 0) {
     const Eigen::Vector2d e(std::cos(b.major_axis_rad), std::sin(b.major_axis_rad)), f(-e.y(), e.x());
     const double minor = std::min(b.semi_major_px, stretch * b.semi_minor_px);
     const Eigen::Matrix2d sym = (b.semi_major_px * e * e.transpose() + minor * f * f.transpose()) / radius[k];
-    const Eigen::Matrix2d lin = g * sym * Eigen::Rotation2Dd(DegToRad(turn_deg)).toRotationMatrix();
+    const Eigen::Matrix2d turn = Eigen::Rotation2Dd(DegToRad(turn_deg)).toRotationMatrix();
+    const Eigen::Matrix2d lin = g * sym * turn;
+    const Eigen::Vector2d kp = tool.keypoints_px[k];
     Eigen::Matrix3d a = Eigen::Matrix3d::Identity();
     a.topLeftCorner<2, 2>() = lin;
-    a.topRightCorner<2, 1>() = b.center_px - lin * tool.keypoints_px[k];
-    return a;
+    a.topRightCorner<2, 1>() = b.center_px - lin * kp;
+    if (lean == 0) return a;
+    // In homogeneous form (x - k + w k, w), w = 1 + q.(x - k), q = lean d / length.
+    const Eigen::Vector2d q = (lean / length) * (turn.transpose() * f);
+    Eigen::Matrix3d p = Eigen::Matrix3d::Identity();
+    p.topLeftCorner<2, 2>() += kp * q.transpose();
+    p.topRightCorner<2, 1>() = -kp * q.dot(kp);
+    p.block<1, 2>(2, 0) = q.transpose();
+    p(2, 2) = 1 - q.dot(kp);
+    const Eigen::Matrix3d out = a * p;
+    return Eigen::Matrix3d(out / out(2, 2));
   };
   // Whether blob c of the other hue is a whole partner of anchor b: a disc of the same size and
   // shape (one plane, seen from nearly one direction) where the tool's other marker can be. Such a
   // pair is the edge pass's to judge, and it did not find the tool on it.
-  const double length = (tool.keypoints_px[1] - tool.keypoints_px[0]).norm();
   auto whole_partner = [&](int k, const MarkerBlob& b, const MarkerBlob& c) {
     if (!(k == 0 ? BlobPairScale(markers, b, c, length) : BlobPairScale(markers, c, b, length))) return false;
     const double rb = b.semi_minor_px / b.semi_major_px, rc = c.semi_minor_px / c.semi_major_px;
@@ -1390,6 +1477,11 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
     const double turn = std::abs(std::remainder(b.major_axis_rad - c.major_axis_rad, kPi));
     return turn <= DegToRad(20);
   };
+  const double lean_max = o.edge_pass_lean;
+  const std::vector<double> leans =
+      lean_max > 0 ? std::vector<double>{-lean_max, -lean_max / 2, 0, lean_max / 2, lean_max} : std::vector<double>{0};
+  const std::vector<double> fine_leans =
+      lean_max > 0 ? std::vector<double>{-lean_max / 4, 0, lean_max / 4} : std::vector<double>{0};
   int partnered = 0;
   std::vector<Coarse> coarse;
   for (int k = 0; k < 2; ++k)
@@ -1419,10 +1511,11 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
       for (const double g : {0.9, 1.0, 1.1})
         for (const double stretch : {0.8, 0.9, 1.0, 1.12, 1.25}) {
           if (std::min(b.semi_major_px, stretch * b.semi_minor_px) < min_axis_ratio * b.semi_major_px) continue;
-          for (int turn = 0; turn < 360; turn += kTurnStepDeg) {
-            const double support = EdgeSupport(sparse, *grad, transform(b, k, g, stretch, turn), o.edges);
-            coarse.push_back({support, k, &b, &full, turn, g, stretch});
-          }
+          for (const double lean : leans)
+            for (int turn = 0; turn < 360; turn += kTurnStepDeg) {
+              const double support = EdgeSupport(sparse, *grad, transform(b, k, g, stretch, turn, lean), o.edges);
+              coarse.push_back({support, k, &b, &full, turn, g, stretch, lean});
+            }
         }
     }
   if (coarse.empty()) {
@@ -1433,49 +1526,67 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
   }
   std::stable_sort(coarse.begin(), coarse.end(),
                    [](const Coarse& x, const Coarse& y) { return x.support > y.support; });
-  // The best of distinct turns (another blob, or kDistinctTurnDeg apart about the same one).
+  // The best of distinct turns (another blob, or kDistinctTurnDeg apart about the same one); with the
+  // leans, also the best as many of the grid without a lean, so the leans add starts and take none.
   std::vector<Coarse*> picked;
-  for (Coarse& c : coarse) {
-    if (static_cast<int>(picked.size()) >= o.edge_pass_refined) break;
-    bool distinct = true;
-    for (const Coarse* p : picked) {
-      const int d = std::abs(p->turn_deg - c.turn_deg) % 360;
-      if (p->b == c.b && std::min(d, 360 - d) < kDistinctTurnDeg) distinct = false;
+  auto pick = [&](bool affine_only) {
+    std::vector<Coarse*> these;
+    for (Coarse& c : coarse) {
+      if (static_cast<int>(these.size()) >= o.edge_pass_refined) break;
+      if (affine_only && c.lean != 0) continue;
+      bool distinct = true;
+      for (const Coarse* p : these) {
+        const int d = std::abs(p->turn_deg - c.turn_deg) % 360;
+        if (p->b == c.b && std::min(d, 360 - d) < kDistinctTurnDeg) distinct = false;
+      }
+      if (distinct) these.push_back(&c);
     }
-    if (distinct) picked.push_back(&c);
-  }
+    for (Coarse* c : these)
+      if (std::find(picked.begin(), picked.end(), c) == picked.end()) picked.push_back(c);
+  };
+  pick(false);
+  if (lean_max > 0) pick(true);
   // Their support on the whole template, best first.
   for (Coarse* c : picked)
-    c->support = EdgeSupport(*c->t, *grad, transform(*c->b, c->k, c->g, c->stretch, c->turn_deg), o.edges);
+    c->support = EdgeSupport(*c->t, *grad, transform(*c->b, c->k, c->g, c->stretch, c->turn_deg, c->lean), o.edges);
   std::stable_sort(picked.begin(), picked.end(),
                    [](const Coarse* x, const Coarse* y) { return x->support > y->support; });
   // As the edge pass: the refined one of most support is kept when the marker still fits and its
   // support is within 0.02 of the grid's best (else the grid's best stays).
   const Coarse* best = picked.front();
-  Eigen::Matrix3d best_a = transform(*best->b, best->k, best->g, best->stretch, best->turn_deg);
+  Eigen::Matrix3d best_a = transform(*best->b, best->k, best->g, best->stretch, best->turn_deg, best->lean);
   const double grid_best = best->support;
+  // A start without a lean is judged against the best of those (the grid's best before the leans).
+  double affine_grid_best = -1;
+  for (const Coarse* c : picked)
+    if (c->lean == 0) affine_grid_best = std::max(affine_grid_best, c->support);
   double best_support = grid_best, refined_best = -1;
   bool best_freed = false, best_over = false;
   double best_held = 0;
-  for (const Coarse* c : picked) {
+  // Pick c, searched again over `fine` leans about its own and refined.
+  auto refine_pick = [&](const Coarse* c, const std::vector<double>& fine) {
     const Eigen::Vector2d kp = tool.keypoints_px[c->k];
     // The grid's turn step moves the tool's far end by several px, more than the refinement's reach:
     // a finer search about it first.
-    Eigen::Matrix3d a0 = transform(*c->b, c->k, c->g, c->stretch, c->turn_deg);
+    Eigen::Matrix3d a0 = transform(*c->b, c->k, c->g, c->stretch, c->turn_deg, c->lean);
     double s0 = c->support;
     for (const double g : {0.95, 1.0, 1.05})
       for (const double stretch : {0.95, 1.0, 1.05})
-        for (double turn = -1.5; turn <= 1.5; turn += 0.5) {
-          const Eigen::Matrix3d a = transform(*c->b, c->k, g * c->g, stretch * c->stretch, c->turn_deg + turn);
-          const double support = EdgeSupport(*c->t, *grad, a, o.edges);
-          if (support > s0) s0 = support, a0 = a;
-        }
+        for (const double lean : fine)
+          for (double turn = -1.5; turn <= 1.5; turn += 0.5) {
+            const Eigen::Matrix3d a =
+                transform(*c->b, c->k, g * c->g, stretch * c->stretch, c->turn_deg + turn, c->lean + lean);
+            const double support = EdgeSupport(*c->t, *grad, a, o.edges);
+            if (support > s0) s0 = support, a0 = a;
+          }
     Eigen::Matrix3d h = RefineOnEdges(*c->t, *grad, {kp}, {c->b->center_px}, a0, o.edges);
     double support = h.allFinite() ? EdgeSupport(*c->t, *grad, h, o.edges) : 0.0;
     const double held_support = support;
     const bool freed = FreeRefine(*c->t, *grad, {kp}, {c->b}, {radius[c->k]}, o, &h, &support);
     const bool over = held_support >= o.edge_pass_one_marker_min_support;  // as the edge pass's
-    if (support >= grid_best - 0.02 && (over != best_over ? over : support > refined_best) &&
+    const bool affine = c->lean == 0 && fine.size() == 1;
+    if (support >= (affine ? affine_grid_best : grid_best) - 0.02 &&
+        (over != best_over ? over : support > refined_best) &&
         RefinedShapeFits(freed, LocalAffine(h, kp), markers[c->k], *c->b, kShapeTol)) {
       best = c;
       best_over = over;
@@ -1485,6 +1596,11 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
       best_support = refined_best = support;
       r.model = geometry::Model2d::kHomography;
     }
+  };
+  // A pick without a lean is also searched and refined without one, as without the leans.
+  for (const Coarse* c : picked) {
+    refine_pick(c, fine_leans);
+    if (lean_max > 0 && c->lean == 0) refine_pick(c, {0.0});
   }
   r.edge_support = best_support;
   r.edge_freed = best_freed;

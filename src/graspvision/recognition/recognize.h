@@ -262,6 +262,20 @@ struct RecognitionOptions {
   // 63: the tool's own results on the complex frames read axis ratios 0.47-0.76 at the marker, the
   // wrong ones found without the gate 0.16-0.43 (cos 63 deg = 0.45).
   double edge_pass_one_marker_max_tilt_deg = 63;
+  // The edge passes' grids with the perspective (not in the paper): both grids are of affine
+  // transforms, and on a tool seen 60 deg off its normal at about 1x the affine transform that agrees
+  // with the truth at one marker puts the other key point 20-23 px off (bench complex frames 52 and
+  // 107; 4-8 px at 0.35-0.7x), beyond the refinement's 4 px reach: refined from there, the key points
+  // stayed 18-23 px off. The true transforms' projective part lies along the direction their tilt
+  // foreshortens and changes the scale from one key point to the other by 2-11 % (harness, the wrench's
+  // complex frames). So each grid point is also tried leaned, from k1 to k2 by 1 -+ l/2 and 1 -+ l
+  // with l = edge_pass_lean: the one-marker grid (OneMarkerEdgePass) along the direction its ellipse's
+  // minor axis foreshortens, searched again about its lean by +- l/4; the edge pass's grid
+  // (AxisLean) along the tool's axis, each grid point with its lean of most support. The leans add
+  // starts and take none: the best grid points without a lean are refined as before, each start
+  // judged against its own grid's best. Measured (harness, 2026-12-23, docs/recognition.md step 8):
+  // complex accurate 281 -> 286 of 300 (the wrench 138 -> 143). 0 = the affine grids alone.
+  double edge_pass_lean = 0.1;
   // A weak edge result (not in the paper; both edge passes, not the edge check): where an occluder
   // covers much of the tool, even its true transform's support stays under the bar (bench complex
   // frames, 2026-12-23: 0.27-0.59 on 25 of the 36 the passes missed). A result with support of at

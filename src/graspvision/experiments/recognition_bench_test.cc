@@ -77,9 +77,11 @@ TEST(RecognitionBenchFrame, SteepViewsFoundByTheEdgePassWithItsBestSixRefined) {
     };
     const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
     // The best alone, as the pass refined before the free refinement (edge_pass_free_refine, which
-    // takes frame 91's best alone to 3.91 px: under the bench's 4 px).
+    // takes frame 91's best alone to 3.91 px: under the bench's 4 px) and the leaned grids
+    // (edge_pass_lean, which add the best six without a lean as starts).
     o.edge_pass_refined = 1;
     o.edge_pass_free_refine = false;
+    o.edge_pass_lean = 0;
     const recognition::Recognition one = recognition::Recognize(f.subject.entry, f.image_bgr, o);
     double kp = 0, kp_one = 0;
     const double rmse = r.found ? measure(r, &kp) : std::nan("");
@@ -156,14 +158,16 @@ TEST(RecognitionBenchFrame, OneMarkerEdgePassFindsTheWrenchWithItsK1MarkerCovere
 // matches give 16 inliers with k1 16.6 px off, and the edge pass's result on the two markers has only
 // 0.06 more support than that transform, under the edge check's 0.1 margin. A key point that far
 // off a marker in plain view (edge_check_miss_px, 8 px) lets the edge check replace it. (With the
-// free refinement, edge_pass_free_refine, the edge pass's support grows past the margin and the
-// check replaces it without the rule too: the rule is shown with the markers held.)
+// free refinement, edge_pass_free_refine, or the leaned grids, edge_pass_lean, the edge pass's
+// support grows past the margin and the check replaces it without the rule too: the rule is shown
+// with the markers held and the affine grids.)
 TEST(RecognitionBenchFrame, EdgeCheckReplacesAResultThatMissesAMarkerInView) {
   const RecognitionBenchFrame f = RenderRecognitionBenchFrame(BenchOptions(), "viewpoint", 192);
   ASSERT_EQ(f.subject.name, "pliers");
   ASSERT_EQ(f.view_deg, 75);
   recognition::RecognitionOptions o = RunOptions(f);
   o.edge_pass_free_refine = false;
+  o.edge_pass_lean = 0;
   const recognition::Recognition r = recognition::Recognize(f.subject.entry, f.image_bgr, o);
   o.edge_check_miss_px = 0;
   const recognition::Recognition kept = recognition::Recognize(f.subject.entry, f.image_bgr, o);
@@ -184,7 +188,7 @@ TEST(RecognitionBenchFrame, EdgeCheckReplacesAResultThatMissesAMarkerInView) {
   o.edge_check_miss_px = 0;
   const recognition::Recognition freed = recognition::Recognize(f.subject.entry, f.image_bgr, o);
   const std::array<double, 2> e_freed = KeypointErrors(f, freed);
-  std::printf("with the free refinement, without the rule: support %.3f, key points %.2f / %.2f px\n",
+  std::printf("with the free refinement and the leans, without the rule: support %.3f, key points %.2f / %.2f px\n",
               freed.edge_support, e_freed[0], e_freed[1]);
   ASSERT_TRUE(freed.found);
   EXPECT_TRUE(freed.edge_verified);
@@ -256,7 +260,8 @@ TEST(RecognitionBenchFrame, AWeakEdgeResultThatPeaksIsFound) {
 // that centroid, lost support and left the key point 2-4 px off (frame 273, the pliers under a
 // polygon, outside the grasp scope: found but wrong). Refined once more on the edges alone
 // (RecognitionOptions::edge_pass_free_refine), the key point is the transform's where the blob is
-// not the whole disc. Frames 6 and 58 (the wrench under another tool and under a bar): found only so.
+// not the whole disc. Frames 6 and 58 (the wrench under another tool and under a bar): with the
+// affine grids (edge_pass_lean 0), found only so.
 TEST(RecognitionBenchFrame, TheFreeRefinementLetsAPartlyCoveredMarkerGo) {
   // index, the key points' largest error with the markers held (measured 3.06, 4.34, 2.07 px).
   for (const auto& [index, held_px] : std::vector<std::pair<int, double>>{{273, 3.06}, {128, 4.34}, {53, 2.07}}) {
@@ -289,6 +294,7 @@ TEST(RecognitionBenchFrame, TheFreeRefinementLetsAPartlyCoveredMarkerGo) {
                 r.edge_peak, kp[0], kp[1]);
     EXPECT_LT(std::max(kp[0], kp[1]), index == 6 ? 0.5 : 3.5) << index;  // measured: 0.16, 2.84
     o.edge_pass_free_refine = false;
+    o.edge_pass_lean = 0;  // the leaned grids find frame 6 with the markers held too
     EXPECT_FALSE(recognition::Recognize(f.subject.entry, f.image_bgr, o).found) << index;
   }
   recognition::RecognitionOptions bad;

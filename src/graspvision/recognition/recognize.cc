@@ -1281,7 +1281,10 @@ void EdgePass(const ToolEntry& tool, const std::vector<Match>& matches, const st
           const Eigen::Matrix3d affine = AffineOnAxis(k1, k2, b1.center_px, b2.center_px, v);
           std::optional<Coarse> point;
           double affine_support = -1;
-          for (const double lean : leans) {
+          // A small image of the tool without: its template is the outline alone, and the leans
+          // let the wrench's entry reach 0.71 on small pliers (SimRecognition.WrenchIsNotFoundOnSmallPliers);
+          // far from the camera, the perspective is weak too.
+          for (const double lean : s < o.edge_pass_small_scale ? std::vector<double>{0} : leans) {
             Eigen::Matrix3d a = affine;
             if (lean != 0) {
               a = affine * AxisLean(k1, k2, lean);

@@ -271,7 +271,9 @@ struct RecognitionOptions {
   // complex frames). So each grid point is also tried leaned, from k1 to k2 by 1 -+ l/2 and 1 -+ l
   // with l = edge_pass_lean: the one-marker grid (OneMarkerEdgePass) along the direction its ellipse's
   // minor axis foreshortens, searched again about its lean by +- l/4; the edge pass's grid
-  // (AxisLean) along the tool's axis, each grid point with its lean of most support. The leans add
+  // (AxisLean) along the tool's axis, each grid point with its lean of most support, not on a small
+  // image of the tool (edge_pass_small_scale: with leans the wrench's entry reached 0.71 on small
+  // pliers, SimRecognition.WrenchIsNotFoundOnSmallPliers; the one-marker pass refuses those). The leans add
   // starts and take none: the best grid points without a lean are refined as before, each start
   // judged against its own grid's best. Measured (harness, 2026-12-23, docs/recognition.md step 8):
   // complex accurate 281 -> 286 of 300 (the wrench 138 -> 143). 0 = the affine grids alone.

@@ -1446,8 +1446,9 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
   // The transform of blob b's ellipse at key point k (scale g, the minor axis stretched, turned by
   // turn_deg about the marker), with the perspective of a plane tilted about the ellipse's major
   // axis: x -> k + (x - k) / (1 + lean (x - k).d / length), d the reference direction that the
-  // minor axis foreshortens. Its first-order part at k is the ellipse's affine, and the scale along d
-  // at the other key point is 1 / (1 + lean (k' - k).d / length): at most 1 / (1 +- lean).
+  // minor axis foreshortens. Its first-order part at k is the ellipse's affine; a point at the key
+  // points' distance along +-d comes to k by 1 / (1 +- lean), and the scale there is that across d
+  // and its square along d.
   auto transform = [&](const MarkerBlob& b, int k, double g, double stretch, double turn_deg, double lean = 0) {
     const Eigen::Vector2d e(std::cos(b.major_axis_rad), std::sin(b.major_axis_rad)), f(-e.y(), e.x());
     const double minor = std::min(b.semi_major_px, stretch * b.semi_minor_px);

@@ -34,6 +34,14 @@ std::array<double, 2> KeypointErrors(const RecognitionBenchFrame& f, const recog
   return e;
 }
 
+// RMSE against the truth over a result's supported edge points (its evidence), px.
+double EdgeRmsePx(const RecognitionBenchFrame& f, const recognition::Recognition& r) {
+  double sum = 0;
+  for (const Eigen::Vector2d& p : r.edge_reference_px)
+    sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(f.truth_from_reference, p)).squaredNorm();
+  return r.edge_reference_px.empty() ? NAN : std::sqrt(sum / r.edge_reference_px.size());
+}
+
 TEST(RecognitionBenchFrame, TheSetsHaveTheirFramesAndABadSetOrIndexIsRefused) {
   const BenchOptions o;
   EXPECT_EQ(RecognitionBenchFrames(o, "viewpoint"), 198);  // 2 tools x 3 axes x 11 angles x 3
@@ -138,11 +146,8 @@ TEST(RecognitionBenchFrame, OneMarkerEdgePassFindsTheWrenchWithItsK1MarkerCovere
   const std::array<double, 2> kp = KeypointErrors(f, r);
   // RMSE against the truth over the supported edge points (the result's evidence; the bench's
   // criterion is < 4 px).
-  double sum = 0;
-  for (const Eigen::Vector2d& p : r.edge_reference_px)
-    sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(f.truth_from_reference, p)).squaredNorm();
   ASSERT_FALSE(r.edge_reference_px.empty());
-  const double rmse = std::sqrt(sum / r.edge_reference_px.size());
+  const double rmse = EdgeRmsePx(f, r);
   std::printf("complex frame 28: support %.3f, k1 (hidden) %.2f px, k2 (its marker) %.2f px, edge RMSE %.2f px\n",
               r.edge_support, kp[0], kp[1], rmse);
   EXPECT_LT(kp[1], 1.0);  // measured: 0.24
@@ -304,14 +309,6 @@ TEST(RecognitionBenchFrame, TheFreeRefinementLetsAPartlyCoveredMarkerGo) {
   EXPECT_THROW(bad.Check(), InvalidArgument);
 }
 
-// RMSE against the truth over a result's supported edge points (its evidence), px.
-double EdgeRmsePx(const RecognitionBenchFrame& f, const recognition::Recognition& r) {
-  double sum = 0;
-  for (const Eigen::Vector2d& p : r.edge_reference_px)
-    sum += (geometry::Apply(r.scene_from_reference, p) - geometry::Apply(f.truth_from_reference, p)).squaredNorm();
-  return r.edge_reference_px.empty() ? NAN : std::sqrt(sum / r.edge_reference_px.size());
-}
-
 // The edge passes' grids with the perspective (RecognitionOptions::edge_pass_lean): complex frames
 // 107 (the wrench at 1.14x, 60 deg, a disk over its k1 marker) and 16 (0.66x, a second object over
 // k1), which the one-marker grid's affine transforms leave too far from the tool for the refinement
@@ -356,8 +353,10 @@ TEST(RecognitionBenchFrame, TheEdgePassesGridsLeanWithThePerspective) {
 // markers, or turned about one of them, it reaches supports of 0.49-0.54 on these frames with the
 // markers held, partly on the outline the two tools share and partly by chance, so it does not peak:
 // 0.01-0.07 (harness, the bars at 0.45 without the peak rule: found on all four). With the free
-// refinement (edge_pass_free_refine) 0.543-0.607, peaks 0.039-0.098: complex frame 31 reaches 0.607,
-// over the 0.6 bar, and is refused only as a weak result (0.541 held) that does not peak.
+// refinement (edge_pass_free_refine) 0.543-0.607, peaks 0.039-0.098; with the leaned grids too
+// (edge_pass_lean) 0.548-0.610, peaks 0.036-0.081: complex frame 31 reaches 0.610, over the 0.6 bar,
+// and is refused only as a weak result (its support with the markers held under the bar) that does
+// not peak.
 TEST(RecognitionBenchFrame, TheOtherToolsWeakResultsDoNotPeak) {
   const Subject wrench = MakeSubject("wrench"), pliers = MakeSubject("pliers");
   for (const auto& [set, index] :

@@ -1567,8 +1567,9 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
   double best_support = grid_best, refined_best = -1;
   bool best_freed = false, best_over = false;
   double best_held = 0;
-  // Pick c, searched again over `fine` leans about its own and refined.
-  auto refine_pick = [&](const Coarse* c, const std::vector<double>& fine) {
+  // Pick c, searched again over `fine` leans about its own and refined; kept when within 0.02 of
+  // `grid_best_here`, the best of its grid.
+  auto refine_pick = [&](const Coarse* c, const std::vector<double>& fine, double grid_best_here) {
     const Eigen::Vector2d kp = tool.keypoints_px[c->k];
     // The grid's turn step moves the tool's far end by several px, more than the refinement's reach:
     // a finer search about it first.
@@ -1588,8 +1589,7 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
     const double held_support = support;
     const bool freed = FreeRefine(*c->t, *grad, {kp}, {c->b}, {radius[c->k]}, o, &h, &support);
     const bool over = held_support >= o.edge_pass_one_marker_min_support;  // as the edge pass's
-    const bool affine = c->lean == 0 && fine.size() == 1;
-    if (support >= (affine ? affine_grid_best : grid_best) - 0.02 &&
+    if (support >= grid_best_here - 0.02 &&
         (over != best_over ? over : support > refined_best) &&
         RefinedShapeFits(freed, LocalAffine(h, kp), markers[c->k], *c->b, kShapeTol)) {
       best = c;
@@ -1603,8 +1603,8 @@ void OneMarkerEdgePass(const ToolEntry& tool, const std::vector<Match>& matches,
   };
   // A pick without a lean is also searched and refined without one, as without the leans.
   for (const Coarse* c : picked) {
-    refine_pick(c, fine_leans);
-    if (lean_max > 0 && c->lean == 0) refine_pick(c, {0.0});
+    refine_pick(c, fine_leans, grid_best);
+    if (lean_max > 0 && c->lean == 0) refine_pick(c, {0.0}, affine_grid_best);
   }
   r.edge_support = best_support;
   r.edge_freed = best_freed;

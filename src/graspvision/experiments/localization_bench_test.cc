@@ -364,5 +364,37 @@ TEST(LocalizationBenchPair, Seed2Pair25LocatedOnOneMarkerWhereItsEdgesPeak) {
   EXPECT_THROW(lo.Check(), InvalidArgument);
 }
 
+// Seed 2's pair 94 (the pliers, complex): the jaws and k1's marker under an occluder, 11 + 15 true
+// matches on the handles after shared matches, and one of the right image's 3.9 px off beyond k1.
+// That match alone sets the plane's tilt along the tool: the rigid pose of both views put k1 8.2 mm
+// off, the grasp point 4.1 mm off and out of the grasp scope, with a sigma of 0.72 mm. The jackknife
+// (RigidStereoOptions::jackknife_covariance) widens that pose's covariance, the confidence check
+// refuses it, and one marker and the edges (step 15) locate the pair.
+TEST(LocalizationBenchPair, Seed2Pair94TheJackknifeRefusesAPoseOneMatchSets) {
+  const LocalizationBenchPair p = PairOfPlan(2, 94);
+  ASSERT_EQ(p.subject.name, "pliers");
+  ASSERT_EQ(p.condition, "complex");
+  localization::LocalizationOptions lo = BenchLocalizationOptions(p);
+  const localization::StereoLocalization loc = LocatePair(p, lo);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  const double error_mm = (loc.grasp_point_mm - TrueGraspPoint(p)).norm();
+  lo.rigid.jackknife_covariance = false;
+  const localization::StereoLocalization plain = LocatePair(p, lo);
+  ASSERT_TRUE(plain.found) << plain.reason;
+  const double plain_error_mm = (plain.grasp_point_mm - TrueGraspPoint(p)).norm();
+  std::printf(
+      "seed 2 pair 94: grasp point %.3f mm off (sigma %.3f, one marker and the edges %d); without the "
+      "jackknife %.3f mm (sigma %.3f, shared matches %d, rigid pose %d)\n",
+      error_mm, loc.sigma_position_mm, loc.one_marker_on_edges, plain_error_mm, plain.sigma_position_mm,
+      plain.shared_matches, plain.keypoints_from_rigid_pose);
+  EXPECT_TRUE(loc.one_marker_on_edges);
+  EXPECT_LT(error_mm, 0.6);  // measured: 0.344
+  EXPECT_TRUE(localization::InScope(loc, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
+  EXPECT_TRUE(plain.shared_matches && plain.keypoints_from_rigid_pose);
+  EXPECT_GT(plain_error_mm, 3.0);  // measured: 4.106
+  EXPECT_LT(plain.sigma_position_mm, 1.0);
+  EXPECT_FALSE(localization::InScope(plain, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
+}
+
 }  // namespace
 }  // namespace graspvision::experiments

@@ -6,6 +6,7 @@
 #include <limits>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -64,12 +65,16 @@ struct Cost {
 
 // Normal equations of the whitened, Huber-weighted residuals at (r, t), for the perturbation
 // P' = exp(w) (P - t) + t + dt (the rotation about the pose's origin, on the tool's plane).
+// Observations whose `left_out` entry is set are skipped (the jackknife below).
 Cost Linearize(const std::vector<PlaneObservation>& obs, const std::array<Camera, 2>& cams, double mm_per_px,
-               const Mat3& r, const Vec3& t, double match_sigma, double huber, Mat6* a, Vec6* b) {
+               const Mat3& r, const Vec3& t, double match_sigma, double huber, Mat6* a, Vec6* b,
+               const std::vector<char>* left_out = nullptr) {
   Cost c;
   if (a) a->setZero();
   if (b) b->setZero();
-  for (const PlaneObservation& o : obs) {
+  for (size_t i = 0; i < obs.size(); ++i) {
+    if (left_out && (*left_out)[i]) continue;
+    const PlaneObservation& o = obs[i];
     const Vec3 p = r * PlanePoint(o.reference_px, mm_per_px) + t;
     Vec2 u;
     Eigen::Matrix<double, 2, 3> du_dp;
@@ -97,6 +102,76 @@ Cost Linearize(const std::vector<PlaneObservation>& obs, const std::array<Camera
   return c;
 }
 
+// The jackknife of the pose over the matches' reference points (RigidStereoOptions::
+// jackknife_covariance): the fit again without each reference point in turn (its observations in
+// both images: a match one image borrowed from the other carries the same reference point and the
+// same error into both), from the pose (r, t), with the matches' sigma held. The spread of those
+// poses, (n - 1) / n sum d d' about their mean, widens *cov along every direction where it is
+// larger (the generalized eigenvectors of the pair), and leaves the rest. Returns the largest
+// factor the variance grew by (1 where nothing grew), 0 where too few reference points.
+double JackknifeWiden(const std::vector<PlaneObservation>& obs, const std::array<Camera, 2>& cams, double mm_per_px,
+                      const Mat3& r0, const Vec3& t0, double match_sigma, const RigidStereoOptions& o, Mat6* cov) {
+  std::vector<std::vector<int>> groups;  // observation indices per distinct match reference point
+  for (size_t i = 0; i < obs.size(); ++i) {
+    if (obs[i].sigma_px > 0) continue;
+    auto g = std::find_if(groups.begin(), groups.end(), [&](const std::vector<int>& v) {
+      return obs[v.front()].reference_px == obs[i].reference_px;
+    });
+    if (g == groups.end()) {
+      groups.push_back({static_cast<int>(i)});
+    } else {
+      g->push_back(static_cast<int>(i));
+    }
+  }
+  const int n = static_cast<int>(groups.size());
+  if (n < o.jackknife_min_points) return 0;
+  std::vector<Vec6> d;
+  std::vector<char> left_out(obs.size(), 0);
+  Mat6 a;
+  Vec6 b;
+  for (const std::vector<int>& g : groups) {
+    for (const int i : g) left_out[i] = 1;
+    Mat3 r = r0;
+    Vec3 t = t0;
+    bool ok = true;
+    for (int it = 0; it < o.max_iterations && ok; ++it) {
+      const Cost c = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, &a, &b, &left_out);
+      const Vec6 dx = -a.ldlt().solve(b);
+      ok = c.ok && dx.allFinite();
+      if (!ok) break;
+      r = ExpRotation(dx.head<3>()) * r;
+      t += dx.tail<3>();
+      if (dx.head<3>().norm() < 1e-9 && dx.tail<3>().norm() < 1e-6) break;
+    }
+    for (const int i : g) left_out[i] = 0;
+    if (!ok) continue;  // the rest does not constrain the pose: that point's influence is unknown
+    const Eigen::AngleAxisd w(r * r0.transpose());
+    Vec6 di;
+    di.head<3>() = w.angle() * w.axis();
+    di.tail<3>() = t - t0;
+    d.push_back(di);
+  }
+  if (static_cast<int>(d.size()) < o.jackknife_min_points) return 0;
+  Vec6 mean = Vec6::Zero();
+  for (const Vec6& v : d) mean += v;
+  mean /= static_cast<double>(d.size());
+  Mat6 spread = Mat6::Zero();
+  for (const Vec6& v : d) spread += (v - mean) * (v - mean).transpose();
+  spread *= (static_cast<double>(d.size()) - 1) / static_cast<double>(d.size());
+  // cov = L L'; the spread in L's coordinates, S = L^-1 spread L^-T = V diag(s) V'; the widened
+  // covariance L V diag(max(1, s)) V' L'.
+  const Eigen::LLT<Mat6> llt(*cov);
+  if (llt.info() != Eigen::Success) return 0;
+  const Mat6 l = llt.matrixL();
+  const Mat6 l_inv = l.inverse();
+  const Eigen::SelfAdjointEigenSolver<Mat6> eig(l_inv * spread * l_inv.transpose());
+  Vec6 s = eig.eigenvalues();
+  for (int i = 0; i < 6; ++i) s[i] = s[i] > o.jackknife_widen_above ? s[i] : 1.0;
+  *cov = l * eig.eigenvectors() * s.asDiagonal() * eig.eigenvectors().transpose() * l.transpose();
+  *cov = 0.5 * (*cov + cov->transpose());
+  return s.maxCoeff();
+}
+
 }  // namespace
 
 void RigidStereoOptions::Check() const {
@@ -104,6 +179,9 @@ void RigidStereoOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(huber_sigmas) && huber_sigmas > 0, "RigidStereoOptions: huber_sigmas must be positive");
   GV_CHECK_ARG(std::isfinite(min_match_sigma_px) && min_match_sigma_px > 0,
                "RigidStereoOptions: min_match_sigma_px must be positive");
+  GV_CHECK_ARG(jackknife_min_points >= 2, "RigidStereoOptions: jackknife_min_points must be at least 2");
+  GV_CHECK_ARG(std::isfinite(jackknife_widen_above) && jackknife_widen_above >= 1,
+               "RigidStereoOptions: jackknife_widen_above must be at least 1");
 }
 
 Eigen::Vector3d RigidStereoFit::Point(const Eigen::Vector2d& reference_px, double mm_per_px) const {
@@ -252,6 +330,9 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
   out.valid = true;
   out.cam_from_reference = Rigid3d(r, t);
   out.covariance = lu.inverse();
+  if (o.jackknife_covariance) {
+    out.jackknife_scale = JackknifeWiden(obs, cams, mm_per_px, r, t, match_sigma, o, &out.covariance);
+  }
   out.match_sigma_px = match_sigma;
   out.covariance_sigma_px = cov_sigma;
   out.rms_px = std::sqrt(c.all_ss / (2.0 * obs.size()));

@@ -60,6 +60,16 @@ struct RigidStereoOptions {
   // shapes); on the 24 pairs whose key point this fit carried far from its marker, 5 -> 14 within.
   // For independent errors with a tail it is conservative (rigid_stereo_test.cc).
   bool covariance_sigma_from_rms = true;
+  // The covariance widened by the jackknife of the pose over the matches (not in the paper): the
+  // pose fitted again without each match's reference point in turn, and the covariance grown to
+  // the spread of those poses along every direction where the spread is larger. The analytic
+  // covariance assumes every match errs by the same small Gaussian; a match far from the others
+  // (a few on the far half of a tool whose other marker is covered) can set the plane's tilt alone,
+  // and an error of a few px there moves the far key point by millimetres with a small covariance.
+  // At least jackknife_min_points reference points are needed; fewer leave the covariance as it is.
+  bool jackknife_covariance = true;
+  int jackknife_min_points = 6;
+  double jackknife_widen_above = 10.0;
   void Check() const;               // InvalidArgument naming the field
 };
 
@@ -78,6 +88,9 @@ struct RigidStereoFit {
   double covariance_sigma_px = 0;
   double rms_px = 0;  // RMS residual over all observations
   int matches = 0;    // observations with sigma_px <= 0
+  // The largest factor by which the jackknife grew a variance of the pose (1: it grew none; 0: not
+  // run, RigidStereoOptions::jackknife_covariance).
+  double jackknife_scale = 0;
 
   // The reference point `reference_px` in the left camera frame, and its 3x3 covariance.
   Eigen::Vector3d Point(const Eigen::Vector2d& reference_px, double mm_per_px) const;

@@ -219,7 +219,8 @@ TEST(FitRigidStereo, CovarianceFromTheRmsResidual) {
 // N(0, 1.2 px) (a tail of coarse but true matches); the point 240 px beyond the matches' end. For a
 // calibrated covariance the point's squared Mahalanobis error is chi2 with 3 degrees of freedom,
 // within 3.527 on 68.3 % of the draws. The robust sigma alone is overconfident there (56.8 %); the
-// RMS, with these independent errors, errs the safe way (82.0 %).
+// RMS, with these independent errors, errs the safe way (82.0 %). Both without the jackknife, which
+// the test after this one is about.
 TEST(FitRigidStereo, ThePointsCovarianceWithATailOfCoarseMatches) {
   const StereoRig rig = Rig();
   const Rigid3d truth = TruePose();
@@ -229,8 +230,10 @@ TEST(FitRigidStereo, ThePointsCovarianceWithATailOfCoarseMatches) {
   std::uniform_real_distribution<double> ux(540, 1080), uy(20, 190);
   const Vec2 k(300, 100);  // the matches lie on x in [540, 1080)
   const Vec3 k_true = truth * Vec3(k.x() * kMmPerPx, k.y() * kMmPerPx, 0);
-  RigidStereoOptions robust_only;
+  RigidStereoOptions robust_only, rms_only;
   robust_only.covariance_sigma_from_rms = false;
+  robust_only.jackknife_covariance = false;  // the covariances as their sigmas give them
+  rms_only.jackknife_covariance = false;
   std::vector<double> d2_rms, d2_robust;
   for (int draw = 0; draw < 400; ++draw) {
     std::vector<PlaneObservation> obs;
@@ -241,7 +244,7 @@ TEST(FitRigidStereo, ThePointsCovarianceWithATailOfCoarseMatches) {
         std::normal_distribution<double>& noise = coarse(rng) ? tail : core;
         obs.push_back({cam, ref, ProjectUndistorted(rig, cam, p) + Vec2(noise(rng), noise(rng)), 0});
       }
-    for (const RigidStereoOptions& o : {RigidStereoOptions{}, robust_only}) {
+    for (const RigidStereoOptions& o : {rms_only, robust_only}) {
       const RigidStereoFit fit = FitRigidStereo(rig, kMmPerPx, obs, o);
       ASSERT_TRUE(fit.valid) << fit.reason;
       const Eigen::Matrix<double, 3, 6> j = fit.PointJacobian(k, kMmPerPx);
@@ -263,6 +266,95 @@ TEST(FitRigidStereo, ThePointsCovarianceWithATailOfCoarseMatches) {
   EXPECT_GT(median(d2_robust), 2.6);  // chi2_3's median: 2.366
   EXPECT_GT(within(d2_rms), 0.683);
   EXPECT_LT(within(d2_rms), 0.9);
+}
+
+// jackknife_covariance (the default): the matches lie on the far fifth of the reference in both
+// images (x in [850, 1080)), and one match of the right image alone lies beyond the covered key
+// point k (x 60 against k's 150), 4 px off. It alone sets the plane's tilt along the tool, so the
+// analytic covariance, which takes it for one more 0.5 px match, puts k's error at many sigmas;
+// the pose fitted without it moves k by about that error, and the jackknife widens the covariance
+// along that direction: beyond chi2_3's 95th percentile on 100 of the 100 draws analytically, on 30
+// with the jackknife (the rest of the matches extrapolate to k less surely than the whole fit's
+// covariance says, and the jackknife's spread does not hold that part). Bench localization's seed-2 pair 94 (the
+// pliers' jaws under an occluder) is this case: 11 + 15 true matches on the handles and one 3.9 px off beyond k1 in the
+// right image, k1 8.2 mm off with a sigma of 0.72 mm for the grasp point. 100 draws.
+TEST(FitRigidStereo, TheJackknifeWidensTheCovarianceWhereOneMatchSetsThePose) {
+  const StereoRig rig = Rig();
+  const Rigid3d truth = TruePose();
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> uy(20, 190), angle(0, 2 * kPi);
+  const Vec2 k(150, 100);
+  const Vec3 k_true = truth * Vec3(k.x() * kMmPerPx, k.y() * kMmPerPx, 0);
+  RigidStereoOptions analytic;
+  analytic.jackknife_covariance = false;
+  int far_analytic = 0, far_jackknife = 0, widened = 0;
+  double mean_err = 0;
+  for (int draw = 0; draw < 100; ++draw) {
+    std::vector<PlaneObservation> obs = Observe(rig, truth, 12, 850, 0.5, &rng);
+    const Vec2 ref(60, uy(rng));
+    const Vec3 p = truth * Vec3(ref.x() * kMmPerPx, ref.y() * kMmPerPx, 0);
+    const double a = angle(rng);
+    obs.push_back({1, ref, ProjectUndistorted(rig, 1, p) + 4.0 * Vec2(std::cos(a), std::sin(a)), 0});
+    const RigidStereoFit plain = FitRigidStereo(rig, kMmPerPx, obs, analytic);
+    const RigidStereoFit jack = FitRigidStereo(rig, kMmPerPx, obs);
+    ASSERT_TRUE(plain.valid && jack.valid);
+    EXPECT_EQ(plain.jackknife_scale, 0);
+    // The same pose: the jackknife changes the covariance only.
+    EXPECT_LT(Rigid3d::AngularDistance(plain.cam_from_reference, jack.cam_from_reference), 1e-12);
+    const Vec3 e = jack.Point(k, kMmPerPx) - k_true;
+    mean_err += e.norm() / 100;
+    const auto d2 = [&](const RigidStereoFit& f) {
+      const Eigen::Matrix<double, 3, 6> j = f.PointJacobian(k, kMmPerPx);
+      return e.dot((j * f.covariance * j.transpose()).ldlt().solve(e));
+    };
+    far_analytic += d2(plain) > 7.815;  // chi2_3's 95th percentile
+    far_jackknife += d2(jack) > 7.815;
+    widened += jack.jackknife_scale > analytic.jackknife_widen_above;
+  }
+  std::printf(
+      "k %.2f mm off on average; beyond chi2_3's 95th percentile: %d of 100 analytic, %d with the jackknife "
+      "(widened on %d)\n",
+      mean_err, far_analytic, far_jackknife, widened);
+  EXPECT_GT(mean_err, 1.0);  // the one match does move k
+  EXPECT_GE(far_analytic, 90);
+  EXPECT_LE(far_jackknife, 40);
+  EXPECT_GE(widened, 90);
+}
+
+// Without such a match the jackknife seldom widens: 0.5 px Gaussian errors on matches over the
+// whole reference, 200 draws each of 9 and 24 matches per image (the bench's poses from matches rest
+// on 8-50 reference points). The jackknife's own spread is wide with few points: the largest ratio
+// of its variance to the analytic one over ordinary fits of 18 points has its 99th percentile at
+// about 7, of 12 points its 95th at about 7 (this test's draws, printed), hence the bar of 10.
+TEST(FitRigidStereo, TheJackknifeLeavesAnOrdinaryFitAlone) {
+  const StereoRig rig = Rig();
+  std::mt19937_64 rng(19);
+  RigidStereoOptions every;  // widen wherever the spread is larger, to see the ratio itself
+  every.jackknife_widen_above = 1;
+  for (const int per_image : {9, 24}) {
+    int widened = 0;
+    std::vector<double> ratio;
+    for (int draw = 0; draw < 200; ++draw) {
+      const std::vector<PlaneObservation> obs = Observe(rig, TruePose(), per_image, 0, 0.5, &rng);
+      const RigidStereoFit fit = FitRigidStereo(rig, kMmPerPx, obs);
+      ASSERT_TRUE(fit.valid);
+      EXPECT_GT(fit.jackknife_scale, 0);
+      widened += fit.jackknife_scale > 1;
+      ratio.push_back(FitRigidStereo(rig, kMmPerPx, obs, every).jackknife_scale);
+    }
+    std::sort(ratio.begin(), ratio.end());
+    std::printf(
+        "%d points: widened on %d of 200 fits; the largest variance ratio's median %.2f, 95th percentile "
+        "%.2f, 99th %.2f\n",
+        2 * per_image, widened, ratio[100], ratio[190], ratio[198]);
+    EXPECT_LE(widened, per_image == 9 ? 12 : 2);
+  }
+  RigidStereoOptions bad;
+  bad.jackknife_widen_above = 0.5;
+  EXPECT_THROW(FitRigidStereo(rig, kMmPerPx, Observe(rig, TruePose(), 10, 0, 0.5, &rng), bad), InvalidArgument);
+  bad = {};
+  bad.jackknife_min_points = 1;
+  EXPECT_THROW(FitRigidStereo(rig, kMmPerPx, Observe(rig, TruePose(), 10, 0, 0.5, &rng), bad), InvalidArgument);
 }
 
 }  // namespace graspvision::localization

@@ -70,4 +70,19 @@ d = math.dist(a["grasp_point_mm"], b["grasp_point_mm"])
 print("rigid pose vs transfers: grasp points %.3f mm apart" % d)
 assert 0 < d < 1.5, d
 PY
+# --no-jackknife: the rigid pose's covariance as its residuals give it. The jackknife widens the
+# covariance only, so the grasp point is the same and its sigma no larger.
+"$GV" locate --library "$tmp/lib" --tool box --stereo "$D/rigs/stereo_800x600.yaml" --left "$tmp/s/left.png" \
+  --right "$tmp/s/right.png" --no-jackknife --json > "$tmp/loc3.json" 2> "$tmp/err"; rc=$?
+[ $rc -eq 0 ] || fail "locate --no-jackknife exit $rc: $(cat "$tmp/err")"
+python3 - "$tmp/loc.json" "$tmp/loc3.json" <<'PY' || fail "--no-jackknife"
+import json, math, sys
+a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert b["found"] and b["keypoints_from_rigid_pose"] is True
+d = math.dist(a["grasp_point_mm"], b["grasp_point_mm"])
+sa, sb = a["sigma"]["position_mm"], b["sigma"]["position_mm"]
+print("jackknife on / off: grasp points %.2e mm apart, sigma %.4f / %.4f mm" % (d, sa, sb))
+assert d < 1e-9, d
+assert sb <= sa + 1e-12, (sa, sb)
+PY
 echo "locate found: ok"

@@ -88,6 +88,10 @@ int RunLocate(int argc, char** argv) {
   app.add_flag("--no-rigid-pose", no_rigid,
                "take a key point whose marker is not measured from each image's own transfer, as the paper, not "
                "from the tool plane's rigid pose fitted to both images at once (docs/localization.md)");
+  bool no_jackknife = false;
+  app.add_flag("--no-jackknife", no_jackknife,
+               "take a rigid pose's covariance as its matches' residuals give it, not widened by the pose's jackknife "
+               "over its matches (docs/localization.md)");
   bool no_one_marker = false;
   app.add_flag("--no-one-marker", no_one_marker,
                "do not locate a tool from one marker seen whole in both images and the pose that both "
@@ -107,6 +111,7 @@ int RunLocate(int argc, char** argv) {
   options.markers_from_one_view = !no_one_view;
   options.markers_in_both_views = !no_markers_alone;
   options.rigid_pose = !no_rigid;
+  options.rigid.jackknife_covariance = !no_jackknife;
   options.one_marker_with_matches = !no_one_marker;
   options.one_marker_on_edges = !no_one_marker_edges;
   options.recognition.second_pass = !single_pass;

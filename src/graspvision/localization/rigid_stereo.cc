@@ -106,9 +106,11 @@ Cost Linearize(const std::vector<PlaneObservation>& obs, const std::array<Camera
 // jackknife_covariance): the fit again without each reference point in turn (its observations in
 // both images: a match one image borrowed from the other carries the same reference point and the
 // same error into both), from the pose (r, t), with the matches' sigma held. The spread of those
-// poses, (n - 1) / n sum d d' about their mean, widens *cov along every direction where it is
-// larger (the generalized eigenvectors of the pair), and leaves the rest. Returns the largest
-// factor the variance grew by (1 where nothing grew), 0 where too few reference points.
+// poses, (n - 1) / n sum d d' about their mean, widens *cov along every direction (the generalized
+// eigenvectors of the pair) where it exceeds *cov by more than jackknife_widen_above, and leaves
+// the rest. A point without which the fit is singular or puts the tool behind a camera gives no
+// pose and is left out of the spread. Returns the largest factor a variance grew by (1 where none
+// grew), 0 where too few reference points.
 double JackknifeWiden(const std::vector<PlaneObservation>& obs, const std::array<Camera, 2>& cams, double mm_per_px,
                       const Mat3& r0, const Vec3& t0, double match_sigma, const RigidStereoOptions& o, Mat6* cov) {
   std::vector<std::vector<int>> groups;  // observation indices per distinct match reference point
@@ -144,7 +146,7 @@ double JackknifeWiden(const std::vector<PlaneObservation>& obs, const std::array
       if (dx.head<3>().norm() < 1e-9 && dx.tail<3>().norm() < 1e-6) break;
     }
     for (const int i : g) left_out[i] = 0;
-    if (!ok) continue;  // the rest does not constrain the pose: that point's influence is unknown
+    if (!ok) continue;
     const Eigen::AngleAxisd w(r * r0.transpose());
     Vec6 di;
     di.head<3>() = w.angle() * w.axis();
@@ -159,7 +161,7 @@ double JackknifeWiden(const std::vector<PlaneObservation>& obs, const std::array
   for (const Vec6& v : d) spread += (v - mean) * (v - mean).transpose();
   spread *= (static_cast<double>(d.size()) - 1) / static_cast<double>(d.size());
   // cov = L L'; the spread in L's coordinates, S = L^-1 spread L^-T = V diag(s) V'; the widened
-  // covariance L V diag(max(1, s)) V' L'.
+  // covariance L V diag(s') V' L', s' = s where s is over the bar, else 1.
   const Eigen::LLT<Mat6> llt(*cov);
   if (llt.info() != Eigen::Success) return 0;
   const Mat6 l = llt.matrixL();

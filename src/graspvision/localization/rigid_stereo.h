@@ -62,11 +62,17 @@ struct RigidStereoOptions {
   bool covariance_sigma_from_rms = true;
   // The covariance widened by the jackknife of the pose over the matches (not in the paper): the
   // pose fitted again without each match's reference point in turn, and the covariance grown to
-  // the spread of those poses along every direction where the spread is larger. The analytic
-  // covariance assumes every match errs by the same small Gaussian; a match far from the others
-  // (a few on the far half of a tool whose other marker is covered) can set the plane's tilt alone,
-  // and an error of a few px there moves the far key point by millimetres with a small covariance.
-  // At least jackknife_min_points reference points are needed; fewer leave the covariance as it is.
+  // the spread of those poses along every direction where the spread exceeds it by more than
+  // jackknife_widen_above. The analytic covariance assumes every match errs by the same small
+  // Gaussian; a match far from the others (beyond a covered key point, the rest on the far end of
+  // the tool) can set the plane's tilt alone, and an error of a few px there moves the key point by
+  // millimetres under a small covariance: bench localization's seed-2 pair 94, k1 8.2 mm off, the
+  // grasp point 4.1 mm off with a sigma of 0.72 mm; the spread there is 654 times the covariance
+  // along one direction. The bar: the jackknife's own spread is wide with few points, and over
+  // ordinary fits (0.5 px Gaussian errors, rigid_stereo_test.cc) the largest ratio has its 99th
+  // percentile at about 7 with 18 reference points, 3 with 48. At least jackknife_min_points
+  // reference points are needed; fewer leave the covariance as it is (docs/localization.md, "The
+  // jackknife of the rigid pose").
   bool jackknife_covariance = true;
   int jackknife_min_points = 6;
   double jackknife_widen_above = 10.0;

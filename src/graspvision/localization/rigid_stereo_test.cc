@@ -273,11 +273,12 @@ TEST(FitRigidStereo, ThePointsCovarianceWithATailOfCoarseMatches) {
 // point k (x 60 against k's 150), 4 px off. It alone sets the plane's tilt along the tool, so the
 // analytic covariance, which takes it for one more 0.5 px match, puts k's error at many sigmas;
 // the pose fitted without it moves k by about that error, and the jackknife widens the covariance
-// along that direction: beyond chi2_3's 95th percentile on 100 of the 100 draws analytically, on 30
-// with the jackknife (the rest of the matches extrapolate to k less surely than the whole fit's
-// covariance says, and the jackknife's spread does not hold that part). Bench localization's seed-2 pair 94 (the
-// pliers' jaws under an occluder) is this case: 11 + 15 true matches on the handles and one 3.9 px off beyond k1 in the
-// right image, k1 8.2 mm off with a sigma of 0.72 mm for the grasp point. 100 draws.
+// along that direction. k's error lies beyond chi2_3's 95th percentile on 100 of the 100 draws
+// analytically, on 30 with the jackknife: the rest of the matches extrapolate to k less surely
+// than the whole fit's covariance says, and the jackknife's spread does not hold that part.
+// Bench localization's seed-2 pair 94 (the pliers' jaws under an occluder) is this case: 11 + 15
+// true matches on the handles and one 3.9 px off beyond k1 in the right image, k1 8.2 mm off with
+// a sigma of 0.72 mm for the grasp point.
 TEST(FitRigidStereo, TheJackknifeWidensTheCovarianceWhereOneMatchSetsThePose) {
   const StereoRig rig = Rig();
   const Rigid3d truth = TruePose();
@@ -324,8 +325,9 @@ TEST(FitRigidStereo, TheJackknifeWidensTheCovarianceWhereOneMatchSetsThePose) {
 // Without such a match the jackknife seldom widens: 0.5 px Gaussian errors on matches over the
 // whole reference, 200 draws each of 9 and 24 matches per image (the bench's poses from matches rest
 // on 8-50 reference points). The jackknife's own spread is wide with few points: the largest ratio
-// of its variance to the analytic one over ordinary fits of 18 points has its 99th percentile at
-// about 7, of 12 points its 95th at about 7 (this test's draws, printed), hence the bar of 10.
+// of its variance to the analytic one (printed) has its median at 2.59, its 95th percentile at 5.60
+// and its 99th at 6.97 over the fits of 18 points, 1.67, 2.52 and 2.94 over those of 48; hence the
+// bar of 10, which widened 1 and 0 of them.
 TEST(FitRigidStereo, TheJackknifeLeavesAnOrdinaryFitAlone) {
   const StereoRig rig = Rig();
   std::mt19937_64 rng(19);
@@ -347,7 +349,7 @@ TEST(FitRigidStereo, TheJackknifeLeavesAnOrdinaryFitAlone) {
         "%d points: widened on %d of 200 fits; the largest variance ratio's median %.2f, 95th percentile "
         "%.2f, 99th %.2f\n",
         2 * per_image, widened, ratio[100], ratio[190], ratio[198]);
-    EXPECT_LE(widened, per_image == 9 ? 12 : 2);
+    EXPECT_LE(widened, per_image == 9 ? 4 : 2);
   }
   RigidStereoOptions bad;
   bad.jackknife_widen_above = 0.5;

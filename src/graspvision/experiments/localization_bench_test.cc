@@ -394,6 +394,12 @@ TEST(LocalizationBenchPair, Seed2Pair94TheJackknifeRefusesAPoseOneMatchSets) {
   EXPECT_GT(plain_error_mm, 3.0);  // measured: 4.106
   EXPECT_LT(plain.sigma_position_mm, 1.0);
   EXPECT_FALSE(localization::InScope(plain, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
+  // The refusal names the jackknife: the one-marker steps off, nothing locates the pair.
+  lo.rigid.jackknife_covariance = true;
+  lo.one_marker_with_matches = lo.one_marker_on_edges = false;
+  const localization::StereoLocalization refused = LocatePair(p, lo);
+  EXPECT_FALSE(refused.found);
+  EXPECT_NE(refused.reason.find("widened by its jackknife"), std::string::npos) << refused.reason;
 }
 
 }  // namespace

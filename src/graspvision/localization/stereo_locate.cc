@@ -717,6 +717,7 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
     out.keypoints_from_rigid_pose = true;
     out.rigid_rms_px = rigid->rms_px;
     out.rigid_match_sigma_px = rigid->match_sigma_px;
+    out.rigid_jackknife_scale = rigid->jackknife_scale;
     out.grasp_point_mm = 0.5 * (out.k1_mm + out.k2_mm);
     v_obs = out.k1_mm - out.k2_mm;
     out.keypoint_distance_mm = v_obs.norm();
@@ -771,8 +772,12 @@ StereoLocalization LocateImpl(const recognition::ToolEntry& tool, const StereoRi
                     "tool's axis, more than the %.2f mm that keeps it inside with %.1f %% confidence",
                     options.scope.radius_mm, out.sigma_radial_mm, out.max_sigma_radial_mm,
                     100 * options.min_scope_confidence);
+      std::string why = buf;
+      if (out.keypoints_from_rigid_pose && out.rigid_jackknife_scale > 1)
+        why += detail::Concat(" (the rigid pose's covariance widened by its jackknife, a variance up to ",
+                              std::lround(out.rigid_jackknife_scale), "x)");
       out.k1_mm = out.k2_mm = out.grasp_point_mm = Vec3::Zero();  // no 3D point from a rejected result
-      return finish(buf);
+      return finish(why);
     }
   }
 
@@ -1078,6 +1083,7 @@ Json ToJson(const StereoLocalization& loc) {
   j["keypoints_from_rigid_pose"] = loc.keypoints_from_rigid_pose;
   j["rigid_over_transfer_checks"] = loc.rigid_over_transfer_checks;
   j["rigid_rms_px"] = loc.keypoints_from_rigid_pose ? JsonNumber(loc.rigid_rms_px) : Json(nullptr);
+  j["rigid_jackknife_scale"] = loc.keypoints_from_rigid_pose ? JsonNumber(loc.rigid_jackknife_scale) : Json(nullptr);
   if (loc.one_marker_keypoint >= 0) {
     j["one_marker"] = {
         {"keypoint", loc.one_marker_keypoint == 0 ? "k1" : "k2"},

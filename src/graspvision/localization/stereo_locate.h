@@ -328,6 +328,9 @@ struct StereoLocalization {
   bool keypoints_from_rigid_pose = false;
   double rigid_rms_px = 0;
   double rigid_match_sigma_px = 0;
+  // The largest factor by which the rigid pose's jackknife widened a variance of its covariance
+  // (RigidStereoFit::jackknife_scale: 1 none, 0 not run, as for step 15's pose from the edges).
+  double rigid_jackknife_scale = 0;
   // Located by step 10 (rigid_pose): both recognitions, a key point on its marker, the
   // epipolar and length checks on that key point only (the other's transfers failed them).
   bool rigid_over_transfer_checks = false;
@@ -405,7 +408,7 @@ Eigen::Vector3d ReferenceVectorMm(const recognition::ToolEntry& tool);
 // JSON: tool, found, reason, left, right (recognition records), shared_matches, one_view ("left",
 // "right" or null), markers_alone, marker_edge_support and marker_background_support (null unless
 // markers_alone; the latter also where it was not measured), keypoints_from_rigid_pose and
-// rigid_rms_px (null unless the former), rigid_over_transfer_checks, k1_mm, k2_mm,
+// rigid_rms_px, rigid_jackknife_scale (both null unless the former), rigid_over_transfer_checks, k1_mm, k2_mm,
 // grasp_point_mm,
 // euler_zyx_deg, quaternion_xyzw, cam_from_tool {R, t_mm, ...} (null without a plane), sigma
 // {position_mm, rotation_deg, grasp_point_covariance_mm2}, epipolar_error_px, reprojection_rms_px,

@@ -219,11 +219,16 @@ TEST(LocateRendered, RigidPoseOfBothViewsWhereAMarkerIsCovered) {
   EXPECT_TRUE(loc.keypoints_from_rigid_pose);
   EXPECT_TRUE(ToJson(loc).at("keypoints_from_rigid_pose").get<bool>());
   EXPECT_LE(loc.rigid_rms_px, o.max_rigid_rms_px);
+  // The jackknife ran on the pose's matches and widened nothing here (the matches are spread along
+  // the tool).
+  EXPECT_DOUBLE_EQ(loc.rigid_jackknife_scale, 1.0);
+  EXPECT_DOUBLE_EQ(ToJson(loc).at("rigid_jackknife_scale").get<double>(), 1.0);
   o.rigid_pose = false;
   const StereoLocalization transfers = Locate(entry, rig, images[0], images[1], o);
   ASSERT_TRUE(transfers.found) << transfers.reason;
   EXPECT_FALSE(transfers.keypoints_from_rigid_pose);
   EXPECT_TRUE(ToJson(transfers).at("rigid_rms_px").is_null());
+  EXPECT_TRUE(ToJson(transfers).at("rigid_jackknife_scale").is_null());
   const double rigid_mm = (loc.grasp_point_mm - truth).norm(), transfer_mm = (transfers.grasp_point_mm - truth).norm();
   const double rigid_k2 = (loc.k2_mm - c.k2_mm).norm(), transfer_k2 = (transfers.k2_mm - c.k2_mm).norm();
   std::printf(

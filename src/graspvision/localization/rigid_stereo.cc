@@ -110,7 +110,8 @@ Cost Linearize(const std::vector<PlaneObservation>& obs, const std::array<Camera
 // eigenvectors of the pair) where it exceeds *cov by more than jackknife_widen_above, and leaves
 // the rest. A point without which the fit is singular or puts the tool behind a camera gives no
 // pose and is left out of the spread. Returns the largest factor a variance grew by (1 where none
-// grew), 0 where too few reference points.
+// grew), 0 where too few reference points. Written here as it refits this file's own two-camera
+// Gauss-Newton (OpenCV and Eigen have no jackknife of a fit).
 double JackknifeWiden(const std::vector<PlaneObservation>& obs, const std::array<Camera, 2>& cams, double mm_per_px,
                       const Mat3& r0, const Vec3& t0, double match_sigma, const RigidStereoOptions& o, Mat6* cov) {
   std::vector<std::vector<int>> groups;  // observation indices per distinct match reference point

@@ -102,6 +102,27 @@ Cost Linearize(const std::vector<PlaneObservation>& obs, const std::array<Camera
   return c;
 }
 
+// Gauss-Newton (IRLS) iterations from (*r, *t) until the step is negligible or max_iterations;
+// the observations `left_out` marks are skipped. Stops early where the fit puts the tool behind a
+// camera or is singular.
+enum class Iterated { kOk, kBehindCamera, kSingular };
+Iterated Iterate(const std::vector<PlaneObservation>& obs, const std::array<Camera, 2>& cams, double mm_per_px,
+                 double match_sigma, const RigidStereoOptions& o, Mat3* r, Vec3* t,
+                 const std::vector<char>* left_out = nullptr) {
+  Mat6 a;
+  Vec6 b;
+  for (int it = 0; it < o.max_iterations; ++it) {
+    const Cost c = Linearize(obs, cams, mm_per_px, *r, *t, match_sigma, o.huber_sigmas, &a, &b, left_out);
+    if (!c.ok) return Iterated::kBehindCamera;
+    const Vec6 dx = -a.ldlt().solve(b);
+    if (!dx.allFinite()) return Iterated::kSingular;
+    *r = ExpRotation(dx.head<3>()) * *r;  // about t, which moves by dt
+    *t += dx.tail<3>();
+    if (dx.head<3>().norm() < 1e-9 && dx.tail<3>().norm() < 1e-6) break;
+  }
+  return Iterated::kOk;
+}
+
 // The jackknife of the pose over the matches' reference points (RigidStereoOptions::
 // jackknife_covariance): the fit again without each reference point in turn (its observations in
 // both images: a match one image borrowed from the other carries the same reference point and the
@@ -130,22 +151,11 @@ double JackknifeWiden(const std::vector<PlaneObservation>& obs, const std::array
   if (n < o.jackknife_min_points) return 0;
   std::vector<Vec6> d;
   std::vector<char> left_out(obs.size(), 0);
-  Mat6 a;
-  Vec6 b;
   for (const std::vector<int>& g : groups) {
     for (const int i : g) left_out[i] = 1;
     Mat3 r = r0;
     Vec3 t = t0;
-    bool ok = true;
-    for (int it = 0; it < o.max_iterations && ok; ++it) {
-      const Cost c = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, &a, &b, &left_out);
-      const Vec6 dx = -a.ldlt().solve(b);
-      ok = c.ok && dx.allFinite();
-      if (!ok) break;
-      r = ExpRotation(dx.head<3>()) * r;
-      t += dx.tail<3>();
-      if (dx.head<3>().norm() < 1e-9 && dx.tail<3>().norm() < 1e-6) break;
-    }
+    const bool ok = Iterate(obs, cams, mm_per_px, match_sigma, o, &r, &t, &left_out) == Iterated::kOk;
     for (const int i : g) left_out[i] = 0;
     if (!ok) continue;
     const Eigen::AngleAxisd w(r * r0.transpose());
@@ -284,20 +294,14 @@ RigidStereoFit FitRigidStereo(const StereoRig& rig, double mm_per_px, const std:
   Mat6 a;
   Vec6 b;
   for (int round = 0; round < 2; ++round) {
-    for (int it = 0; it < o.max_iterations; ++it) {
-      const Cost c = Linearize(obs, cams, mm_per_px, r, t, match_sigma, o.huber_sigmas, &a, &b);
-      if (!c.ok) {
-        out.reason = "the pose's fit put the tool behind a camera";
-        return out;
-      }
-      const Vec6 dx = -a.ldlt().solve(b);
-      if (!dx.allFinite()) {
-        out.reason = "the pose's fit is singular (the matches do not constrain it)";
-        return out;
-      }
-      r = ExpRotation(dx.head<3>()) * r;  // about t, which moves by dt
-      t += dx.tail<3>();
-      if (dx.head<3>().norm() < 1e-9 && dx.tail<3>().norm() < 1e-6) break;
+    const Iterated it = Iterate(obs, cams, mm_per_px, match_sigma, o, &r, &t);
+    if (it == Iterated::kBehindCamera) {
+      out.reason = "the pose's fit put the tool behind a camera";
+      return out;
+    }
+    if (it == Iterated::kSingular) {
+      out.reason = "the pose's fit is singular (the matches do not constrain it)";
+      return out;
     }
     // The matches' sigma per axis, robustly: |residual| of a 2D Gaussian error has its median at
     // sigma sqrt(2 ln 2) = 1.1774 sigma (wrong matches among the inliers do not set it), corrected

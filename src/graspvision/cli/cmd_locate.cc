@@ -90,8 +90,9 @@ int RunLocate(int argc, char** argv) {
                "from the tool plane's rigid pose fitted to both images at once (docs/localization.md)");
   bool no_jackknife = false;
   app.add_flag("--no-jackknife", no_jackknife,
-               "take a rigid pose's covariance as its matches' residuals give it, not widened by the pose's jackknife "
-               "over its matches (docs/localization.md)");
+               "take a rigid pose's covariance as its residuals give it, not widened by the pose's jackknife over "
+               "its matches or, for the pose from one marker and the edges, over slices of the tool's edges "
+               "(docs/localization.md)");
   bool no_one_marker = false;
   app.add_flag("--no-one-marker", no_one_marker,
                "do not locate a tool from one marker seen whole in both images and the pose that both "

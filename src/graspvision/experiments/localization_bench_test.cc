@@ -197,6 +197,37 @@ TEST(LocalizationBenchPair, Pair41LocatedFromOneMarkerAndTheEdges) {
   EXPECT_FALSE(without.found);
 }
 
+// Pair 28 (the wrench, complex): located by one marker and the edges 0.968 mm off. The edge fit's
+// covariance counts each of its edge points as an independent measurement and gave a sigma of
+// 0.597 mm; the block jackknife (OneMarkerEdgesOptions::jackknife_blocks, step 7) fits the pose
+// again without each of 8 slices of the template, and the slices disagree: the covariance widens
+// and the sigma covers the error. The pose itself stays.
+TEST(LocalizationBenchPair, Pair28TheEdgeFitsJackknifeWidensItsCovariance) {
+  const LocalizationBenchPair p = RenderLocalizationBenchPair(BenchOptions(), 28);
+  ASSERT_EQ(p.subject.name, "wrench");
+  ASSERT_EQ(p.condition, "complex");
+  localization::LocalizationOptions lo = BenchLocalizationOptions(p);
+  const localization::StereoLocalization loc = LocatePair(p, lo);
+  ASSERT_TRUE(loc.found) << loc.reason;
+  ASSERT_TRUE(loc.one_marker_on_edges);
+  const double error_mm = (loc.grasp_point_mm - TrueGraspPoint(p)).norm();
+  lo.rigid.jackknife_covariance = false;
+  const localization::StereoLocalization plain = LocatePair(p, lo);
+  ASSERT_TRUE(plain.found) << plain.reason;
+  ASSERT_TRUE(plain.one_marker_on_edges);
+  std::printf("pair 28: grasp point %.3f mm off, sigma %.3f mm (jackknife %.1fx), without the jackknife %.3f mm\n",
+              error_mm, loc.sigma_position_mm, loc.rigid_jackknife_scale, plain.sigma_position_mm);
+  EXPECT_LT(error_mm, 1.2);  // measured: 0.968
+  EXPECT_TRUE(localization::InScope(loc, p.keypoints_mm[0], p.keypoints_mm[1], lo.scope));
+  EXPECT_GT(loc.rigid_jackknife_scale, lo.rigid.jackknife_widen_above);
+  EXPECT_GT(loc.sigma_position_mm, error_mm);    // measured: 1.594
+  EXPECT_LT(plain.sigma_position_mm, error_mm);  // measured: 0.597
+  EXPECT_DOUBLE_EQ(plain.rigid_jackknife_scale, 0.0);
+  EXPECT_LT((plain.grasp_point_mm - loc.grasp_point_mm).norm(), 1e-9);
+  lo.one_marker_edges.jackknife_blocks = 1;
+  EXPECT_THROW(lo.Check(), InvalidArgument);
+}
+
 // Pair 36 (the wrench, complex) searched with the pliers' entry: the pliers' k1 marker has the
 // wrench's hue, and the best pose through the wrench's marker lays the pliers along the wrench's
 // edges at support 0.671 (the smaller image's), over the 0.58 bar; a rival pose, its key points

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <optional>
 #include <vector>
@@ -422,6 +423,8 @@ void OneMarkerEdgesOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(min_scale) && min_scale > 0, "OneMarkerEdgesOptions: min_scale must be positive");
   GV_CHECK_ARG(std::isfinite(weak_support) && weak_support >= 0 && weak_support <= 1,
                "OneMarkerEdgesOptions: weak_support must be in [0, 1]");
+  GV_CHECK_ARG(jackknife_blocks == 0 || jackknife_blocks >= 2,
+               "OneMarkerEdgesOptions: jackknife_blocks must be 0 (off) or at least 2");
   GV_CHECK_ARG(std::isfinite(min_peak) && min_peak >= 0 && min_peak <= 1,
                "OneMarkerEdgesOptions: min_peak must be in [0, 1]");
   GV_CHECK_ARG(std::isfinite(peak_shift_px) && peak_shift_px > 0,
@@ -485,23 +488,31 @@ struct EdgeFit {
 // robust spread of their residuals, at least kMinSigma px. The edge points are looked up in the raw
 // images (their positions distorted in one batch per view); their Jacobians leave out the lens's
 // distortion, a few per cent of the pinhole's here.
+// A refit of FitOnEdges from a pose it has converged to (the jackknife, step 7): the template
+// points `left_out` marks are skipped, the edge is looked for within kLateReach from the start, and
+// the residuals' sigma starts at the fit's.
+struct FitOnEdgesRestart {
+  const std::vector<char>& left_out;  // one per template point
+  double sigma_px;
+};
+
 EdgeFit FitOnEdges(const recognition::EdgeTemplate& t, const std::array<EdgeView, 2>& views, const Vec2& k_ref_px,
                    const std::array<Vec2, 2>& marker_px, double marker_sigma_px, double mm_per_px,
-                   const recognition::EdgeSupportOptions& o, Pose p) {
+                   const recognition::EdgeSupportOptions& o, Pose p, const FitOnEdgesRestart* restart = nullptr) {
   constexpr int kReach = 4, kLateRound = 3, kLateReach = 1, kRounds = 8;
   constexpr double kHuber = 1.0, kMinSigma = 0.3;
   const double cos_max = std::cos(o.edge_angle_deg * M_PI / 180);
   using Mat6 = Eigen::Matrix<double, 6, 6>;
   using Vec6 = Eigen::Matrix<double, 6, 1>;
   EdgeFit out;
-  double sigma = 1.0;
+  double sigma = restart ? restart->sigma_px : 1.0;
   const size_t n = t.px.size();
   std::vector<Vec3> x(n), x2(n);  // the points and a reference px along their tangent, mm
   for (size_t i = 0; i < n; ++i) {
     x[i] = PlanePoint(t.px[i], mm_per_px);
     x2[i] = PlanePoint(t.px[i] + t.tangent[i], mm_per_px);
   }
-  for (int round = 0; round < kRounds; ++round) {
+  for (int round = restart ? kLateRound : 0; round < kRounds; ++round) {
     Mat6 ata = Mat6::Zero();
     Vec6 atb = Vec6::Zero();
     std::vector<double> abs_res;
@@ -514,6 +525,7 @@ EdgeFit FitOnEdges(const recognition::EdgeTemplate& t, const std::array<EdgeView
       std::vector<size_t> which;
       std::vector<Vec3> p_left, q_view;
       for (size_t i = 0; i < n; ++i) {
+        if (restart && restart->left_out[i]) continue;
         const Vec3 pl = p.r * x[i] + p.t;
         const Vec3 q = r_view * pl + t_view, q2 = r_view * (p.r * x2[i] + p.t) + t_view;
         if (!(q.z() > 1e-9 && q2.z() > 1e-9)) continue;
@@ -604,6 +616,48 @@ Mat3 FrameWithZ(const Vec3& n) {
 double AxisAngleDiff(double a, double b) {
   const double d = std::fmod(std::abs(a - b), M_PI);
   return std::min(d, M_PI - d);
+}
+
+// Step 7: the block jackknife of the fit `*fit` (OneMarkerEdgesOptions::jackknife_blocks): the
+// template cut into `blocks` slices of equal width along the reference's axis from key point
+// `k_ref_px` to `other_ref_px`, the fit run again without each slice in turn (FitOnEdgesRestart,
+// the marker held with marker_sigma_px as in the fit), and fit->covariance widened by the spread
+// of those poses (WidenByJackknife). A slice of fewer than 10 points or whose refit fails is
+// skipped; fewer than min_refits refits leave the covariance as it is (returns 0).
+double JackknifeOnEdges(const recognition::EdgeTemplate& t, const std::array<EdgeView, 2>& views, const Vec2& k_ref_px,
+                        const Vec2& other_ref_px, const std::array<Vec2, 2>& marker_px, double marker_sigma_px,
+                        double mm_per_px, const recognition::EdgeSupportOptions& o, int blocks, int min_refits,
+                        double widen_above, EdgeFit* fit) {
+  const Vec2 axis = (other_ref_px - k_ref_px).normalized();
+  std::vector<double> along(t.px.size());
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (size_t i = 0; i < t.px.size(); ++i) {
+    along[i] = (t.px[i] - k_ref_px).dot(axis);
+    lo = std::min(lo, along[i]);
+    hi = std::max(hi, along[i]);
+  }
+  if (!(hi > lo)) return 0;
+  std::vector<Eigen::Matrix<double, 6, 1>> deltas;
+  std::vector<char> left_out(t.px.size());
+  for (int b = 0; b < blocks; ++b) {
+    int count = 0;
+    for (size_t i = 0; i < t.px.size(); ++i) {
+      const int block = std::min(blocks - 1, static_cast<int>((along[i] - lo) / (hi - lo) * blocks));
+      left_out[i] = block == b;
+      count += left_out[i];
+    }
+    if (count < 10) continue;
+    const FitOnEdgesRestart restart{left_out, fit->sigma_px};
+    const EdgeFit refit = FitOnEdges(t, views, k_ref_px, marker_px, marker_sigma_px, mm_per_px, o, fit->pose, &restart);
+    if (!refit.valid) continue;
+    const Eigen::AngleAxisd w(refit.pose.r * fit->pose.r.transpose());
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = w.angle() * w.axis();
+    d.tail<3>() = refit.pose.t - fit->pose.t;
+    deltas.push_back(d);
+  }
+  if (static_cast<int>(deltas.size()) < min_refits) return 0;
+  return WidenByJackknife(deltas, widen_above, &fit->covariance);
 }
 
 }  // namespace
@@ -810,6 +864,7 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
   }
   // Step 6: the marker's hold loosened where its centre is unsure.
   EdgeFit fit = b.fit;
+  double hold_px = shared.marker_sigma_px;
   if (o.arc_offset_sigma > 0) {
     out.marker_arc_offset_px = ArcOffset(tool, rig, {left_bgr, right_bgr}, setup.markers[b.keypoint], b.keypoint,
                                          b.fit.pose, mm_per_px, whole);
@@ -819,6 +874,7 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
           FitOnEdges(*b.tmpl, views, tool.keypoints_px[b.keypoint], b.marker_px, sigma, mm_per_px, o.edges, fit.pose);
       if (loose.valid) {
         fit = loose;
+        hold_px = sigma;
         // The support reported is the final pose's; the gates above used the pose they judged.
         out.edge_support_left =
             recognition::EdgeSupport(*b.tmpl, grad_l, PoseHomography(rig, fit.pose, mm_per_px, 0), o.edges, &rig.left);
@@ -827,6 +883,12 @@ OneMarkerResult LocateOnOneMarkerEdges(const recognition::ToolEntry& tool, const
       }
     }
   }
+  // Step 7: the covariance widened by the block jackknife.
+  if (shared.rigid.jackknife_covariance && o.jackknife_blocks > 0)
+    out.fit.jackknife_scale =
+        JackknifeOnEdges(*b.tmpl, views, tool.keypoints_px[b.keypoint], tool.keypoints_px[1 - b.keypoint], b.marker_px,
+                         hold_px, mm_per_px, o.edges, o.jackknife_blocks, shared.rigid.jackknife_min_points,
+                         shared.rigid.jackknife_widen_above, &fit);
   out.left_px = b.marker_px[0];
   out.right_px = b.marker_px[1];
   out.fit.valid = true;

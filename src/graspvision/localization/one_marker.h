@@ -143,8 +143,10 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
 //      (recognition::FitMarkerArc on the ellipse the pose predicts); where the two centres lie d px
 //      apart in the worse image and arc_offset_sigma * d exceeds marker_sigma_px, the fit runs once
 //      more with the marker held only that loosely, so that the edges place the pose.
+//   7. The covariance is widened by a block jackknife over the template (jackknife_blocks; on with
+//      the shared RigidStereoOptions' jackknife_covariance, at its jackknife_widen_above).
 // The covariance is the fit's: the edge residuals' robust sigma and marker_sigma_px through the
-// Gauss-Newton's normal equations. OpenCV has no pose fit to oriented edge points in two calibrated
+// Gauss-Newton's normal equations, widened by step 7. OpenCV has no pose fit to oriented edge points in two calibrated
 // views (its chamfer matching, in contrib, scores one image's 2D templates), so this is written
 // here.
 struct OneMarkerEdgesOptions {
@@ -183,6 +185,19 @@ struct OneMarkerEdgesOptions {
   // four more moved by 0.04-0.22 mm (two worse: 0.485 -> 0.528, 1.354 -> 1.472), 14 the same.
   // 0 = off.
   double arc_offset_sigma = 0.5;
+  // Step 7 (2026-12-24): the fit's covariance counts every edge point as an independent
+  // measurement, but neighbouring points on one edge err alike (an occluder's or the background's
+  // edge beside the tool's pulls a stretch of them), and the pairs this step located lay 1.2-4.9
+  // sigma off. The template is cut into this many slices of equal width along the axis from K to
+  // the other key point; the fit runs again without each slice in turn (from the pose, the edge
+  // within 1 px), and the spread of those poses widens the covariance where it exceeds it by more
+  // than the shared rigid options' jackknife_widen_above (WidenByJackknife, rigid_stereo.h), the
+  // rule of the rigid pose's jackknife. At least jackknife_min_points refits are needed. Measured
+  // (harness) on the 37 pairs of bench localization's plans of seeds 1-3 this step locates: the
+  // grasp point within its sigma on 10 -> 19; one is then refused by the confidence check (seed 3's
+  // pair 23, 1.540 mm off), the rest keep their grasp point (docs/localization.md, "The jackknife
+  // of the edge fit"). 0 = off.
+  int jackknife_blocks = 8;
   recognition::EdgeSupportOptions edges;
   void Check() const;  // InvalidArgument naming the field
 };

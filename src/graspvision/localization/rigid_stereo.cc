@@ -126,11 +126,10 @@ Iterated Iterate(const std::vector<PlaneObservation>& obs, const std::array<Came
 // The jackknife of the pose over the matches' reference points (RigidStereoOptions::
 // jackknife_covariance): the fit again without each reference point in turn (its observations in
 // both images: a match one image borrowed from the other carries the same reference point and the
-// same error into both), from the pose (r, t), with the matches' sigma held. The spread of those
-// poses, (n - 1) / n sum d d' about their mean, widens *cov along every direction (the generalized
-// eigenvectors of the pair) where it exceeds *cov by more than jackknife_widen_above, and leaves
-// the rest. A point without which the fit is singular or puts the tool behind a camera gives no
-// pose and is left out of the spread. Returns the largest factor a variance grew by (1 where none
+// same error into both), from the pose (r, t), with the matches' sigma held; the spread of those
+// poses widens *cov where it exceeds it by more than jackknife_widen_above (WidenByJackknife). A
+// point without which the fit is singular or puts the tool behind a camera gives no pose and is
+// left out of the spread. Returns the largest factor a variance grew by (1 where none
 // grew), 0 where too few reference points. Written here as it refits this file's own two-camera
 // Gauss-Newton (OpenCV and Eigen have no jackknife of a fit).
 double JackknifeWiden(const std::vector<PlaneObservation>& obs, const std::array<Camera, 2>& cams, double mm_per_px,
@@ -165,27 +164,30 @@ double JackknifeWiden(const std::vector<PlaneObservation>& obs, const std::array
     d.push_back(di);
   }
   if (static_cast<int>(d.size()) < o.jackknife_min_points) return 0;
+  return WidenByJackknife(d, o.jackknife_widen_above, cov);
+}
+
+}  // namespace
+
+double WidenByJackknife(const std::vector<Vec6>& deltas, double widen_above, Mat6* cov) {
+  if (deltas.size() < 2) return 0;
   Vec6 mean = Vec6::Zero();
-  for (const Vec6& v : d) mean += v;
-  mean /= static_cast<double>(d.size());
+  for (const Vec6& v : deltas) mean += v;
+  mean /= static_cast<double>(deltas.size());
   Mat6 spread = Mat6::Zero();
-  for (const Vec6& v : d) spread += (v - mean) * (v - mean).transpose();
-  spread *= (static_cast<double>(d.size()) - 1) / static_cast<double>(d.size());
-  // cov = L L'; the spread in L's coordinates, S = L^-1 spread L^-T = V diag(s) V'; the widened
-  // covariance L V diag(s') V' L', s' = s where s is over the bar, else 1.
+  for (const Vec6& v : deltas) spread += (v - mean) * (v - mean).transpose();
+  spread *= (static_cast<double>(deltas.size()) - 1) / static_cast<double>(deltas.size());
   const Eigen::LLT<Mat6> llt(*cov);
   if (llt.info() != Eigen::Success) return 0;
   const Mat6 l = llt.matrixL();
   const Mat6 l_inv = l.inverse();
   const Eigen::SelfAdjointEigenSolver<Mat6> eig(l_inv * spread * l_inv.transpose());
   Vec6 s = eig.eigenvalues();
-  for (int i = 0; i < 6; ++i) s[i] = s[i] > o.jackknife_widen_above ? s[i] : 1.0;
+  for (int i = 0; i < 6; ++i) s[i] = s[i] > widen_above ? s[i] : 1.0;
   *cov = l * eig.eigenvectors() * s.asDiagonal() * eig.eigenvectors().transpose() * l.transpose();
   *cov = 0.5 * (*cov + cov->transpose());
   return s.maxCoeff();
 }
-
-}  // namespace
 
 void RigidStereoOptions::Check() const {
   GV_CHECK_ARG(max_iterations >= 1, "RigidStereoOptions: max_iterations must be at least 1");

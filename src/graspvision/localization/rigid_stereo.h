@@ -103,6 +103,17 @@ struct RigidStereoFit {
   Eigen::Matrix<double, 3, 6> PointJacobian(const Eigen::Vector2d& reference_px, double mm_per_px) const;
 };
 
+// The jackknife's widening of a pose's covariance `*cov` (RigidStereoFit's perturbation), shared by
+// this fit and one_marker.h's fit on the edges: `deltas` are the perturbations from the pose to
+// the pose fitted again without each group of observations in turn. Their spread,
+// (g - 1) / g sum (d - mean)(d - mean)' over the g refits, is set against *cov along their
+// generalized eigenvectors (cov = L L', L^-1 spread L^-T = V diag(s) V'), and *cov becomes
+// L V diag(s') V' L' with s' = s where s > widen_above, else 1: never smaller than before in any
+// direction, symmetric positive definite. Returns the largest s' (1 where none grew); 0 and *cov
+// untouched where fewer than 2 deltas are given or *cov is not positive definite.
+double WidenByJackknife(const std::vector<Eigen::Matrix<double, 6, 1>>& deltas, double widen_above,
+                        Eigen::Matrix<double, 6, 6>* cov);
+
 // Undistorted px of camera `camera` (0 left, 1 right) from reference px of the plane at the pose
 // `cam_from_reference` (left camera frame, as RigidStereoFit's): a homography.
 Eigen::Matrix3d PlaneImageFromReference(const StereoRig& rig, const Rigid3d& cam_from_reference, double mm_per_px,

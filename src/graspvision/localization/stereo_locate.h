@@ -329,7 +329,8 @@ struct StereoLocalization {
   double rigid_rms_px = 0;
   double rigid_match_sigma_px = 0;
   // The largest factor by which the rigid pose's jackknife widened a variance of its covariance
-  // (RigidStereoFit::jackknife_scale: 1 none, 0 not run, as for step 15's pose from the edges).
+  // (RigidStereoFit::jackknife_scale: 1 none, 0 not run; for step 15's pose from the edges, its
+  // block jackknife, OneMarkerEdgesOptions::jackknife_blocks).
   double rigid_jackknife_scale = 0;
   // Located by step 10 (rigid_pose): both recognitions, a key point on its marker, the
   // epipolar and length checks on that key point only (the other's transfers failed them).

@@ -414,14 +414,17 @@ TEST(LocateRendered, OneMarkerAndTheMatchesWhereNoRecognitionFoundTheTool) {
   EXPECT_TRUE(je.at("one_marker").at("on_edges").get<bool>());
   EXPECT_EQ(je.at("one_marker").at("edge_support").size(), 2u);
   std::printf(
-      "one marker and the edges: grasp point %.3f mm from the truth (sigma %.3f), k2 %.3f mm off, support %.3f / %.3f, "
-      "rival %.3f\n",
-      (edges.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), edges.sigma_position_mm,
+      "one marker and the edges: grasp point %.3f mm from the truth (sigma %.3f, jackknife %.2fx), k2 %.3f mm off, "
+      "support %.3f / %.3f, rival %.3f\n",
+      (edges.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), edges.sigma_position_mm, edges.rigid_jackknife_scale,
       (edges.k2_mm - c.k2_mm).norm(), edges.one_marker_edge_support_left, edges.one_marker_edge_support_right,
       edges.one_marker_rival_support);
   EXPECT_LT((edges.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.4);  // measured: 0.120
   EXPECT_LT((edges.k2_mm - c.k2_mm).norm(), 0.6);                             // the covered one: 0.179
   EXPECT_TRUE(InScope(edges, c.k1_mm, c.k2_mm));
+  // The edge fit's block jackknife ran (step 7) and widened nothing: no occluder, the slices agree.
+  EXPECT_DOUBLE_EQ(edges.rigid_jackknife_scale, 1.0);
+  EXPECT_DOUBLE_EQ(je.at("rigid_jackknife_scale").get<double>(), 1.0);
   // Both off: nothing locates the tool, and the reason says which steps were tried.
   o.one_marker_on_edges = false;
   const StereoLocalization off = Locate(entry, rig, images[0], images[1], o);

@@ -477,6 +477,14 @@ struct EdgeFit {
   bool valid = false;
 };
 
+// A refit of FitOnEdges from a pose it has converged to (the jackknife, step 7): the template
+// points `left_out` marks are skipped, the edge is looked for within FitOnEdges' late reach (1 px)
+// from the start, and the residuals' sigma starts at the fit's.
+struct FitOnEdgesRestart {
+  const std::vector<char>& left_out;  // one per template point
+  double sigma_px;
+};
+
 // Step 4's fit: Gauss-Newton on the pose's 6 degrees of freedom (RigidStereoFit's perturbation),
 // the template's points in both views pulled onto the strongest image edge turned like them along
 // their normal (Huber at 1 px, the sub-pixel offset from a parabola through the best step and its
@@ -487,15 +495,7 @@ struct EdgeFit {
 // mean 1.15, with 4 px throughout; 0.05-1.32 mm, mean 0.67, with this). The edges' sigma is the
 // robust spread of their residuals, at least kMinSigma px. The edge points are looked up in the raw
 // images (their positions distorted in one batch per view); their Jacobians leave out the lens's
-// distortion, a few per cent of the pinhole's here.
-// A refit of FitOnEdges from a pose it has converged to (the jackknife, step 7): the template
-// points `left_out` marks are skipped, the edge is looked for within kLateReach from the start, and
-// the residuals' sigma starts at the fit's.
-struct FitOnEdgesRestart {
-  const std::vector<char>& left_out;  // one per template point
-  double sigma_px;
-};
-
+// distortion, a few per cent of the pinhole's here. With `restart`, the refit it describes.
 EdgeFit FitOnEdges(const recognition::EdgeTemplate& t, const std::array<EdgeView, 2>& views, const Vec2& k_ref_px,
                    const std::array<Vec2, 2>& marker_px, double marker_sigma_px, double mm_per_px,
                    const recognition::EdgeSupportOptions& o, Pose p, const FitOnEdgesRestart* restart = nullptr) {

@@ -4,6 +4,7 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 
 #include "graspvision/core/error.h"
 
@@ -357,6 +358,45 @@ TEST(FitRigidStereo, TheJackknifeLeavesAnOrdinaryFitAlone) {
   bad = {};
   bad.jackknife_min_points = 1;
   EXPECT_THROW(FitRigidStereo(rig, kMmPerPx, Observe(rig, TruePose(), 10, 0, 0.5, &rng), bad), InvalidArgument);
+}
+
+// WidenByJackknife on spreads built to be known: two deltas +-a v have the spread a^2 v v'.
+TEST(WidenByJackknife, TakesTheSpreadOverTheBarAndLeavesTheRest) {
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  const Vec6 e3 = Vec6::Unit(2);
+  // Over the bar: along e3 the covariance takes the spread's value (4 -> 100, a factor 25); the
+  // other directions keep theirs.
+  Mat6 cov = 4 * Mat6::Identity();
+  EXPECT_NEAR(WidenByJackknife({10 * e3, -10 * e3}, 10, &cov), 25, 1e-9);
+  Mat6 expected = 4 * Mat6::Identity();
+  expected(2, 2) = 100;
+  EXPECT_LT((cov - expected).norm(), 1e-9);
+  // Under the bar (a factor 6.25): untouched, and 1 says that nothing grew.
+  cov = 4 * Mat6::Identity();
+  EXPECT_DOUBLE_EQ(WidenByJackknife({5 * e3, -5 * e3}, 10, &cov), 1);
+  EXPECT_LT((cov - 4 * Mat6::Identity()).norm(), 1e-12);
+  // A correlated covariance and a spread across its correlation: the factor is a^2 v' C^-1 v
+  // (400 * 20), the widened covariance is nowhere smaller, and its variance along v in the
+  // Mahalanobis sense, 1 / (v' C'^-1 v), is the spread's a^2 = 400.
+  Mat6 c0 = Mat6::Identity();
+  c0(0, 1) = c0(1, 0) = 0.9;
+  Vec6 v = Vec6::Zero();
+  v(0) = 1;
+  v(1) = -1;
+  cov = c0;
+  EXPECT_NEAR(WidenByJackknife({20 * v, -20 * v}, 10, &cov), 8000, 1e-6);
+  const Eigen::SelfAdjointEigenSolver<Mat6> grown(cov - c0);
+  EXPECT_GT(grown.eigenvalues().minCoeff(), -1e-9);
+  EXPECT_NEAR(1 / v.dot(cov.inverse() * v), 400, 1e-6);
+  EXPECT_LT((cov - cov.transpose()).norm(), 1e-12);
+  // Nothing to go on: fewer than 2 deltas, or a covariance that is not positive definite.
+  cov = 4 * Mat6::Identity();
+  EXPECT_DOUBLE_EQ(WidenByJackknife({10 * e3}, 10, &cov), 0);
+  EXPECT_LT((cov - 4 * Mat6::Identity()).norm(), 1e-12);
+  Mat6 singular = Mat6::Zero();
+  EXPECT_DOUBLE_EQ(WidenByJackknife({10 * e3, -10 * e3}, 10, &singular), 0);
+  EXPECT_LT(singular.norm(), 1e-12);
 }
 
 }  // namespace graspvision::localization

@@ -146,9 +146,9 @@ OneMarkerResult LocateOnOneMarker(const recognition::ToolEntry& tool, const Ster
 //   7. The covariance is widened by a block jackknife over the template (jackknife_blocks; on with
 //      the shared RigidStereoOptions' jackknife_covariance, at its jackknife_widen_above).
 // The covariance is the fit's: the edge residuals' robust sigma and marker_sigma_px through the
-// Gauss-Newton's normal equations, widened by step 7. OpenCV has no pose fit to oriented edge points in two calibrated
-// views (its chamfer matching, in contrib, scores one image's 2D templates), so this is written
-// here.
+// Gauss-Newton's normal equations, widened by step 7. OpenCV has no pose fit to oriented edge
+// points in two calibrated views (its chamfer matching, in contrib, scores one image's 2D
+// templates), so this is written here.
 struct OneMarkerEdgesOptions {
   double normal_step_deg = 4.0;
   double max_tilt_deg = 63.0;  // as the recognition's one-marker edge pass (recognize.h)

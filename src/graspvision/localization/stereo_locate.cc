@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
+#include <sstream>
+#include <string>
 #include <unordered_map>
 
 #include <Eigen/Cholesky>
@@ -1162,6 +1164,29 @@ void DrawPolyline(cv::Mat* img, const std::vector<Vec2>& pts, const cv::Point2f&
     cv::line(*img, ToCv(pts[i - 1]) + offset, ToCv(pts[i]) + offset, color, 1, cv::LINE_AA);
 }
 
+constexpr int kCaptionFont = cv::FONT_HERSHEY_SIMPLEX;
+constexpr double kCaptionScale = 0.6;
+
+// The caption's text split at spaces into lines no wider than `width_px` (cv::getTextSize); a
+// single word wider than that stands on a line of its own.
+std::vector<std::string> WrapCaption(const std::string& text, int width_px) {
+  std::vector<std::string> lines;
+  std::string line, word;
+  std::istringstream words(text);
+  while (words >> word) {
+    const std::string longer = line.empty() ? word : line + " " + word;
+    int baseline = 0;
+    if (!line.empty() && cv::getTextSize(longer, kCaptionFont, kCaptionScale, 3, &baseline).width > width_px) {
+      lines.push_back(line);
+      line = word;
+    } else {
+      line = longer;
+    }
+  }
+  if (!line.empty()) lines.push_back(line);
+  return lines;
+}
+
 }  // namespace
 
 cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const cv::Mat& right_image,
@@ -1233,10 +1258,24 @@ cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const 
                            " image's recognition and both images' markers)"
       : loc.shared_matches ? " (with shared matches)"
                            : "";
-  const std::string label = loc.tool + (loc.found ? ": found" + how : ": not found - " + loc.reason);
-  cv::putText(canvas, label, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-  cv::putText(canvas, label, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6,
-              loc.found ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
+  // The caption: the tool and how it was located, or why not (a reason names every step tried and
+  // runs over several lines), and where found, the grasp point, its sigma and the orientation.
+  std::vector<std::string> lines =
+      WrapCaption(loc.tool + (loc.found ? ": found" + how : ": not found - " + loc.reason), canvas.cols - 20);
+  if (loc.found) {
+    char numbers[200];
+    std::snprintf(numbers, sizeof(numbers),
+                  "grasp point (%.1f, %.1f, %.1f) mm, sigma %.2f mm; Euler Z-Y-X (%.1f, %.1f, %.1f) deg",
+                  loc.grasp_point_mm.x(), loc.grasp_point_mm.y(), loc.grasp_point_mm.z(), loc.sigma_position_mm,
+                  RadToDeg(loc.euler_zyx_rad.x()), RadToDeg(loc.euler_zyx_rad.y()), RadToDeg(loc.euler_zyx_rad.z()));
+    for (const std::string& l : WrapCaption(numbers, canvas.cols - 20)) lines.push_back(l);
+  }
+  const cv::Scalar color = loc.found ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 0, 255);
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const cv::Point at(10, 24 + 22 * static_cast<int>(i));
+    cv::putText(canvas, lines[i], at, kCaptionFont, kCaptionScale, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+    cv::putText(canvas, lines[i], at, kCaptionFont, kCaptionScale, color, 1, cv::LINE_AA);
+  }
   return canvas;
 }
 

@@ -418,7 +418,9 @@ Eigen::Vector3d ReferenceVectorMm(const recognition::ToolEntry& tool);
 Json ToJson(const StereoLocalization& loc);
 
 // Both images side by side (left | right): key points, the epipolar lines of k1, k2 in the right
-// image, the projected grasp cylinder (green when found).
+// image, the projected grasp cylinder (green when found), and a caption over the top: the tool and
+// how it was located, then the grasp point, its sigma and the Euler angles; or, in red, why not,
+// the whole reason wrapped to the canvas's width.
 cv::Mat DrawLocalization(const StereoRig& rig, const cv::Mat& left_image, const cv::Mat& right_image,
                          const StereoLocalization& loc);
 

@@ -248,6 +248,52 @@ TEST(LocateFromRecognitions, NegativeResultsNeverGiveAPoint) {
   EXPECT_THROW(LocateFromRecognitions(tool, rig, c.left, c.right, o), InvalidArgument);
 }
 
+// Pixels of the caption's colour (`channel` at least 150 and 100 over the other two) in columns
+// [x0, x1) of the band of caption line `line`.
+int CaptionPixels(const cv::Mat& canvas, int line, int channel, int x0, int x1) {
+  int n = 0;
+  for (int y = std::max(0, 24 + 22 * line - 15); y < std::min(canvas.rows, 24 + 22 * line + 5); ++y)
+    for (int x = x0; x < x1; ++x) {
+      const cv::Vec3b& px = canvas.at<cv::Vec3b>(y, x);
+      bool ink = px[channel] >= 150;
+      for (int c = 0; c < 3; ++c)
+        if (c != channel) ink = ink && px[c] + 100 < px[channel];
+      n += ink;
+    }
+  return n;
+}
+
+// DrawLocalization's caption: where found, a line with the grasp point, its sigma and the
+// orientation under the line naming the tool; where not, the whole reason, wrapped to the canvas.
+TEST(DrawLocalization, TheCaptionGivesTheNumbersAndTheWholeReason) {
+  const StereoRig rig = TestRig();
+  const recognition::ToolEntry tool = TestTool();
+  std::mt19937_64 rng(5);
+  const Case c = MakeCase(rig, tool, &rng, 30.0, 0.3);
+  const cv::Mat gray(600, 800, CV_8UC3, cv::Scalar(100, 100, 100));
+  const StereoLocalization found = LocateFromRecognitions(tool, rig, c.left, c.right, LocalizationOptions());
+  ASSERT_TRUE(found.found) << found.reason;
+  const cv::Mat drawn = DrawLocalization(rig, gray, gray, found);
+  ASSERT_EQ(drawn.cols, 1600);
+  EXPECT_GT(CaptionPixels(drawn, 0, 1, 0, 800), 50);  // "wrench: found"
+  EXPECT_GT(CaptionPixels(drawn, 1, 1, 0, 800), 50);  // "grasp point (...) mm, sigma ..."
+  EXPECT_EQ(CaptionPixels(drawn, 3, 1, 0, 1600), 0);  // nothing more
+  // Not found, with a reason of 26 clauses (as the fall-back steps write them): every line within
+  // the canvas, none running off its right edge.
+  recognition::Recognition missing = c.right;
+  missing.found = false;
+  StereoLocalization not_found = LocateFromRecognitions(tool, rig, c.left, missing, LocalizationOptions());
+  ASSERT_FALSE(not_found.found);
+  std::string reason;
+  for (int i = 0; i < 26; ++i) reason += "from one marker and the edges: ambiguous; ";
+  not_found.reason = reason;
+  const cv::Mat refused = DrawLocalization(rig, gray, gray, not_found);
+  int lines = 0;
+  while (lines < 20 && CaptionPixels(refused, lines, 2, 0, 1600) > 50) ++lines;
+  EXPECT_GE(lines, 6);  // about 1100 characters at 11 px each over 1580 px
+  for (int l = 0; l < lines; ++l) EXPECT_EQ(CaptionPixels(refused, l, 2, 1594, 1600), 0) << "line " << l;
+}
+
 // The triangulated |K2'K1'| against the entry's own key-point distance: the matches are those of
 // TestTool(), the entry's size_mm claims another length.
 TEST(LocateFromRecognitions, KeyPointDistanceMustMatchTheToolsLength) {

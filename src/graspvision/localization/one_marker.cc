@@ -637,16 +637,16 @@ double JackknifeOnEdges(const recognition::EdgeTemplate& t, const std::array<Edg
     hi = std::max(hi, along[i]);
   }
   if (!(hi > lo)) return 0;
+  std::vector<int> block_of(t.px.size()), count(blocks, 0);
+  for (size_t i = 0; i < t.px.size(); ++i) {
+    block_of[i] = std::min(blocks - 1, static_cast<int>((along[i] - lo) / (hi - lo) * blocks));
+    ++count[block_of[i]];
+  }
   std::vector<Eigen::Matrix<double, 6, 1>> deltas;
   std::vector<char> left_out(t.px.size());
   for (int b = 0; b < blocks; ++b) {
-    int count = 0;
-    for (size_t i = 0; i < t.px.size(); ++i) {
-      const int block = std::min(blocks - 1, static_cast<int>((along[i] - lo) / (hi - lo) * blocks));
-      left_out[i] = block == b;
-      count += left_out[i];
-    }
-    if (count < 10) continue;
+    if (count[b] < 10) continue;
+    for (size_t i = 0; i < t.px.size(); ++i) left_out[i] = block_of[i] == b;
     const FitOnEdgesRestart restart{left_out, fit->sigma_px};
     const EdgeFit refit = FitOnEdges(t, views, k_ref_px, marker_px, marker_sigma_px, mm_per_px, o, fit->pose, &restart);
     if (!refit.valid) continue;

@@ -277,7 +277,7 @@ TEST(DrawLocalization, TheCaptionGivesTheNumbersAndTheWholeReason) {
   ASSERT_EQ(drawn.cols, 1600);
   EXPECT_GT(CaptionPixels(drawn, 0, 1, 0, 800), 50);  // "wrench: found"
   EXPECT_GT(CaptionPixels(drawn, 1, 1, 0, 800), 50);  // "grasp point (...) mm, sigma ..."
-  EXPECT_EQ(CaptionPixels(drawn, 3, 1, 0, 1600), 0);  // nothing more
+  EXPECT_EQ(CaptionPixels(drawn, 2, 1, 0, 1600), 0);  // nothing more
   // Not found, with a reason of 26 clauses (as the fall-back steps write them): every line within
   // the canvas, none running off its right edge.
   recognition::Recognition missing = c.right;
@@ -290,7 +290,7 @@ TEST(DrawLocalization, TheCaptionGivesTheNumbersAndTheWholeReason) {
   const cv::Mat refused = DrawLocalization(rig, gray, gray, not_found);
   int lines = 0;
   while (lines < 20 && CaptionPixels(refused, lines, 2, 0, 1600) > 50) ++lines;
-  EXPECT_GE(lines, 6);  // about 1100 characters at 11 px each over 1580 px
+  EXPECT_GE(lines, 6);  // 1092 characters, about 158 to a line of 1580 px (8 drawn)
   for (int l = 0; l < lines; ++l) EXPECT_EQ(CaptionPixels(refused, l, 2, 1594, 1600), 0) << "line " << l;
 }
 

@@ -112,6 +112,48 @@ TEST(FitMarkerRim, RefusesWhatItCannotMeasure) {
   EXPECT_FALSE(recognition::FitMarkerRim(s.image, s.center, s.b, s.a, ar, 0.0).has_value());  // minor > major
 }
 
+// A blue marker (the tools' k2 colour) on a bright surface above its centre's row and a dark one
+// below, rendered as the simulator does: drawn 8x larger in linear light, averaged down, blurred
+// by the lens (sigma 0.7 px) in linear light, then encoded with gamma 2.2 (the bench rig's response).
+// On the encoded values the halfway crossing of a blend lies where the marker covers 0.76 of a
+// pixel against the bright side and 0.29 against the dark one, so both halves of the rim move
+// downwards; in linear light it lies at half on both.
+TEST(FitMarkerRim, TheRimInLinearLightWhereTheBackgroundsDiffer) {
+  constexpr int k = 8;
+  const Eigen::Vector2d center(200.37, 150.81);
+  const double a = 9, b = 7, angle_deg = 20;
+  const auto big_pt = [&](double x, double y) { return cv::Point2d(x * k + (k - 1) / 2.0, y * k + (k - 1) / 2.0); };
+  const auto linear = [](double v) { return std::pow(v / 255.0, 2.2); };
+  cv::Mat big(300 * k, 400 * k, CV_32FC3, cv::Scalar::all(0.85));                                  // grey 236
+  cv::rectangle(big, big_pt(0, center.y()), big_pt(399, 299), cv::Scalar::all(0.02), cv::FILLED);  // grey 43
+  cv::ellipse(big, cv::RotatedRect(big_pt(center.x(), center.y()), cv::Size2f(2 * a * k, 2 * b * k), angle_deg),
+              cv::Scalar(linear(205), linear(95), linear(25)), cv::FILLED, cv::LINE_8);
+  cv::Mat image_linear, encoded;
+  cv::resize(big, image_linear, cv::Size(400, 300), 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(image_linear, image_linear, cv::Size(), 0.7);
+  cv::pow(image_linear, 1 / 2.2, encoded);
+  encoded.convertTo(encoded, CV_8UC3, 255);
+  const double ar = angle_deg * kPi / 180, hue = 215;
+  recognition::MarkerRimOptions in_linear_light;
+  in_linear_light.response = MakeCameraResponse("gamma", 2.2);
+  const auto as_is = recognition::FitMarkerRim(encoded, center, a, b, ar, hue);
+  const auto decoded = recognition::FitMarkerRim(encoded, center, a, b, ar, hue, in_linear_light);
+  ASSERT_TRUE(as_is.has_value());
+  ASSERT_TRUE(decoded.has_value());
+  std::printf("centre off by %.3f px as encoded (y %+.3f), %.3f px in linear light\n",
+              (as_is->center_px - center).norm(), as_is->center_px.y() - center.y(),
+              (decoded->center_px - center).norm());
+  EXPECT_GT(as_is->center_px.y() - center.y(), 0.4);      // towards the dark side: 0.495 measured
+  EXPECT_LT((decoded->center_px - center).norm(), 0.02);  // 0.005 measured
+  EXPECT_NEAR(decoded->semi_major_px, a, 0.05);
+  EXPECT_NEAR(decoded->semi_minor_px, b, 0.05);
+  // A bad response is refused.
+  recognition::MarkerRimOptions bad;
+  bad.response.curve = ResponseCurve::kGamma;
+  bad.response.gamma = 0;
+  EXPECT_THROW(recognition::FitMarkerRim(encoded, center, a, b, ar, hue, bad), InvalidArgument);
+}
+
 // The scene of Draw with an occluder of wood's colour covering the marker right of x = edge_x,
 // drawn at the same resolution (its edge anti-aliased like the marker's).
 Scene DrawCovered(double edge_x) {

@@ -982,20 +982,29 @@ StereoLocalization FallBackOnMarkers(const recognition::ToolEntry& tool, const S
   return both;
 }
 
+// The options with the marker rims read in the rig's linear light (rims_in_linear_light).
+LocalizationOptions WithRigResponse(const LocalizationOptions& options, const StereoRig& rig) {
+  LocalizationOptions o = options;
+  if (o.rims_in_linear_light) o.markers.rim.response = o.marker_stereo.markers.rim.response = rig.left.response;
+  return o;
+}
+
 }  // namespace
 
 StereoLocalization LocateFromRecognitions(const recognition::ToolEntry& tool, const StereoRig& rig,
                                           const recognition::Recognition& left, const recognition::Recognition& right,
-                                          const LocalizationOptions& options, const cv::Mat& left_image,
+                                          const LocalizationOptions& given_options, const cv::Mat& left_image,
                                           const cv::Mat& right_image) {
+  const LocalizationOptions options = WithRigResponse(given_options, rig);
   return FallBackOnMarkers(tool, rig, left, right, options, left_image, right_image,
                            LocateImpl(tool, rig, left, right, options, left_image, right_image, std::nullopt));
 }
 
 StereoLocalization Locate(const recognition::ToolEntry& tool, const StereoRig& rig, const cv::Mat& left_image,
-                          const cv::Mat& right_image, const LocalizationOptions& options) {
-  options.Check();
+                          const cv::Mat& right_image, const LocalizationOptions& given_options) {
+  given_options.Check();
   rig.Check();
+  const LocalizationOptions options = WithRigResponse(given_options, rig);
   GV_CHECK_ARG(left_image.cols == rig.left.image_width && left_image.rows == rig.left.image_height,
                "Locate: the left image is ", left_image.cols, "x", left_image.rows, " but the rig's left camera is ",
                rig.left.image_width, "x", rig.left.image_height);

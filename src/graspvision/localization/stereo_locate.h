@@ -179,7 +179,11 @@ struct LocalizationOptions {
   // projections: 68th percentile 0.065 px, RMS 0.089 (1.4826 x median |error| 0.062). With the RMS
   // here (0.09) and markers_alone_sigma_px's RMS (0.16) the sigma covered the error in 81.5 % of
   // the 65 pairs; with both percentiles in 69.2 %, the pairs located and their errors unchanged.
-  double marker_sigma_px = 0.065;
+  // Measured again with the rims in linear light (rims_in_linear_light, 2026-12-24): over bench
+  // localization's three plans (seeds 1-3), 305 key points measured on markers after a transfer
+  // (610 centres), 0.045 px at the 68th percentile, RMS 0.091; the same key points read as encoded
+  // 0.063 px, RMS 0.107 (the 0.065 above).
+  double marker_sigma_px = 0.045;
   // The correlation, per axis, of one marker's centre errors in the left and the right image (not
   // in the paper), which the propagation gives every key point measured on its marker in both:
   // both images see the same marker against the same background under the same light, from
@@ -206,6 +210,11 @@ struct LocalizationOptions {
   // (the wrench at 470 mm, 16 and 20 matches) 0.06 mm with it, 0.22 mm without. 0 = always.
   int marker_bias_min_points = 16;
   MarkerSearchOptions markers;
+  // Not in the paper: every marker rim is measured in the rig's linear light (markers.rim.response
+  // and marker_stereo.markers.rim.response set to the rig's response by Locate and
+  // LocateFromRecognitions; MarkerRimOptions::response says why). Off: as those options say (the
+  // images as they are, by default).
+  bool rims_in_linear_light = true;
   // Not in the paper (localization/cross_view.h), asift-ransac and sift-ransac: when the two
   // images' own recognitions do not locate the tool, each image borrows the other's candidate
   // matches whose scene points have a partner in it (the same keypoint on the epipolar line),

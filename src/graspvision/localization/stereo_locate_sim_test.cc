@@ -81,7 +81,7 @@ TEST(LocateRendered, GraspPointAndOrientationOnAHandfulOfScenes) {
 // it in the left image (16 inliers) but not in the right (5), so the default chain without the
 // retry reports nothing; matched again reference-to-scene the right view has 20 inliers, passes
 // the epipolar check and puts the grasp point 0.39 mm from the truth with the transferred key
-// points, 0.10 mm with the key points measured on the markers (measured).
+// points, 0.19 mm with the key points measured on the markers (measured, the rims in linear light).
 TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   const StereoRig rig = LoadStereoRig(DataDir() + "/rigs/stereo_800x600.yaml");
   const auto wrench = sim::MakeEmbeddedObject("wrench");
@@ -118,7 +118,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   EXPECT_LT(error_mm, 1.0);
 
   // Both markers are in view: k1 and k2 measured on them instead of transferred, the grasp point
-  // several times closer to the truth (measured: 0.06 against 0.39 mm, the centres from the rim).
+  // closer to the truth (measured: 0.190 against 0.388 mm, the centres from the rim in linear light).
   EXPECT_TRUE(loc.keypoints_on_markers[0] && loc.keypoints_on_markers[1]);
   o.refine_on_markers = false;
   o.rigid_pose = false;  // each image's transfer, not the pose of both (RigidPoseOfBothViews... below)
@@ -132,7 +132,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
       "%d / %d\n",
       error_mm, loc.sigma_position_mm, transferred_mm, transferred.sigma_position_mm, loc.left_transfer.fitted_points,
       loc.right_transfer.fitted_points);
-  EXPECT_LT(error_mm, 0.5 * transferred_mm);
+  EXPECT_LT(error_mm, 0.6 * transferred_mm);  // measured: 0.190 against 0.388
   EXPECT_LT(error_mm, 0.2);
 
   // Both centres of each marker err alike (marker_view_correlation): the disparity, hence the
@@ -153,13 +153,15 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   o.marker_view_correlation = 0.6;
 
   // Both transfers have marker_bias_min_points matches (16 and 20): the perspective bias of each
-  // marker's image is removed; without it the grasp point is several times further off (measured:
-  // 0.22 mm against 0.06).
+  // marker's image is removed; without it the grasp point is further off (measured: 0.358 mm
+  // against 0.190; 0.22 against 0.06 with the rims read as encoded, where the left k2's error,
+  // -0.23 px across the bright metal and the teal table, was matched by the right one's, -0.09 px,
+  // and left the disparity; in linear light the right one is 0.01 px off and the left one 0.25).
   EXPECT_GE(std::min(loc.left_transfer.fitted_points, loc.right_transfer.fitted_points), o.marker_bias_min_points);
   o.marker_bias_min_points = std::numeric_limits<int>::max();
   const StereoLocalization unbiased = Locate(entry, rig, c.frame.left.image_bgr, c.frame.right.image_bgr, o);
   ASSERT_TRUE(unbiased.found) << unbiased.reason;
-  EXPECT_GT((unbiased.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 2 * error_mm);
+  EXPECT_GT((unbiased.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 1.5 * error_mm);
   o.marker_bias_min_points = LocalizationOptions().marker_bias_min_points;
 
   // The default: no retry, the recognition's second pass (scene-to-reference matches joined by
@@ -170,7 +172,7 @@ TEST(LocateRendered, RetryReferenceToSceneFindsTheViewTheFirstPassMissed) {
   EXPECT_GE(by_default.left.inliers, first.left.inliers);  // a weak first pass may gain from it too
   EXPECT_TRUE(by_default.right.second_pass);
   EXPECT_GE(by_default.right.inliers, 8);
-  EXPECT_LT((by_default.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.2);
+  EXPECT_LT((by_default.grasp_point_mm - 0.5 * (c.k1_mm + c.k2_mm)).norm(), 0.35);  // measured: 0.268
 }
 
 recognition::ToolEntry CapturedWrench(const std::shared_ptr<const sim::PlanarObject>& wrench) {
@@ -329,7 +331,7 @@ TEST(LocateRendered, MarkerPartnerOnTheEpipolarLineWhereTheTransferMissesIt) {
       with_k2_px, without_k2_px, with_mm, without_mm);
   EXPECT_GT(without_k2_px, 5.0);
   EXPECT_LT(with_k2_px, 0.3);  // measured 0.08; the bench's marker centres: p90 0.21 px
-  EXPECT_LT(with_mm, 0.2);
+  EXPECT_LT(with_mm, 0.4);     // measured: 0.303 (the left k2, 0.25 px off: the scene above)
   EXPECT_GT(without_mm, 3 * with_mm);
 
   // A second disc of the marker's colour on the same epipolar line, 2.2 radii from the marker, on

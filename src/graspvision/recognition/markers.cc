@@ -1,6 +1,7 @@
 #include "graspvision/recognition/markers.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <Eigen/Dense>
@@ -221,6 +222,7 @@ void MarkerRimOptions::Check() const {
   GV_CHECK_ARG(std::isfinite(level_span_px) && level_span_px > 0, "MarkerRimOptions: level_span_px must be positive");
   GV_CHECK_ARG(std::isfinite(max_residual_px) && max_residual_px > 0,
                "MarkerRimOptions: max_residual_px must be positive");
+  response.Check();
 }
 
 namespace {
@@ -254,20 +256,32 @@ std::optional<std::vector<RimCrossing>> RimCrossings(const cv::Mat& image_bgr, c
     return std::nullopt;
   const double hue = hue_deg * CV_PI / 180;
   const double ca = std::cos(hue), cb = std::sin(hue) * std::sqrt(3.0) / 2;
-  cv::Mat chroma(window.size(), CV_64F);
+  // The chroma as the image has it (for the clear-rim tests) and of the decoded image (for the
+  // crossing; the same where the response is linear), on the 0..255 scale.
+  const bool decode = !options.response.is_linear();
+  std::array<double, 256> linear{};
+  for (int i = 0; i < 256; ++i) linear[i] = decode ? 255 * options.response.Decode(i / 255.0) : i;
+  cv::Mat chroma(window.size(), CV_64F), chroma_linear;
+  if (decode) chroma_linear.create(window.size(), CV_64F);
   for (int y = 0; y < window.height; ++y) {
     const cv::Vec3b* row = image_bgr.ptr<cv::Vec3b>(window.y + y) + window.x;
     double* out = chroma.ptr<double>(y);
+    double* out_linear = decode ? chroma_linear.ptr<double>(y) : nullptr;
     for (int x = 0; x < window.width; ++x) {
       const double b = row[x][0], g = row[x][1], r = row[x][2];
       out[x] = ca * (r - 0.5 * (g + b)) + cb * (g - b);
+      if (decode) {
+        const double bl = linear[row[x][0]], gl = linear[row[x][1]], rl = linear[row[x][2]];
+        out_linear[x] = ca * (rl - 0.5 * (gl + bl)) + cb * (gl - bl);
+      }
     }
   }
-  const auto sample = [&](double x, double y) {  // window coordinates, pixel centres at integers
+  if (!decode) chroma_linear = chroma;
+  const auto sample_in = [](const cv::Mat& m, double x, double y) {  // window coordinates, pixel centres at integers
     const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
     const double fx = x - ix, fy = y - iy;
-    const double* r0 = chroma.ptr<double>(iy) + ix;
-    const double* r1 = chroma.ptr<double>(iy + 1) + ix;
+    const double* r0 = m.ptr<double>(iy) + ix;
+    const double* r1 = m.ptr<double>(iy + 1) + ix;
     return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
   };
   const Eigen::Vector2d c_local = center_px - Eigen::Vector2d(x0, y0);
@@ -279,10 +293,12 @@ std::optional<std::vector<RimCrossing>> RimCrossings(const cv::Mat& image_bgr, c
     const double rho =
         semi_major_px * semi_minor_px / std::hypot(semi_minor_px * std::cos(phi), semi_major_px * std::sin(phi));
     const Eigen::Vector2d dir(std::cos(theta), std::sin(theta));
-    const auto at = [&](double t) {
+    const auto at_in = [&](const cv::Mat& m, double t) {
       const Eigen::Vector2d p = c_local + t * dir;
-      return sample(p.x(), p.y());
+      return sample_in(m, p.x(), p.y());
     };
+    const auto at = [&](double t) { return at_in(chroma, t); };
+    const auto at_linear = [&](double t) { return at_in(chroma_linear, t); };
     // The levels just inside and just outside the blend of the rim (a small marker's inner level
     // is its middle).
     const double in1 = std::max(rho - blend, 0.3 * rho), in0 = std::max(0.0, std::min(rho - blend - span, in1 - 0.2));
@@ -293,11 +309,20 @@ std::optional<std::vector<RimCrossing>> RimCrossings(const cv::Mat& image_bgr, c
     for (double t = out0; t <= out1 + 1e-9; t += kStep) outer.push_back(at(t));
     const double level_in = Median(inner), level_out = Median(outer);
     if (level_in < options.min_inner_chroma || level_in - level_out < options.min_contrast * level_in) continue;
-    const double mid = 0.5 * (level_in + level_out);
-    double t_prev = in1, v_prev = at(t_prev);
+    double mid = 0.5 * (level_in + level_out);
+    if (decode) {
+      inner.clear();
+      outer.clear();
+      for (double t = in0; t <= in1 + 1e-9; t += kStep) inner.push_back(at_linear(t));
+      for (double t = out0; t <= out1 + 1e-9; t += kStep) outer.push_back(at_linear(t));
+      const double linear_in = Median(inner), linear_out = Median(outer);
+      if (!(linear_in > linear_out)) continue;
+      mid = 0.5 * (linear_in + linear_out);
+    }
+    double t_prev = in1, v_prev = at_linear(t_prev);
     if (v_prev < mid) continue;
     for (double t = t_prev + kStep; t <= out0 + 1e-9; t += kStep) {
-      const double v = at(t);
+      const double v = at_linear(t);
       if (v < mid) {
         const double tc = t_prev + (v_prev - mid) / (v_prev - v) * (t - t_prev);
         const Eigen::Vector2d p = center_px + tc * dir;

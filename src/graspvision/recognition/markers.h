@@ -12,6 +12,8 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "graspvision/core/camera.h"
+
 namespace graspvision::recognition {
 
 struct MarkerOptions {
@@ -109,7 +111,16 @@ struct MarkerRimOptions {
   double blend_px = 1.5;         // half width of the rim's blend (pixel area, the lens's blur)
   double level_span_px = 2;      // the inner and outer levels from this far beyond the blend
   double max_residual_px = 0.5;  // see above
-  void Check() const;            // InvalidArgument naming the field
+  // The camera's response (core/camera.h). The lens blurs in linear light, so the chroma across
+  // the rim's blend is linear in the marker's share of a pixel only in a linear image, and the
+  // halfway crossing lies on the rim only there. On gamma-encoded values it lies where the marker
+  // covers 0.29 of a pixel against a grey of 30 and 0.76 against a grey of 240 (a blue marker,
+  // gamma 2.2): a marker with brighter background on one side than the other has its centre moved
+  // towards the darker side. So the crossing is found on the chroma of the decoded image; the
+  // clear-rim tests (min_inner_chroma, min_contrast) read the image as it is. Linear (the default):
+  // the image as it is for both.
+  CameraResponse response;
+  void Check() const;  // InvalidArgument naming the field
 };
 struct MarkerRim {
   Eigen::Vector2d center_px;

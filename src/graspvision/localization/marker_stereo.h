@@ -73,7 +73,7 @@ struct MarkerStereoOptions {
   double min_support_contrast = 0.25;
   double min_edge_support_unmeasured = 0.5;
   std::vector<double> background_offsets = {0.45, 0.7, 0.95};  // x |K2K1|, each to both sides
-  MarkerSearchOptions markers;                                 // step 4's gates
+  MarkerSearchOptions markers;  // step 4's gates (Locate sets markers.rim.response to the rig's)
   // Step 4: a marker measured from part of its rim (MarkerSearchOptions::fit_part) must leave K1',
   // K2' the tool's length apart within this; else both images' markers are measured again without
   // it. On bench localization's 100 pairs (2026-12-17, harness) the 18 pairs located this way

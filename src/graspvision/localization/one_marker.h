@@ -69,9 +69,13 @@ struct OneMarkerOptions {
 // What the step shares with the pipeline's other marker and rigid-pose steps: the pipeline passes
 // its LocalizationOptions' marker_sigma_px, marker_stereo, markers and rigid (stereo_locate.h).
 struct OneMarkerSharedOptions {
-  double marker_sigma_px = 0.065;  // the marker centres' sigma in the fit
+  // The marker centres' sigma in the fit, and step 5's gates (fit_part is not used). 0.065 px is
+  // the centres' sigma with the rims read as encoded, as `markers` reads them by default; Locate
+  // passes its own (LocalizationOptions::marker_sigma_px, 0.045) with the rims in the rig's linear
+  // light (rims_in_linear_light).
+  double marker_sigma_px = 0.065;
   MarkerStereoOptions candidates;  // step 1's blobs, epipolar and size gates
-  MarkerSearchOptions markers;     // step 5's gates (fit_part is not used)
+  MarkerSearchOptions markers;
   // Steps 4-5's fits; their covariance_sigma_from_rms is always on here. On 30 rendered scenes
   // with a marker painted over and no recognition (2026-12-17, harness) the error was within the
   // grasp point's sigma on 5 of the 12 located with the robust sigma alone, on 8 with it.

@@ -95,8 +95,9 @@ std::vector<std::vector<MarkerBlob>> FindMarkerBlobs(const cv::Mat& image_bgr, c
 // `center_px` instead, on the image's chroma projected on the marker's hue (R - (G + B) / 2 and
 // sqrt(3) / 2 (G - B), onto the hue's direction): white light added to a pixel leaves it. On each
 // ray the rim is where the profile crosses halfway between its own inner and outer levels (the
-// medians over level_span_px beyond blend_px inside and outside the given ellipse), so every
-// background around the marker is taken as it is. An ellipse fitted to the crossings (OpenCV's
+// medians over level_span_px beyond blend_px inside and outside the given ellipse; the crossing
+// on the image decoded with MarkerRimOptions::response), so every background around the marker
+// is taken as it is. An ellipse fitted to the crossings (OpenCV's
 // fitEllipseDirect; crossings off it by more than max(max_residual_px, 3 medians) refitted
 // without) gives the centre. nullopt when the image does not allow it: fewer than 3/4 of `rays`
 // with a clear rim, or kept by the refit, (the inner level at least min_inner_chroma and above the outer by

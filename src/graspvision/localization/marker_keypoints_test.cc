@@ -115,9 +115,9 @@ TEST(FitMarkerRim, RefusesWhatItCannotMeasure) {
 // A blue marker (the tools' k2 colour) on a bright surface above its centre's row and a dark one
 // below, rendered as the simulator does: drawn 8x larger in linear light, averaged down, blurred
 // by the lens (sigma 0.7 px) in linear light, then encoded with gamma 2.2 (the bench rig's response).
-// On the encoded values the halfway crossing of a blend lies where the marker covers 0.76 of a
-// pixel against the bright side and 0.29 against the dark one, so both halves of the rim move
-// downwards; in linear light it lies at half on both.
+// On the encoded values the halfway crossing of a blend lies where the marker covers about 3/4 of
+// a pixel against the bright side and about 1/3 against the dark one (MarkerRimOptions::response),
+// so both halves of the rim move downwards; in linear light it lies at half on both.
 TEST(FitMarkerRim, TheRimInLinearLightWhereTheBackgroundsDiffer) {
   constexpr int k = 8;
   const Eigen::Vector2d center(200.37, 150.81);

@@ -181,8 +181,8 @@ struct LocalizationOptions {
   // the 65 pairs; with both percentiles in 69.2 %, the pairs located and their errors unchanged.
   // Measured again with the rims in linear light (rims_in_linear_light, 2026-12-24): over bench
   // localization's three plans (seeds 1-3), 305 key points measured on markers after a transfer
-  // (610 centres), 0.045 px at the 68th percentile, RMS 0.091; the same key points read as encoded
-  // 0.063 px, RMS 0.107 (the 0.065 above).
+  // (610 centres), 0.045 px at the 68th percentile, RMS 0.091; read as encoded, the 296 such key
+  // points of the same plans 0.063 px, RMS 0.107 (the 0.065 above).
   double marker_sigma_px = 0.045;
   // The correlation, per axis, of one marker's centre errors in the left and the right image (not
   // in the paper), which the propagation gives every key point measured on its marker in both:

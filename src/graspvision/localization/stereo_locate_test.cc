@@ -290,7 +290,10 @@ TEST(DrawLocalization, TheCaptionGivesTheNumbersAndTheWholeReason) {
   const cv::Mat refused = DrawLocalization(rig, gray, gray, not_found);
   int lines = 0;
   while (lines < 20 && CaptionPixels(refused, lines, 2, 0, 1600) > 50) ++lines;
-  EXPECT_GE(lines, 6);  // 1092 characters, about 158 to a line of 1580 px (8 drawn)
+  std::printf("%d caption lines inked\n", lines);
+  // 1092 characters, at most 158 to a line of 1580 px, wrapped at its 26 clauses' spaces: 8 lines
+  // (7 would hold the characters alone; a single unwrapped line would count 1).
+  EXPECT_EQ(lines, 8);
   for (int l = 0; l < lines; ++l) EXPECT_EQ(CaptionPixels(refused, l, 2, 1594, 1600), 0) << "line " << l;
 }
 

@@ -1,7 +1,6 @@
 #include "graspvision/recognition/markers.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 
 #include <Eigen/Dense>
@@ -259,8 +258,8 @@ std::optional<std::vector<RimCrossing>> RimCrossings(const cv::Mat& image_bgr, c
   // The chroma as the image has it (for the clear-rim tests) and of the decoded image (for the
   // crossing; the same where the response is linear), on the 0..255 scale.
   const bool decode = !options.response.is_linear();
-  std::array<double, 256> linear{};
-  for (int i = 0; i < 256; ++i) linear[i] = decode ? 255 * options.response.Decode(i / 255.0) : i;
+  const cv::Mat lut = decode ? options.response.LinearizationLut() : cv::Mat();
+  const float* linear = decode ? lut.ptr<float>() : nullptr;
   cv::Mat chroma(window.size(), CV_64F), chroma_linear;
   if (decode) chroma_linear.create(window.size(), CV_64F);
   for (int y = 0; y < window.height; ++y) {
